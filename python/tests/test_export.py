@@ -1,0 +1,109 @@
+"""Checkpoint round trip and metadata rules (docs/MODEL.md §6)."""
+
+import json
+import struct
+
+import pytest
+import torch
+from safetensors import safe_open
+from safetensors.torch import load_file, save_file
+
+from dgornet.export import export, load, main
+from dgornet.model import DGORNet
+
+
+@pytest.fixture
+def model():
+    torch.manual_seed(0)
+    m = DGORNet()
+    with torch.no_grad():
+        for bn in (x for x in m.modules() if isinstance(x, torch.nn.BatchNorm2d)):
+            bn.running_mean.normal_()
+            bn.running_var.uniform_(0.5, 2.0)
+            bn.num_batches_tracked.fill_(42)
+    return m.eval()
+
+
+def test_round_trip(tmp_path, model):
+    path = tmp_path / "m.safetensors"
+    meta = export(model, path, {"image_mean": [0.4, 0.5, 0.6], "description": "test",
+                                "dgornet.commit": "abc123"})
+    loaded, got = load(path)
+    assert got == meta
+    assert got["dgornet.version"] == "1"
+    assert json.loads(got["dgornet.image_mean"]) == [0.4, 0.5, 0.6]
+    assert json.loads(got["dgornet.image_std"]) == [0.2006, 0.1978, 0.2128]
+    assert json.loads(got["dgornet.position_channels_per_axis"]) == 4
+    assert got["dgornet.placeholder"] == "false"
+    assert got["dgornet.commit"] == "abc123"
+    a, b = model.state_dict(), loaded.state_dict()
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k].dtype == b[k].dtype and torch.equal(a[k], b[k]), k
+    raw = load_file(str(path))
+    assert len(raw) == 76
+    assert raw["drm.conv6.bn.num_batches_tracked"].dtype == torch.int64
+    assert raw["drm.conv6.bn.num_batches_tracked"].shape == ()
+
+
+def test_header_metadata_sorted_and_reproducible(tmp_path, model):
+    paths = [tmp_path / f"{i}.safetensors" for i in range(3)]
+    for p in paths:
+        export(model, p, {"description": "x", "training_data": "y", "final_losses": "z"})
+    blobs = [p.read_bytes() for p in paths]
+    assert blobs[0] == blobs[1] == blobs[2]
+    (n,) = struct.unpack("<Q", blobs[0][:8])
+    keys = list(json.loads(blobs[0][8:8 + n])["__metadata__"])
+    assert keys == sorted(keys)
+
+
+def test_half_precision_checkpoint_loads(tmp_path, model):
+    path = tmp_path / "h.safetensors"
+    export(model, path, dtype=torch.float16)
+    with safe_open(str(path), framework="pt") as f:
+        assert f.get_tensor("opm.head.weight").dtype == torch.float16
+    loaded, _ = load(path)
+    assert loaded.opm.head.weight.dtype == torch.float32
+    torch.testing.assert_close(loaded.opm.head.weight, model.opm.head.weight.half().float())
+
+
+@pytest.mark.parametrize("key,value", [
+    ("dgornet.version", "2"),
+    ("dgornet.image_mean", "[0.5, 0.5]"),
+    ("dgornet.image_std", "[0.2, 0.0, 0.2]"),
+    ("dgornet.position_channels_per_axis", "3"),
+    ("dgornet.position_channels_per_axis", "4.0"),
+    ("dgornet.placeholder", "yes"),
+])
+def test_bad_metadata_names_the_key(tmp_path, model, key, value):
+    path = tmp_path / "bad.safetensors"
+    meta = export(model, path)
+    meta[key] = value
+    save_file(load_file(str(path)), str(path), metadata=meta)
+    with pytest.raises(ValueError, match=key.split(".")[1]):
+        load(path)
+
+
+def test_unknown_metadata_key_warns(tmp_path, model):
+    path = tmp_path / "w.safetensors"
+    meta = export(model, path)
+    meta["dgornet.colour"] = "blue"
+    meta["format"] = "pt"
+    save_file(load_file(str(path)), str(path), metadata=meta)
+    with pytest.warns(UserWarning, match="dgornet.colour"):
+        load(path)
+
+
+def test_export_refuses_unknown_or_derived_keys(tmp_path, model):
+    for key in ("colour", "dgornet.version", "position_channels_per_axis"):
+        with pytest.raises(ValueError):
+            export(model, tmp_path / "x.safetensors", {key: "1"})
+
+
+def test_placeholder_cli(tmp_path):
+    path = tmp_path / "placeholder.safetensors"
+    main(["--placeholder", str(path)])
+    loaded, meta = load(path)
+    assert meta["dgornet.placeholder"] == "true"
+    assert "PLACEHOLDER" in meta["dgornet.description"]
+    assert int(loaded.opm.blocks[0].bn.num_batches_tracked) > 0

@@ -1,0 +1,176 @@
+// 3×3 convolution (stride 1 or 2, zero padding 1) with folded-BatchNorm bias and optional LeakyReLU.
+//
+// Tensors are row-major pixels of `groups` vec4 channel groups: element (row, col, g) sits at
+// (row * width + col) * groups + g. A buffer may hold only a band of rows: its row 0 is canvas
+// row `in_row0`. Each invocation computes 4 adjacent output pixels × 4 output channels.
+//
+// Entry points:
+//   conv3x3            generic layer: `input` → `output`
+//   conv3x3_opm_input  OPM block 0: reads the packed frame [r g b d | s M 0 0] and the position
+//                      tables where they lie, so the 13-channel concatenation is never copied
+//   conv3x3_mask_head  OPM head: σ(logit) written into lane 1 of the frame's second vec4 (M)
+
+// Keep in sync with `ConvParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+struct ConvParams {
+    in_width: u32,
+    in_height: u32,
+    in_row0: u32,
+    cin_groups: u32,
+    out_width: u32,
+    out_rows: u32,
+    out_row0: u32,
+    cout_groups: u32,
+    out_buf_row0: u32,
+    stride: u32,
+    leaky: u32,
+    weight_offset: u32,
+    bias_offset: u32,
+    pos_per_axis: u32,
+    pos_cols_offset: u32,
+    // Deconvolution only (deconv4x4.wgsl): non-zero adds a skip tensor before the activation.
+    skip: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: ConvParams;
+@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
+// Only conv3x3_opm_input reads this: per-row then per-column sine tables (position.wgsl).
+@group(0) @binding(4) var<storage, read> position: array<f32>;
+
+const LEAKY_SLOPE: f32 = 0.1;
+
+// Which source the current entry point reads its input channels from.
+const SOURCE_TENSOR: u32 = 0u;
+const SOURCE_OPM_INPUT: u32 = 1u;
+
+fn position_value(row: u32, col: u32, channel: u32) -> f32 {
+    let n = params.pos_per_axis;
+    if channel < n {
+        return position[row * n + channel];
+    }
+    return position[params.pos_cols_offset + col * n + (channel - n)];
+}
+
+// Channel group `g` of input pixel (row, col), or zero outside the tensor (zero padding).
+fn fetch(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
+    if row < 0 || col < 0 || u32(row) >= params.in_height || u32(col) >= params.in_width {
+        return vec4<f32>(0.0);
+    }
+    let r = u32(row);
+    let c = u32(col);
+    let pixel = (r - params.in_row0) * params.in_width + c;
+    if source == SOURCE_TENSOR {
+        return input[pixel * params.cin_groups + g];
+    }
+    // Virtual OPM input: group 0 = r g b d, group 1 = s (M masked out), groups 2.. = position.
+    if g == 0u {
+        return input[pixel * 2u];
+    }
+    if g == 1u {
+        return vec4<f32>(input[pixel * 2u + 1u].x, 0.0, 0.0, 0.0);
+    }
+    let base = (g - 2u) * 4u;
+    return vec4<f32>(
+        position_value(r, c, base),
+        position_value(r, c, base + 1u),
+        position_value(r, c, base + 2u),
+        position_value(r, c, base + 3u),
+    );
+}
+
+struct Block {
+    p0: vec4<f32>,
+    p1: vec4<f32>,
+    p2: vec4<f32>,
+    p3: vec4<f32>,
+}
+
+fn mac(acc: vec4<f32>, x: vec4<f32>, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>, w3: vec4<f32>) -> vec4<f32> {
+    return acc + w0 * x.x + w1 * x.y + w2 * x.z + w3 * x.w;
+}
+
+// Pre-activation outputs of output channel group `og` at output pixels (row, col0 .. col0+3).
+fn accumulate(source: u32, row: u32, col0: u32, og: u32) -> Block {
+    let bias = weights[params.bias_offset + og];
+    var b = Block(bias, bias, bias, bias);
+    let s = i32(params.stride);
+    for (var ky = 0u; ky < 3u; ky++) {
+        let iy = i32(row) * s - 1 + i32(ky);
+        for (var kx = 0u; kx < 3u; kx++) {
+            let ix = i32(col0) * s - 1 + i32(kx);
+            for (var g = 0u; g < params.cin_groups; g++) {
+                let w = params.weight_offset + (((og * 9u + ky * 3u + kx) * params.cin_groups + g) * 4u);
+                let w0 = weights[w];
+                let w1 = weights[w + 1u];
+                let w2 = weights[w + 2u];
+                let w3 = weights[w + 3u];
+                b.p0 = mac(b.p0, fetch(source, iy, ix, g), w0, w1, w2, w3);
+                b.p1 = mac(b.p1, fetch(source, iy, ix + s, g), w0, w1, w2, w3);
+                b.p2 = mac(b.p2, fetch(source, iy, ix + 2 * s, g), w0, w1, w2, w3);
+                b.p3 = mac(b.p3, fetch(source, iy, ix + 3 * s, g), w0, w1, w2, w3);
+            }
+        }
+    }
+    return b;
+}
+
+fn activate(v: vec4<f32>) -> vec4<f32> {
+    if params.leaky != 0u {
+        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
+    }
+    return v;
+}
+
+fn store(row: u32, col: u32, og: u32, v: vec4<f32>) {
+    if col < params.out_width {
+        let pixel = (row - params.out_buf_row0) * params.out_width + col;
+        output[pixel * params.cout_groups + og] = activate(v);
+    }
+}
+
+fn run(source: u32, id: vec3<u32>) {
+    let col0 = id.x * 4u;
+    let og = id.z;
+    if id.y >= params.out_rows || col0 >= params.out_width || og >= params.cout_groups {
+        return;
+    }
+    let row = params.out_row0 + id.y;
+    let b = accumulate(source, row, col0, og);
+    store(row, col0, og, b.p0);
+    store(row, col0 + 1u, og, b.p1);
+    store(row, col0 + 2u, og, b.p2);
+    store(row, col0 + 3u, og, b.p3);
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn conv3x3(@builtin(global_invocation_id) id: vec3<u32>) {
+    run(SOURCE_TENSOR, id);
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn conv3x3_opm_input(@builtin(global_invocation_id) id: vec3<u32>) {
+    run(SOURCE_OPM_INPUT, id);
+}
+
+fn store_mask(row: u32, col: u32, logit: f32) {
+    if col < params.out_width {
+        let slot = ((row - params.out_buf_row0) * params.out_width + col) * 2u + 1u;
+        let m = 1.0 / (1.0 + exp(-logit));
+        output[slot] = vec4<f32>(output[slot].x, m, 0.0, 0.0);
+    }
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn conv3x3_mask_head(@builtin(global_invocation_id) id: vec3<u32>) {
+    let col0 = id.x * 4u;
+    if id.y >= params.out_rows || col0 >= params.out_width || id.z != 0u {
+        return;
+    }
+    let row = params.out_row0 + id.y;
+    let b = accumulate(SOURCE_TENSOR, row, col0, 0u);
+    store_mask(row, col0, b.p0.x);
+    store_mask(row, col0 + 1u, b.p1.x);
+    store_mask(row, col0 + 2u, b.p2.x);
+    store_mask(row, col0 + 3u, b.p3.x);
+}

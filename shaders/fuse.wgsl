@@ -1,0 +1,35 @@
+// The mask-weighted fusion (paper eqs. 1–2), the crop back to the frame and the μS rescale:
+// d̂ = K·d + B, ŝ = M·s + (1 − M)·d̂; outputs μS·ŝ, 1 − M, μS·d̂ as three H×W planes.
+
+// Keep in sync with `FuseParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+struct FuseParams {
+    width: u32,
+    height: u32,
+    canvas_width: u32,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: FuseParams;
+@group(0) @binding(1) var<storage, read> stats: vec4<f32>;
+@group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> scale_shift: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> outputs: array<f32>;
+
+@compute @workgroup_size(8, 8, 1)
+fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= params.width || id.y >= params.height {
+        return;
+    }
+    let canvas = id.y * params.canvas_width + id.x;
+    let d = frame[canvas * 2u].w;
+    let sm = frame[canvas * 2u + 1u];
+    let kb = scale_shift[canvas];
+    let refined_inverse_depth = kb.x * d + kb.y;
+    let m = sm.y;
+    let refined = m * sm.x + (1.0 - m) * refined_inverse_depth;
+    let plane = params.width * params.height;
+    let p = id.y * params.width + id.x;
+    outputs[p] = stats.x * refined;
+    outputs[plane + p] = 1.0 - m;
+    outputs[2u * plane + p] = stats.x * refined_inverse_depth;
+}

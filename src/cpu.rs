@@ -1,0 +1,320 @@
+//! The CPU reference forward pass: docs/MODEL.md implemented literally, clarity before speed.
+//!
+//! It is the oracle the GPU engine is tested against. Convolutions accumulate in f64 so that
+//! its own rounding is far below the tolerances it is used to check.
+
+use crate::frame::{is_valid_sample, Frame, Refined};
+use crate::model::{canvas_size, LayerKind, LEAKY_SLOPE};
+use crate::preprocess::{frame_stats, inverse_depth, position_map, FrameStats};
+use crate::weights::{FoldedLayer, Weights};
+use crate::Result;
+
+/// A channels-first tensor `[channels, height, width]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tensor {
+    /// Planes.
+    pub channels: usize,
+    /// Rows.
+    pub height: usize,
+    /// Columns.
+    pub width: usize,
+    /// `channels·height·width` values, plane after plane.
+    pub data: Vec<f32>,
+}
+
+impl Tensor {
+    fn zeros(channels: usize, height: usize, width: usize) -> Self {
+        Self {
+            channels,
+            height,
+            width,
+            data: vec![0.0; channels * height * width],
+        }
+    }
+
+    fn plane(&self, c: usize) -> &[f32] {
+        let n = self.height * self.width;
+        &self.data[c * n..(c + 1) * n]
+    }
+
+    /// Stacks tensors of one size along the channel axis.
+    fn concat(parts: &[&Tensor]) -> Self {
+        let (h, w) = (parts[0].height, parts[0].width);
+        let mut out = Tensor::zeros(0, h, w);
+        for p in parts {
+            assert_eq!((p.height, p.width), (h, w), "concat of mismatched planes");
+            out.channels += p.channels;
+            out.data.extend_from_slice(&p.data);
+        }
+        out
+    }
+}
+
+/// Every intermediate of one forward pass, named as in docs/MODEL.md §8.
+#[derive(Clone, Debug)]
+pub struct Trace {
+    /// μS, μD and the invalid counts.
+    pub stats: FrameStats,
+    /// Padded normalised image `[3, Hp, Wp]`.
+    pub image_normalized: Tensor,
+    /// `[2N, Hp, Wp]`.
+    pub position_map: Tensor,
+    /// Padded normalised disparity `[1, Hp, Wp]`.
+    pub s: Tensor,
+    /// Padded normalised inverse depth `[1, Hp, Wp]`.
+    pub d: Tensor,
+    /// OPM logit.
+    pub mask_logit: Tensor,
+    /// M = σ(logit), the weight on the stereo disparity.
+    pub mask: Tensor,
+    /// conv2(conv1(x)) `[12, Hp/2, Wp/2]`.
+    pub drm_pre: Tensor,
+    /// conv4(conv3(pre)) `[12, Hp/4, Wp/4]`.
+    pub drm_low: Tensor,
+    /// LReLU(conv5(low) + pre).
+    pub drm_post: Tensor,
+    /// LReLU(conv6(post)) `[6, Hp, Wp]`.
+    pub drm_up: Tensor,
+    /// K.
+    pub scale: Tensor,
+    /// B.
+    pub shift: Tensor,
+    /// d̂ = K·d + B.
+    pub refined_inverse_depth_normalized: Tensor,
+    /// ŝ = M·s + (1−M)·d̂.
+    pub refined_disparity_normalized: Tensor,
+    /// The cropped outputs.
+    pub refined: Refined,
+}
+
+/// Runs the reference on one frame and returns only the outputs.
+pub fn refine(weights: &Weights, frame: &Frame<'_>) -> Result<Refined> {
+    Ok(trace(weights, frame)?.refined)
+}
+
+/// Runs the reference on one frame and keeps every intermediate.
+pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
+    frame.validate()?;
+    let stats = frame_stats(frame)?;
+    let (h, w) = (frame.height, frame.width);
+    let (hp, wp) = canvas_size(h, w);
+    let config = &weights.config;
+
+    // §2 steps 1–4: normalise at the original size, then replicate-pad right and bottom.
+    let mut image_normalized = Tensor::zeros(3, hp, wp);
+    let mut s = Tensor::zeros(1, hp, wp);
+    let mut d = Tensor::zeros(1, hp, wp);
+    for i in 0..hp {
+        for j in 0..wp {
+            let src = i.min(h - 1) * w + j.min(w - 1);
+            let dst = i * wp + j;
+            for c in 0..3 {
+                let v = frame.rgb[src * 3 + c] as f64;
+                let x = (v - config.image_mean[c] as f64) / config.image_std[c] as f64;
+                image_normalized.data[c * hp * wp + dst] = x as f32;
+            }
+            let disp = frame.disparity[src];
+            s.data[dst] = if is_valid_sample(disp) {
+                (disp as f64 / stats.mu_s) as f32
+            } else {
+                0.0
+            };
+            d.data[dst] = inverse_depth(frame.depth[src], frame.depth_kind)
+                .map_or(0.0, |v| (v / stats.mu_d) as f32);
+        }
+    }
+    let n_pos = 2 * config.position_channels_per_axis;
+    let position_map = Tensor {
+        channels: n_pos,
+        height: hp,
+        width: wp,
+        data: position_map(hp, wp, config.position_channels_per_axis),
+    };
+
+    // §4.1 OPM.
+    let mut x = Tensor::concat(&[&image_normalized, &position_map, &d, &s]);
+    let (head, blocks) = weights.opm.split_last().expect("OPM has layers");
+    for layer in blocks {
+        x = apply(layer, &x);
+    }
+    let mask_logit = apply(head, &x);
+    let mask = map(&mask_logit, |v| 1.0 / (1.0 + (-v).exp()));
+
+    // §4.2 DRM.
+    let drm = &weights.drm;
+    let x = Tensor::concat(&[&image_normalized, &mask, &d, &s]);
+    let drm_pre = apply(&drm[1], &apply(&drm[0], &x));
+    let drm_low = apply(&drm[3], &apply(&drm[2], &drm_pre));
+    let mut drm_post = apply(&drm[4], &drm_low);
+    for (p, skip) in drm_post.data.iter_mut().zip(&drm_pre.data) {
+        *p = leaky_relu(*p + *skip);
+    }
+    let drm_up = apply(&drm[5], &drm_post);
+    let kb = apply(&drm[6], &drm_up);
+    let scale = Tensor {
+        channels: 1,
+        height: hp,
+        width: wp,
+        data: kb.plane(0).to_vec(),
+    };
+    let shift = Tensor {
+        channels: 1,
+        height: hp,
+        width: wp,
+        data: kb.plane(1).to_vec(),
+    };
+
+    // §4.3 fusion.
+    let mut refined_inverse_depth_normalized = Tensor::zeros(1, hp, wp);
+    let mut refined_disparity_normalized = Tensor::zeros(1, hp, wp);
+    for p in 0..hp * wp {
+        let dh = scale.data[p] as f64 * d.data[p] as f64 + shift.data[p] as f64;
+        let m = mask.data[p] as f64;
+        refined_inverse_depth_normalized.data[p] = dh as f32;
+        refined_disparity_normalized.data[p] = (m * s.data[p] as f64 + (1.0 - m) * dh) as f32;
+    }
+
+    // §5 crop and rescale.
+    let crop = |t: &Tensor, f: &dyn Fn(f64) -> f64| -> Vec<f32> {
+        (0..h)
+            .flat_map(|i| (0..w).map(move |j| (i, j)))
+            .map(|(i, j)| f(t.data[i * wp + j] as f64) as f32)
+            .collect()
+    };
+    let mu_s = stats.mu_s;
+    let refined = Refined {
+        width: w,
+        height: h,
+        refined_disparity: crop(&refined_disparity_normalized, &|v| mu_s * v),
+        occlusion: crop(&mask, &|m| 1.0 - m),
+        refined_inverse_depth: crop(&refined_inverse_depth_normalized, &|v| mu_s * v),
+    };
+    Ok(Trace {
+        stats,
+        image_normalized,
+        position_map,
+        s,
+        d,
+        mask_logit,
+        mask,
+        drm_pre,
+        drm_low,
+        drm_post,
+        drm_up,
+        scale,
+        shift,
+        refined_inverse_depth_normalized,
+        refined_disparity_normalized,
+        refined,
+    })
+}
+
+fn leaky_relu(v: f32) -> f32 {
+    if v >= 0.0 {
+        v
+    } else {
+        LEAKY_SLOPE * v
+    }
+}
+
+fn map(t: &Tensor, f: impl Fn(f32) -> f32) -> Tensor {
+    Tensor {
+        data: t.data.iter().map(|&v| f(v)).collect(),
+        ..t.clone()
+    }
+}
+
+/// One folded layer plus its activation.
+fn apply(layer: &FoldedLayer, input: &Tensor) -> Tensor {
+    assert_eq!(input.channels, layer.spec.cin, "{}", layer.spec.prefix);
+    let mut out = match layer.spec.kind {
+        LayerKind::Conv3x3 { stride } => conv3x3(layer, input, stride),
+        LayerKind::Deconv4x4 => deconv4x4(layer, input),
+    };
+    if layer.spec.leaky_relu {
+        out.data.iter_mut().for_each(|v| *v = leaky_relu(*v));
+    }
+    out
+}
+
+/// `out[o,y,x] = b[o] + Σ in[c, s·y−1+ky, s·x−1+kx] · W[o,c,ky,kx]`, zero outside the input.
+fn conv3x3(layer: &FoldedLayer, input: &Tensor, stride: usize) -> Tensor {
+    let (cin, cout) = (layer.spec.cin, layer.spec.cout);
+    let (ih, iw) = (input.height, input.width);
+    let (oh, ow) = (ih.div_ceil(stride), iw.div_ceil(stride));
+    // Repack to [ky][kx][c][o] so the innermost loop runs over contiguous output channels.
+    let mut packed = vec![0.0f64; 9 * cin * cout];
+    for o in 0..cout {
+        for c in 0..cin {
+            for k in 0..9 {
+                packed[(k * cin + c) * cout + o] = layer.weight[(o * cin + c) * 9 + k] as f64;
+            }
+        }
+    }
+    let mut out = Tensor::zeros(cout, oh, ow);
+    let mut acc = vec![0.0f64; cout];
+    for y in 0..oh {
+        for x in 0..ow {
+            acc.iter_mut()
+                .zip(&layer.bias)
+                .for_each(|(a, &b)| *a = b as f64);
+            for ky in 0..3 {
+                let Some(iy) = (stride * y + ky).checked_sub(1).filter(|&v| v < ih) else {
+                    continue;
+                };
+                for kx in 0..3 {
+                    let Some(ix) = (stride * x + kx).checked_sub(1).filter(|&v| v < iw) else {
+                        continue;
+                    };
+                    for c in 0..cin {
+                        let v = input.data[(c * ih + iy) * iw + ix] as f64;
+                        let row = &packed[((ky * 3 + kx) * cin + c) * cout..][..cout];
+                        acc.iter_mut().zip(row).for_each(|(a, &wt)| *a += v * wt);
+                    }
+                }
+            }
+            for (o, &a) in acc.iter().enumerate() {
+                out.data[(o * oh + y) * ow + x] = a as f32;
+            }
+        }
+    }
+    out
+}
+
+/// ConvTranspose2d k4 s2 p1: input `(iy, ix)` adds `W[c,o,ky,kx]` into `(2iy−1+ky, 2ix−1+kx)`.
+fn deconv4x4(layer: &FoldedLayer, input: &Tensor) -> Tensor {
+    let (cin, cout) = (layer.spec.cin, layer.spec.cout);
+    let (ih, iw) = (input.height, input.width);
+    let (oh, ow) = (2 * ih, 2 * iw);
+    let mut acc = vec![0.0f64; cout * oh * ow];
+    for (o, b) in layer.bias.iter().enumerate() {
+        acc[o * oh * ow..(o + 1) * oh * ow].fill(*b as f64);
+    }
+    for c in 0..cin {
+        for iy in 0..ih {
+            for ix in 0..iw {
+                let v = input.data[(c * ih + iy) * iw + ix] as f64;
+                for ky in 0..4 {
+                    let Some(y) = (2 * iy + ky).checked_sub(1).filter(|&y| y < oh) else {
+                        continue;
+                    };
+                    for kx in 0..4 {
+                        let Some(x) = (2 * ix + kx).checked_sub(1).filter(|&x| x < ow) else {
+                            continue;
+                        };
+                        for o in 0..cout {
+                            let wt = layer.weight[((c * cout + o) * 4 + ky) * 4 + kx] as f64;
+                            acc[(o * oh + y) * ow + x] += v * wt;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Tensor {
+        channels: cout,
+        height: oh,
+        width: ow,
+        data: acc.into_iter().map(|v| v as f32).collect(),
+    }
+}

@@ -1,0 +1,84 @@
+//! What a caller hands in (one stereo frame on the CPU) and what it gets back.
+
+use crate::{Error, Result};
+
+/// How the monocular map is expressed (docs/MODEL.md §1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DepthKind {
+    /// Depth up to unknown scale and shift, as LeReS writes it; the network uses `1/depth`.
+    #[default]
+    Depth,
+    /// Already inverse depth (disparity-like: larger is nearer).
+    InverseDepth,
+}
+
+/// One frame: the left image, the coarse disparity and the monocular depth, all `height×width`.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<'a> {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Row-major interleaved RGB in `[0, 1]`, `height·width·3` values.
+    pub rgb: &'a [f32],
+    /// Coarse disparity in pixels, row-major; NaN, ±Inf and values ≤ 0 mark invalid pixels.
+    pub disparity: &'a [f32],
+    /// Monocular depth (or inverse depth, see `depth_kind`), row-major; same validity rule.
+    pub depth: &'a [f32],
+    /// What `depth` holds.
+    pub depth_kind: DepthKind,
+}
+
+impl Frame<'_> {
+    /// Pixels in the frame.
+    pub fn pixel_count(&self) -> usize {
+        self.width * self.height
+    }
+
+    /// Checks that the sizes are non-zero and the slices have the lengths the size implies.
+    pub fn validate(&self) -> Result<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::InvalidInput(format!(
+                "frame is {}×{}; both sides must be at least 1",
+                self.width, self.height
+            )));
+        }
+        let n = self
+            .width
+            .checked_mul(self.height)
+            .ok_or_else(|| Error::InvalidInput("frame size overflows".into()))?;
+        let check = |what: &str, len: usize, expected: usize| {
+            if len == expected {
+                Ok(())
+            } else {
+                Err(Error::InvalidInput(format!(
+                    "{what} has {len} values, expected {expected} for a {}×{} frame",
+                    self.width, self.height
+                )))
+            }
+        };
+        check("rgb", self.rgb.len(), n * 3)?;
+        check("disparity", self.disparity.len(), n)?;
+        check("depth", self.depth.len(), n)
+    }
+}
+
+/// The refined maps, `height×width`, row-major (docs/MODEL.md §5).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refined {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Refined disparity in pixels (`μS·ŝ`).
+    pub refined_disparity: Vec<f32>,
+    /// Occlusion probability `1 − M`.
+    pub occlusion: Vec<f32>,
+    /// Refined inverse depth in disparity units (`μS·d̂`).
+    pub refined_inverse_depth: Vec<f32>,
+}
+
+/// True when a disparity or depth sample can be used (finite and positive).
+pub fn is_valid_sample(v: f32) -> bool {
+    v.is_finite() && v > 0.0
+}

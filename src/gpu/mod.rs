@@ -1,0 +1,14 @@
+//! The GPU engine: device selection, kernels, per-size plans, readback and the [`Refiner`].
+
+pub mod device;
+pub mod kernels;
+pub mod packing;
+pub mod params;
+pub mod plan;
+pub mod readback;
+pub mod refiner;
+pub mod weights;
+
+pub use device::{create_device, AdapterSelection, GpuContext};
+pub use plan::BandOptions;
+pub use refiner::{Refiner, RefinerOptions};

@@ -1,0 +1,655 @@
+//! The per-resolution plan: every buffer, bind group and dispatch of a frame, built once.
+//!
+//! Creating buffers and bind groups is expensive, so a frame of a known size only uploads its
+//! inputs and replays `dispatches`. The OPM runs in row bands sized from the device's binding
+//! limit (docs in ARCHITECTURE.md "Bands"); the small DRM runs on the whole canvas.
+
+use bytemuck::Pod;
+
+use super::kernels::{Kernel, Kernels, PARAMS_BINDING_SIZE};
+use super::params::{ConvParams, FuseParams, PackParams, PositionParams, ReduceParams};
+use super::weights::{DeviceWeights, LayerSlot};
+use crate::frame::DepthKind;
+use crate::model::canvas_size;
+use crate::{Error, Result};
+
+/// Pixels one workgroup of the mean reduction sums (256 invocations × 16).
+const PIXELS_PER_REDUCE_WORKGROUP: u32 = 4096;
+/// Bytes per vec4 channel group of one pixel.
+const GROUP_BYTES: u64 = 16;
+
+/// How a frame is split and how big the plan may grow.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BandOptions {
+    /// Upper bound on output rows per OPM band (tests force small bands with it).
+    pub max_band_rows: Option<usize>,
+    /// Upper bound on one band buffer in bytes; the device's binding limit applies regardless.
+    pub max_band_bytes: Option<u64>,
+}
+
+/// One recorded dispatch.
+#[derive(Clone, Debug)]
+pub struct Dispatch {
+    /// What it computes, e.g. `opm.blocks.2 band 1`.
+    pub label: String,
+    /// The pipeline.
+    pub kernel: Kernel,
+    /// Index into the plan's bind groups.
+    pub bind_group: usize,
+    /// Dynamic offset of its parameters in the uniform buffer.
+    pub params_offset: u32,
+    /// Workgroup counts.
+    pub workgroups: [u32; 3],
+    /// Multiply-accumulates it performs (for GFLOP/s reports), 0 for non-conv kernels.
+    pub macs: u64,
+}
+
+/// Everything needed to refine frames of one size.
+pub struct Plan {
+    /// Frame width.
+    pub width: usize,
+    /// Frame height.
+    pub height: usize,
+    /// Canvas width (multiple of 4).
+    pub canvas_width: usize,
+    /// Canvas height (multiple of 4).
+    pub canvas_height: usize,
+    /// How the monocular map is read.
+    pub depth_kind: DepthKind,
+    /// OPM output rows per band.
+    pub band_rows: usize,
+    /// Number of OPM bands.
+    pub band_count: usize,
+    /// Bytes of all device buffers this plan owns.
+    pub device_bytes: u64,
+    /// Upload target: interleaved RGB, `H·W·3` f32.
+    pub rgb: wgpu::Buffer,
+    /// Upload target: coarse disparity, `H·W` f32.
+    pub disparity: wgpu::Buffer,
+    /// Upload target: monocular map, `H·W` f32.
+    pub depth: wgpu::Buffer,
+    /// Three `H×W` f32 planes: refined disparity, occlusion, refined inverse depth.
+    pub outputs: wgpu::Buffer,
+    /// Mappable copy of `outputs`.
+    pub staging: wgpu::Buffer,
+    /// The replayed work of one frame.
+    pub dispatches: Vec<Dispatch>,
+    bind_groups: Vec<wgpu::BindGroup>,
+    // Kept alive for the bind groups; never touched after planning.
+    _owned: Vec<wgpu::Buffer>,
+}
+
+struct Builder<'a> {
+    device: &'a wgpu::Device,
+    align: u64,
+    params: Vec<u8>,
+    bytes: u64,
+    max_binding: u64,
+    owned: Vec<wgpu::Buffer>,
+}
+
+impl Builder<'_> {
+    fn buffer(
+        &mut self,
+        label: &str,
+        size: u64,
+        usage: wgpu::BufferUsages,
+    ) -> Result<wgpu::Buffer> {
+        let size = size.max(16).next_multiple_of(16);
+        if usage.contains(wgpu::BufferUsages::STORAGE) && size > self.max_binding {
+            return Err(Error::InvalidInput(format!(
+                "frame too large for this adapter: `{label}` needs a {size}-byte storage binding, the adapter allows {}",
+                self.max_binding
+            )));
+        }
+        self.bytes += size;
+        Ok(self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        }))
+    }
+
+    fn storage(&mut self, label: &str, size: u64) -> Result<wgpu::Buffer> {
+        self.buffer(label, size, wgpu::BufferUsages::STORAGE)
+    }
+
+    /// Appends parameters in their own aligned slot and returns its dynamic offset.
+    fn slot<T: Pod>(&mut self, value: &T) -> u32 {
+        let offset = self.params.len();
+        self.params.extend_from_slice(bytemuck::bytes_of(value));
+        let end = (offset as u64 + PARAMS_BINDING_SIZE).next_multiple_of(self.align);
+        self.params.resize(end as usize, 0);
+        offset as u32
+    }
+}
+
+fn bind_group(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    params: &wgpu::Buffer,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let mut entries = vec![wgpu::BindGroupEntry {
+        binding: 0,
+        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: params,
+            offset: 0,
+            size: wgpu::BufferSize::new(PARAMS_BINDING_SIZE),
+        }),
+    }];
+    entries.extend(
+        buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32 + 1,
+                resource: b.as_entire_binding(),
+            }),
+    );
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
+fn div_ceil_u32(a: usize, b: usize) -> u32 {
+    a.div_ceil(b) as u32
+}
+
+/// Workgroups of a conv3x3 dispatch: 4 px × 4 channels per invocation, 8×8 invocations.
+fn conv_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
+    [
+        div_ceil_u32(out_width.div_ceil(4), 8),
+        div_ceil_u32(rows, 8),
+        cout_groups,
+    ]
+}
+
+/// A ConvParams for a whole-tensor (unbanded) layer.
+fn whole(
+    slot: &LayerSlot,
+    in_wh: (usize, usize),
+    out_wh: (usize, usize),
+    stride: u32,
+    leaky: bool,
+) -> ConvParams {
+    ConvParams {
+        in_width: in_wh.0 as u32,
+        in_height: in_wh.1 as u32,
+        cin_groups: slot.cin_groups,
+        out_width: out_wh.0 as u32,
+        out_rows: out_wh.1 as u32,
+        cout_groups: slot.cout_groups,
+        stride,
+        leaky: leaky as u32,
+        weight_offset: slot.weight_offset,
+        bias_offset: slot.bias_offset,
+        ..Default::default()
+    }
+}
+
+impl Plan {
+    /// Builds the plan for `width×height` frames and computes the position tables once.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        kernels: &Kernels,
+        weights: &DeviceWeights,
+        width: usize,
+        height: usize,
+        depth_kind: DepthKind,
+        options: BandOptions,
+    ) -> Result<Self> {
+        let limits = device.limits();
+        let (hp, wp) = canvas_size(height, width);
+        let px = (width * height) as u64;
+        let canvas_px = (hp * wp) as u64;
+        let max_binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let mut b = Builder {
+            device,
+            align: limits.min_uniform_buffer_offset_alignment.max(1) as u64,
+            params: Vec::new(),
+            bytes: 0,
+            max_binding,
+            owned: Vec::new(),
+        };
+        let too_large =
+            |what: String| Error::InvalidInput(format!("frame {width}×{height} too large: {what}"));
+        let max_wg = limits.max_compute_workgroups_per_dimension as usize;
+
+        // Bands: the widest OPM activation decides how many rows fit one binding.
+        let opm_layers = weights.opm.len();
+        let halo = opm_layers - 1;
+        let widest = weights
+            .opm
+            .iter()
+            .map(|s| s.cout_groups as u64)
+            .max()
+            .unwrap_or(1);
+        let row_bytes = wp as u64 * widest * GROUP_BYTES;
+        let band_limit = max_binding.min(options.max_band_bytes.unwrap_or(u64::MAX));
+        let fit_rows = (band_limit / row_bytes) as usize;
+        let mut band_rows = if fit_rows >= hp {
+            hp
+        } else {
+            fit_rows.saturating_sub(2 * halo)
+        };
+        if let Some(cap) = options.max_band_rows {
+            band_rows = band_rows.min(cap.max(1));
+        }
+        if band_rows == 0 {
+            return Err(too_large(format!(
+                "one OPM row band needs {} bytes, the limit is {band_limit}",
+                row_bytes * (2 * halo as u64 + 1)
+            )));
+        }
+        let band_count = hp.div_ceil(band_rows);
+        let band_buffer_rows = (band_rows + 2 * halo).min(hp) as u64;
+        let partial_count = px.div_ceil(PIXELS_PER_REDUCE_WORKGROUP as u64) as usize;
+        if partial_count > max_wg || hp.div_ceil(8) > max_wg {
+            return Err(too_large(
+                "exceeds the workgroups-per-dimension limit".into(),
+            ));
+        }
+
+        use wgpu::BufferUsages as U;
+        let rgb = b.buffer("dgor.input.rgb", px * 12, U::STORAGE | U::COPY_DST)?;
+        let disparity = b.buffer("dgor.input.disparity", px * 4, U::STORAGE | U::COPY_DST)?;
+        let depth = b.buffer("dgor.input.depth", px * 4, U::STORAGE | U::COPY_DST)?;
+        let partials = b.storage("dgor.reduce.partials", partial_count as u64 * 16)?;
+        let stats = b.storage("dgor.reduce.stats", 16)?;
+        let frame = b.storage("dgor.frame.packed", canvas_px * 2 * GROUP_BYTES)?;
+        let n = weights.config.position_channels_per_axis;
+        let position = b.storage("dgor.position.tables", ((hp + wp) * n.max(1) * 4) as u64)?;
+        let band_a = b.storage("dgor.opm.band_a", band_buffer_rows * row_bytes)?;
+        let band_b = b.storage("dgor.opm.band_b", band_buffer_rows * row_bytes)?;
+        let (h2, w2, h4, w4) = (hp / 2, wp / 2, hp / 4, wp / 4);
+        let drm = &weights.drm;
+        let half = |g: u32| (h2 * w2) as u64 * g as u64 * GROUP_BYTES;
+        let conv1 = b.storage("dgor.drm.conv1", half(drm[0].cout_groups))?;
+        let pre = b.storage("dgor.drm.pre", half(drm[1].cout_groups))?;
+        let quarter = |g: u32| (h4 * w4) as u64 * g as u64 * GROUP_BYTES;
+        let conv3 = b.storage("dgor.drm.conv3", quarter(drm[2].cout_groups))?;
+        let low = b.storage("dgor.drm.low", quarter(drm[3].cout_groups))?;
+        let post = b.storage("dgor.drm.post", half(drm[4].cout_groups))?;
+        let up = b.storage(
+            "dgor.drm.up",
+            canvas_px * drm[5].cout_groups as u64 * GROUP_BYTES,
+        )?;
+        let scale_shift = b.storage("dgor.drm.scale_shift", canvas_px * GROUP_BYTES)?;
+        let outputs = b.buffer("dgor.outputs", px * 12, U::STORAGE | U::COPY_SRC)?;
+        let staging = b.buffer("dgor.outputs.staging", px * 12, U::MAP_READ | U::COPY_DST)?;
+
+        let depth_is_inverse = (depth_kind == DepthKind::InverseDepth) as u32;
+        let mut dispatches = Vec::new();
+        let mut groups: Vec<(String, &wgpu::BindGroupLayout, Vec<&wgpu::Buffer>)> = Vec::new();
+        macro_rules! add_group {
+            ($label:expr, $layout:expr, $buffers:expr) => {{
+                groups.push(($label.to_string(), $layout, $buffers));
+                groups.len() - 1
+            }};
+        }
+        let l = &kernels.layouts;
+        let g_reduce = add_group!(
+            "dgor.bg.reduce",
+            &l.reduce,
+            vec![&disparity, &depth, &partials, &stats]
+        );
+        let g_pack = add_group!(
+            "dgor.bg.pack",
+            &l.pack,
+            vec![&stats, &rgb, &disparity, &depth, &frame]
+        );
+        let g_position = add_group!("dgor.bg.position", &l.position, vec![&position]);
+        let w = &weights.buffer;
+        let g_opm0 = add_group!(
+            "dgor.bg.opm.input",
+            &l.layer,
+            vec![w, &frame, &band_a, &position]
+        );
+        let g_ab = add_group!(
+            "dgor.bg.opm.a_to_b",
+            &l.layer,
+            vec![w, &band_a, &band_b, &position]
+        );
+        let g_ba = add_group!(
+            "dgor.bg.opm.b_to_a",
+            &l.layer,
+            vec![w, &band_b, &band_a, &position]
+        );
+        let last_band = if halo % 2 == 1 { &band_a } else { &band_b };
+        let g_head = add_group!(
+            "dgor.bg.opm.head",
+            &l.layer,
+            vec![w, last_band, &frame, &position]
+        );
+        let g_conv1 = add_group!(
+            "dgor.bg.drm.conv1",
+            &l.layer,
+            vec![w, &frame, &conv1, &position]
+        );
+        let g_conv2 = add_group!(
+            "dgor.bg.drm.conv2",
+            &l.layer,
+            vec![w, &conv1, &pre, &position]
+        );
+        let g_conv3 = add_group!(
+            "dgor.bg.drm.conv3",
+            &l.layer,
+            vec![w, &pre, &conv3, &position]
+        );
+        let g_conv4 = add_group!(
+            "dgor.bg.drm.conv4",
+            &l.layer,
+            vec![w, &conv3, &low, &position]
+        );
+        let g_conv5 = add_group!("dgor.bg.drm.conv5", &l.layer, vec![w, &low, &post, &pre]);
+        // conv6 has no skip; `pre` only fills the binding.
+        let g_conv6 = add_group!("dgor.bg.drm.conv6", &l.layer, vec![w, &post, &up, &pre]);
+        let g_head_drm = add_group!(
+            "dgor.bg.drm.head",
+            &l.layer,
+            vec![w, &up, &scale_shift, &position]
+        );
+        let g_fuse = add_group!(
+            "dgor.bg.fuse",
+            &l.fuse,
+            vec![&stats, &frame, &scale_shift, &outputs]
+        );
+
+        // One-off: position tables.
+        let position_params = PositionParams {
+            canvas_height: hp as u32,
+            canvas_width: wp as u32,
+            per_axis: n as u32,
+            _pad: 0,
+        };
+        let setup = Dispatch {
+            label: "position tables".into(),
+            kernel: Kernel::Position,
+            bind_group: g_position,
+            params_offset: b.slot(&position_params),
+            workgroups: [div_ceil_u32((hp + wp) * n, 64).max(1), 1, 1],
+            macs: 0,
+        };
+
+        // Per frame: means, packing.
+        let reduce = ReduceParams {
+            pixel_count: px as u32,
+            depth_is_inverse,
+            pixels_per_workgroup: PIXELS_PER_REDUCE_WORKGROUP,
+            partial_count: partial_count as u32,
+        };
+        let reduce_offset = b.slot(&reduce);
+        dispatches.push(Dispatch {
+            label: "valid-pixel partial sums".into(),
+            kernel: Kernel::ReducePartial,
+            bind_group: g_reduce,
+            params_offset: reduce_offset,
+            workgroups: [partial_count as u32, 1, 1],
+            macs: 0,
+        });
+        dispatches.push(Dispatch {
+            label: "valid-pixel means".into(),
+            kernel: Kernel::ReduceFinish,
+            bind_group: g_reduce,
+            params_offset: reduce_offset,
+            workgroups: [1, 1, 1],
+            macs: 0,
+        });
+        let cfg = &weights.config;
+        let pack = PackParams {
+            width: width as u32,
+            height: height as u32,
+            canvas_width: wp as u32,
+            canvas_height: hp as u32,
+            depth_is_inverse,
+            _pad: [0; 3],
+            mean: [cfg.image_mean[0], cfg.image_mean[1], cfg.image_mean[2], 0.0],
+            std_dev: [cfg.image_std[0], cfg.image_std[1], cfg.image_std[2], 1.0],
+        };
+        dispatches.push(Dispatch {
+            label: "normalise and pad".into(),
+            kernel: Kernel::Pack,
+            bind_group: g_pack,
+            params_offset: b.slot(&pack),
+            workgroups: [div_ceil_u32(wp, 8), div_ceil_u32(hp, 8), 1],
+            macs: 0,
+        });
+
+        // OPM in bands: layer l computes its band rows widened by the halo still ahead of it.
+        let cin_macs =
+            |slot: &LayerSlot| slot.cin_groups as u64 * 4 * slot.cout_groups as u64 * 4 * 9;
+        for band in 0..band_count {
+            let r0 = band * band_rows;
+            let r1 = (r0 + band_rows).min(hp);
+            let mut in_row0 = 0;
+            for (li, slot) in weights.opm.iter().enumerate() {
+                let ext = halo - li;
+                let lo = r0.saturating_sub(ext);
+                let hi = (r1 + ext).min(hp);
+                let is_head = li == opm_layers - 1;
+                let params = ConvParams {
+                    in_width: wp as u32,
+                    in_height: hp as u32,
+                    in_row0: in_row0 as u32,
+                    cin_groups: slot.cin_groups,
+                    out_width: wp as u32,
+                    out_rows: (hi - lo) as u32,
+                    out_row0: lo as u32,
+                    cout_groups: slot.cout_groups,
+                    out_buf_row0: if is_head { 0 } else { lo as u32 },
+                    stride: 1,
+                    leaky: (!is_head) as u32,
+                    weight_offset: slot.weight_offset,
+                    bias_offset: slot.bias_offset,
+                    pos_per_axis: n as u32,
+                    pos_cols_offset: (hp * n) as u32,
+                    skip: 0,
+                };
+                let (kernel, group, name) = match li {
+                    0 => (Kernel::Conv3x3OpmInput, g_opm0, "opm.blocks.0".to_string()),
+                    _ if is_head => (Kernel::Conv3x3MaskHead, g_head, "opm.head".to_string()),
+                    _ if li % 2 == 1 => (Kernel::Conv3x3, g_ab, format!("opm.blocks.{li}")),
+                    _ => (Kernel::Conv3x3, g_ba, format!("opm.blocks.{li}")),
+                };
+                dispatches.push(Dispatch {
+                    label: format!("{name} band {band}"),
+                    kernel,
+                    bind_group: group,
+                    params_offset: b.slot(&params),
+                    workgroups: conv_workgroups(wp, hi - lo, slot.cout_groups),
+                    macs: cin_macs(slot) * ((hi - lo) * wp) as u64,
+                });
+                in_row0 = lo;
+            }
+        }
+
+        // DRM on the whole canvas.
+        let full = (wp, hp);
+        let halfwh = (w2, h2);
+        let quarterwh = (w4, h4);
+        let drm_steps: [(&str, Kernel, usize, ConvParams, (usize, usize)); 7] = [
+            (
+                "drm.conv1",
+                Kernel::Conv3x3,
+                g_conv1,
+                whole(&drm[0], full, halfwh, 2, true),
+                halfwh,
+            ),
+            (
+                "drm.conv2",
+                Kernel::Conv3x3,
+                g_conv2,
+                whole(&drm[1], halfwh, halfwh, 1, true),
+                halfwh,
+            ),
+            (
+                "drm.conv3",
+                Kernel::Conv3x3,
+                g_conv3,
+                whole(&drm[2], halfwh, quarterwh, 2, true),
+                quarterwh,
+            ),
+            (
+                "drm.conv4",
+                Kernel::Conv3x3,
+                g_conv4,
+                whole(&drm[3], quarterwh, quarterwh, 1, true),
+                quarterwh,
+            ),
+            (
+                "drm.conv5",
+                Kernel::Deconv4x4,
+                g_conv5,
+                ConvParams {
+                    skip: 1,
+                    ..whole(&drm[4], quarterwh, halfwh, 2, true)
+                },
+                halfwh,
+            ),
+            (
+                "drm.conv6",
+                Kernel::Deconv4x4,
+                g_conv6,
+                whole(&drm[5], halfwh, full, 2, true),
+                full,
+            ),
+            (
+                "drm.head",
+                Kernel::Conv3x3,
+                g_head_drm,
+                whole(&drm[6], full, full, 1, false),
+                full,
+            ),
+        ];
+        for (i, (name, kernel, group, params, (ow, oh))) in drm_steps.into_iter().enumerate() {
+            let slot = &drm[i];
+            let (workgroups, taps) = match kernel {
+                Kernel::Deconv4x4 => (
+                    [div_ceil_u32(ow, 8), div_ceil_u32(oh, 8), slot.cout_groups],
+                    4,
+                ),
+                _ => (conv_workgroups(ow, oh, slot.cout_groups), 9),
+            };
+            dispatches.push(Dispatch {
+                label: name.into(),
+                kernel,
+                bind_group: group,
+                params_offset: b.slot(&params),
+                workgroups,
+                macs: slot.cin_groups as u64
+                    * 4
+                    * slot.cout_groups as u64
+                    * 4
+                    * taps
+                    * (ow * oh) as u64,
+            });
+        }
+
+        let fuse = FuseParams {
+            width: width as u32,
+            height: height as u32,
+            canvas_width: wp as u32,
+            _pad: 0,
+        };
+        dispatches.push(Dispatch {
+            label: "fuse and crop".into(),
+            kernel: Kernel::Fuse,
+            bind_group: g_fuse,
+            params_offset: b.slot(&fuse),
+            workgroups: [div_ceil_u32(width, 8), div_ceil_u32(height, 8), 1],
+            macs: 0,
+        });
+
+        let params = b.buffer(
+            "dgor.params",
+            b.params.len() as u64,
+            U::UNIFORM | U::COPY_DST,
+        )?;
+        queue.write_buffer(&params, 0, &b.params);
+        let bind_groups: Vec<wgpu::BindGroup> = groups
+            .iter()
+            .map(|(label, layout, buffers)| bind_group(device, label, layout, &params, buffers))
+            .collect();
+        drop(groups);
+
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("dgor.plan.setup"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("dgor.plan.position"),
+                timestamp_writes: None,
+            });
+            if n > 0 {
+                pass.set_pipeline(kernels.pipeline(setup.kernel));
+                pass.set_bind_group(0, &bind_groups[setup.bind_group], &[setup.params_offset]);
+                let [x, y, z] = setup.workgroups;
+                pass.dispatch_workgroups(x, y, z);
+            }
+        }
+        queue.submit([encoder.finish()]);
+
+        b.owned.extend([
+            partials,
+            stats,
+            frame,
+            position,
+            band_a,
+            band_b,
+            conv1,
+            pre,
+            conv3,
+            low,
+            post,
+            up,
+            scale_shift,
+            params,
+        ]);
+        Ok(Self {
+            width,
+            height,
+            canvas_width: wp,
+            canvas_height: hp,
+            depth_kind,
+            band_rows,
+            band_count,
+            device_bytes: b.bytes,
+            rgb,
+            disparity,
+            depth,
+            outputs,
+            staging,
+            dispatches,
+            bind_groups,
+            _owned: b.owned,
+        })
+    }
+
+    /// Records the frame's work into one compute pass.
+    pub fn encode(&self, kernels: &Kernels, encoder: &mut wgpu::CommandEncoder) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("dgor.refine"),
+            timestamp_writes: None,
+        });
+        for d in &self.dispatches {
+            pass.set_pipeline(kernels.pipeline(d.kernel));
+            pass.set_bind_group(0, &self.bind_groups[d.bind_group], &[d.params_offset]);
+            let [x, y, z] = d.workgroups;
+            pass.dispatch_workgroups(x, y, z);
+        }
+    }
+
+    /// Total multiply-accumulates of one frame.
+    pub fn macs(&self) -> u64 {
+        self.dispatches.iter().map(|d| d.macs).sum()
+    }
+}

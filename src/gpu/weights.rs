@@ -1,0 +1,92 @@
+//! The network's weights on the device: one storage buffer of packed vec4, with per-layer offsets.
+
+use wgpu::util::DeviceExt;
+
+use super::packing::{
+    drm_input_lanes, groups, identity_lanes, opm_input_lanes, pack_bias, pack_weights,
+};
+use crate::model::ModelConfig;
+use crate::weights::{FoldedLayer, Weights};
+
+/// Where one layer's data sits in the weights buffer, in vec4 units.
+#[derive(Clone, Copy, Debug)]
+pub struct LayerSlot {
+    /// First packed weight.
+    pub weight_offset: u32,
+    /// First bias vec4.
+    pub bias_offset: u32,
+    /// Channel groups of the tensor the layer reads.
+    pub cin_groups: u32,
+    /// Output channel groups.
+    pub cout_groups: u32,
+}
+
+/// Uploaded weights.
+pub struct DeviceWeights {
+    /// All layers, packed back to back.
+    pub buffer: wgpu::Buffer,
+    /// OPM blocks 0–5, then the head.
+    pub opm: Vec<LayerSlot>,
+    /// DRM conv1–conv6, then the head.
+    pub drm: Vec<LayerSlot>,
+    /// The checkpoint's settings.
+    pub config: ModelConfig,
+}
+
+impl DeviceWeights {
+    /// Packs and uploads a checkpoint.
+    pub fn upload(device: &wgpu::Device, weights: &Weights) -> Self {
+        let mut data: Vec<[f32; 4]> = Vec::new();
+        let mut push = |layer: &FoldedLayer, lanes: Vec<Option<usize>>| {
+            let cin_groups = (lanes.len() / 4) as u32;
+            let weight_offset = data.len() as u32;
+            data.extend(pack_weights(layer, &lanes));
+            let bias_offset = data.len() as u32;
+            data.extend(pack_bias(layer));
+            LayerSlot {
+                weight_offset,
+                bias_offset,
+                cin_groups,
+                cout_groups: groups(layer.spec.cout) as u32,
+            }
+        };
+        let n = weights.config.position_channels_per_axis;
+        let opm = weights
+            .opm
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let lanes = if i == 0 {
+                    opm_input_lanes(n)
+                } else {
+                    identity_lanes(l.spec.cin)
+                };
+                push(l, lanes)
+            })
+            .collect();
+        let drm = weights
+            .drm
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let lanes = if i == 0 {
+                    drm_input_lanes()
+                } else {
+                    identity_lanes(l.spec.cin)
+                };
+                push(l, lanes)
+            })
+            .collect();
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("dgor.weights"),
+            contents: bytemuck::cast_slice(&data),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        Self {
+            buffer,
+            opm,
+            drm,
+            config: weights.config.clone(),
+        }
+    }
+}

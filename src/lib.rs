@@ -1,0 +1,15 @@
+//! dgor-gpu refines stereo-laparoscopy disparity with DGORNet, in WGSL compute shaders on wgpu.
+
+pub mod cpu;
+pub mod error;
+pub mod frame;
+pub mod model;
+pub mod preprocess;
+pub mod weights;
+
+pub use error::{Error, Result};
+pub use frame::{DepthKind, Frame, Refined};
+pub use model::ModelConfig;
+pub use weights::Weights;
+pub mod gpu;
+pub use gpu::{BandOptions, Refiner, RefinerOptions};

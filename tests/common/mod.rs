@@ -7,6 +7,8 @@
 //! Every test crate that uses this module compiles all of it, so unused helpers are allowed.
 #![allow(dead_code)]
 
+pub mod random_frame;
+
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,78 @@
+//! Deterministic random frames for GPU-vs-CPU comparisons.
+
+/// Owned buffers of a random frame with a few invalid pixels of every kind.
+pub struct RandomFrame {
+    pub width: usize,
+    pub height: usize,
+    pub rgb: Vec<f32>,
+    pub disparity: Vec<f32>,
+    pub depth: Vec<f32>,
+}
+
+struct Lcg(u64);
+
+impl Lcg {
+    fn unit(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
+    }
+}
+
+impl RandomFrame {
+    pub fn new(width: usize, height: usize, seed: u64) -> Self {
+        let mut rng = Lcg(seed ^ 0x5eed);
+        let n = width * height;
+        let rgb = (0..n * 3).map(|_| rng.unit()).collect();
+        let invalid = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, -3.0];
+        let map = |lo: f32, hi: f32, rng: &mut Lcg| -> Vec<f32> {
+            (0..n)
+                .map(|i| {
+                    // Pixel 0 stays valid so no map is ever entirely invalid.
+                    if i > 0 && rng.unit() < 0.06 {
+                        invalid[(rng.unit() * invalid.len() as f32) as usize % invalid.len()]
+                    } else {
+                        lo + (hi - lo) * rng.unit()
+                    }
+                })
+                .collect()
+        };
+        let disparity = map(2.0, 60.0, &mut rng);
+        let depth = map(40.0, 150.0, &mut rng);
+        Self {
+            width,
+            height,
+            rgb,
+            disparity,
+            depth,
+        }
+    }
+
+    pub fn frame(&self, depth_kind: dgor_gpu::DepthKind) -> dgor_gpu::Frame<'_> {
+        dgor_gpu::Frame {
+            width: self.width,
+            height: self.height,
+            rgb: &self.rgb,
+            disparity: &self.disparity,
+            depth: &self.depth,
+            depth_kind,
+        }
+    }
+}
+
+/// Max |a − b|, infinite when either side is not finite.
+pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(&x, &y)| {
+            if x.is_finite() && y.is_finite() {
+                (x as f64 - y as f64).abs()
+            } else {
+                f64::INFINITY
+            }
+        })
+        .fold(0.0, f64::max)
+}

@@ -1,0 +1,120 @@
+//! The GPU engine against the CPU reference on random sizes (1..=97 per side) and random weights.
+//!
+//! Tolerances: ≤ 1e-3 px on refined disparity and refined inverse depth, ≤ 1e-4 on occlusion.
+//! `PROPTEST_CASES` raises the number of cases (default 10 here, to keep CI short).
+
+mod common;
+
+use common::random_frame::{max_abs_diff, RandomFrame};
+use common::{gpu, report};
+use dgor_gpu::{cpu, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights};
+use proptest::prelude::*;
+
+fn check(
+    refiner: &mut Refiner,
+    width: usize,
+    height: usize,
+    seed: u64,
+    inverse: bool,
+) -> Result<(), TestCaseError> {
+    let weights = Weights::random(ModelConfig::default(), seed);
+    refiner.set_weights(&weights).expect("upload weights");
+    let data = RandomFrame::new(width, height, seed);
+    let kind = if inverse {
+        DepthKind::InverseDepth
+    } else {
+        DepthKind::Depth
+    };
+    let frame = data.frame(kind);
+    let gpu = refiner.refine(&frame).expect("gpu refine");
+    let reference = cpu::refine(&weights, &frame).expect("cpu refine");
+    let e_disp = max_abs_diff(&gpu.refined_disparity, &reference.refined_disparity);
+    let e_occ = max_abs_diff(&gpu.occlusion, &reference.occlusion);
+    let e_inv = max_abs_diff(&gpu.refined_inverse_depth, &reference.refined_inverse_depth);
+    report(&format!(
+        "gpu vs cpu {width}×{height} seed {seed} {kind:?}: disparity {e_disp:.2e} occlusion {e_occ:.2e} inverse depth {e_inv:.2e}"
+    ));
+    prop_assert!(
+        e_disp <= 1e-3,
+        "refined disparity max|err| {e_disp:e} > 1e-3 at {width}×{height}"
+    );
+    prop_assert!(
+        e_occ <= 1e-4,
+        "occlusion max|err| {e_occ:e} > 1e-4 at {width}×{height}"
+    );
+    prop_assert!(
+        e_inv <= 1e-3,
+        "refined inverse depth max|err| {e_inv:e} > 1e-3 at {width}×{height}"
+    );
+    Ok(())
+}
+
+#[test]
+fn gpu_matches_cpu_on_random_sizes_and_weights() {
+    let Some(ctx) = gpu() else { return };
+    let weights = Weights::random(ModelConfig::default(), 0);
+    let refiner = std::cell::RefCell::new(
+        Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
+            .expect("refiner"),
+    );
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10);
+    // A fixed seed keeps CI reproducible; PROPTEST_RNG_SEED explores other cases.
+    let seed: u64 = std::env::var("PROPTEST_RNG_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20261212);
+    let mut seed_bytes = [0u8; 32];
+    seed_bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut runner = proptest::test_runner::TestRunner::new_with_rng(
+        ProptestConfig {
+            cases,
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        },
+        proptest::test_runner::TestRng::from_seed(
+            proptest::test_runner::RngAlgorithm::ChaCha,
+            &seed_bytes,
+        ),
+    );
+    // The corners of the range always run; proptest picks the rest.
+    for (w, h) in [(1, 1), (97, 97), (1, 97), (97, 2)] {
+        check(
+            &mut refiner.borrow_mut(),
+            w,
+            h,
+            (w * 1000 + h) as u64,
+            false,
+        )
+        .expect("corner case");
+    }
+    runner
+        .run(
+            &(1usize..=97, 1usize..=97, any::<u64>(), any::<bool>()),
+            |(w, h, seed, inverse)| check(&mut refiner.borrow_mut(), w, h, seed, inverse),
+        )
+        .unwrap();
+}
+
+#[test]
+fn position_map_can_be_disabled() {
+    let Some(ctx) = gpu() else { return };
+    let config = ModelConfig {
+        position_channels_per_axis: 0,
+        ..ModelConfig::default()
+    };
+    let weights = Weights::random(config, 7);
+    let mut refiner = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
+        .expect("refiner");
+    let data = RandomFrame::new(21, 30, 7);
+    let frame = data.frame(DepthKind::Depth);
+    let gpu = refiner.refine(&frame).expect("gpu");
+    let reference = cpu::refine(&weights, &frame).expect("cpu");
+    let e = max_abs_diff(&gpu.refined_disparity, &reference.refined_disparity);
+    report(&format!(
+        "gpu vs cpu without position map: disparity {e:.2e}"
+    ));
+    assert!(e <= 1e-3, "max|err| {e:e} > 1e-3");
+}

@@ -1,5 +1,6 @@
 // The mask-weighted fusion (paper eqs. 1–2), the crop back to the frame and the μS rescale:
-// d̂ = K·d + B, ŝ = M·s + (1 − M)·d̂; outputs μS·ŝ, 1 − M, μS·d̂ as three H×W planes.
+// d̂ = K·d + B, ŝ = M·s + (1 − M)·d̂; writes μS·ŝ, 1 − M and μS·d̂ into three H×W R32Float
+// textures the host can sample.
 
 // Keep in sync with `FuseParams` in src/gpu/params.rs (checked by tests/shaders.rs).
 struct FuseParams {
@@ -13,7 +14,9 @@ struct FuseParams {
 @group(0) @binding(1) var<storage, read> stats: vec4<f32>;
 @group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> scale_shift: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> outputs: array<f32>;
+@group(0) @binding(4) var refined_disparity: texture_storage_2d<r32float, write>;
+@group(0) @binding(5) var occlusion: texture_storage_2d<r32float, write>;
+@group(0) @binding(6) var refined_inverse_depth: texture_storage_2d<r32float, write>;
 
 @compute @workgroup_size(8, 8, 1)
 fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -24,12 +27,11 @@ fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
     let d = frame[canvas * 2u].w;
     let sm = frame[canvas * 2u + 1u];
     let kb = scale_shift[canvas];
-    let refined_inverse_depth = kb.x * d + kb.y;
+    let inverse_depth = kb.x * d + kb.y;
     let m = sm.y;
-    let refined = m * sm.x + (1.0 - m) * refined_inverse_depth;
-    let plane = params.width * params.height;
-    let p = id.y * params.width + id.x;
-    outputs[p] = stats.x * refined;
-    outputs[plane + p] = 1.0 - m;
-    outputs[2u * plane + p] = stats.x * refined_inverse_depth;
+    let refined = m * sm.x + (1.0 - m) * inverse_depth;
+    let xy = id.xy;
+    textureStore(refined_disparity, xy, vec4<f32>(stats.x * refined, 0.0, 0.0, 1.0));
+    textureStore(occlusion, xy, vec4<f32>(1.0 - m, 0.0, 0.0, 1.0));
+    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * inverse_depth, 0.0, 0.0, 1.0));
 }

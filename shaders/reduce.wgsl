@@ -1,6 +1,7 @@
 // Valid-pixel mean reductions (docs/MODEL.md §2 step 3): μS over valid disparity, μD over valid
-// inverse depth. Pass 1 (`partial_sums`) writes one (ΣS, nS, ΣD, nD) per workgroup; pass 2
-// (`finish_means`) folds them into stats = (μS, μD, nS, nD).
+// inverse depth. Pass 1 writes one (ΣS, nS, ΣD, nD) per workgroup; pass 2 (`finish_means`) folds
+// them into stats = (μS, μD, nS, nD). Pass 1 reads the maps from f32 storage buffers
+// (`partial_sums_buffers`) or from R32Float textures (`partial_sums_textures`).
 
 // Keep in sync with `ReduceParams` in src/gpu/params.rs (checked by tests/shaders.rs).
 struct ReduceParams {
@@ -8,13 +9,19 @@ struct ReduceParams {
     depth_is_inverse: u32,
     pixels_per_workgroup: u32,
     partial_count: u32,
+    width: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: ReduceParams;
-@group(0) @binding(1) var<storage, read> disparity: array<f32>;
-@group(0) @binding(2) var<storage, read> depth: array<f32>;
-@group(0) @binding(3) var<storage, read_write> partials: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> stats: vec4<f32>;
+@group(0) @binding(1) var<storage, read_write> partials: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> stats: vec4<f32>;
+@group(0) @binding(3) var<storage, read> disparity_buffer: array<f32>;
+@group(0) @binding(4) var<storage, read> depth_buffer: array<f32>;
+@group(0) @binding(5) var disparity_texture: texture_2d<f32>;
+@group(0) @binding(6) var depth_texture: texture_2d<f32>;
 
 const WORKGROUP: u32 = 256u;
 var<workgroup> scratch: array<vec4<f32>, WORKGROUP>;
@@ -23,6 +30,20 @@ var<workgroup> scratch: array<vec4<f32>, WORKGROUP>;
 fn is_valid(v: f32) -> bool {
     let exponent = bitcast<u32>(v) & 0x7f800000u;
     return exponent != 0x7f800000u && v > 0.0;
+}
+
+fn contribution(s: f32, raw: f32) -> vec4<f32> {
+    var acc = vec4<f32>(0.0);
+    if is_valid(s) {
+        acc += vec4<f32>(s, 1.0, 0.0, 0.0);
+    }
+    if is_valid(raw) {
+        let inv = select(1.0 / raw, raw, params.depth_is_inverse != 0u);
+        if is_valid(inv) {
+            acc += vec4<f32>(0.0, 0.0, inv, 1.0);
+        }
+    }
+    return acc;
 }
 
 fn tree_reduce(lane: u32) {
@@ -35,29 +56,35 @@ fn tree_reduce(lane: u32) {
     workgroupBarrier();
 }
 
+fn write_partial(group: u32, lane: u32, acc: vec4<f32>) {
+    scratch[lane] = acc;
+    tree_reduce(lane);
+    if lane == 0u {
+        partials[group] = scratch[0];
+    }
+}
+
 @compute @workgroup_size(256, 1, 1)
-fn partial_sums(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+fn partial_sums_buffers(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     let start = wg.x * params.pixels_per_workgroup;
     let end = min(start + params.pixels_per_workgroup, params.pixel_count);
     var acc = vec4<f32>(0.0);
     for (var i = start + lane; i < end; i += WORKGROUP) {
-        let s = disparity[i];
-        if is_valid(s) {
-            acc += vec4<f32>(s, 1.0, 0.0, 0.0);
-        }
-        let raw = depth[i];
-        if is_valid(raw) {
-            let inv = select(1.0 / raw, raw, params.depth_is_inverse != 0u);
-            if is_valid(inv) {
-                acc += vec4<f32>(0.0, 0.0, inv, 1.0);
-            }
-        }
+        acc += contribution(disparity_buffer[i], depth_buffer[i]);
     }
-    scratch[lane] = acc;
-    tree_reduce(lane);
-    if lane == 0u {
-        partials[wg.x] = scratch[0];
+    write_partial(wg.x, lane, acc);
+}
+
+@compute @workgroup_size(256, 1, 1)
+fn partial_sums_textures(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let start = wg.x * params.pixels_per_workgroup;
+    let end = min(start + params.pixels_per_workgroup, params.pixel_count);
+    var acc = vec4<f32>(0.0);
+    for (var i = start + lane; i < end; i += WORKGROUP) {
+        let xy = vec2<u32>(i % params.width, i / params.width);
+        acc += contribution(textureLoad(disparity_texture, xy, 0).x, textureLoad(depth_texture, xy, 0).x);
     }
+    write_partial(wg.x, lane, acc);
 }
 
 @compute @workgroup_size(256, 1, 1)
@@ -70,7 +97,7 @@ fn finish_means(@builtin(local_invocation_index) lane: u32) {
     tree_reduce(lane);
     if lane == 0u {
         let t = scratch[0];
-        // An empty map gives NaN here; the host refuses such frames before dispatch.
+        // An empty map gives NaN here; the CPU path refuses such frames before dispatch.
         stats = vec4<f32>(t.x / t.y, t.z / t.w, t.y, t.w);
     }
 }

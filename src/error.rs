@@ -14,6 +14,14 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// A file's contents break its format: corrupt, truncated, unsupported or too large.
+    #[error("{}: {reason}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// The bytes are not a safetensors file at all.
     #[error("not a valid safetensors checkpoint: {0}")]
     Checkpoint(String),

@@ -13,3 +13,6 @@ pub use model::ModelConfig;
 pub use weights::Weights;
 pub mod gpu;
 pub use gpu::{BandOptions, Refiner, RefinerOptions};
+pub mod default_weights;
+pub mod io;
+pub mod metrics;

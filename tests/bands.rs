@@ -75,9 +75,9 @@ fn band_size_follows_the_byte_limit() {
     assert_eq!((plan.band_rows, plan.band_count), (8, 5));
 }
 
-/// The bound stated in ARCHITECTURE.md: 2 band buffers + 176 bytes per canvas pixel + 64 KiB.
+/// The bound stated in ARCHITECTURE.md: 2 band buffers + 144 bytes per canvas pixel + 64 KiB.
 fn memory_bound(band_limit: u64, canvas_pixels: u64) -> u64 {
-    2 * band_limit + 176 * canvas_pixels + 64 * 1024
+    2 * band_limit + 144 * canvas_pixels + 64 * 1024
 }
 
 #[test]
@@ -86,7 +86,7 @@ fn full_hd_plan_stays_within_the_memory_bound() {
     let Some(ctx) = gpu() else { return };
     let mut r = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap();
     let data = RandomFrame::new(1920, 1080, 5);
-    let plan = r.prepare(&data.frame(DepthKind::Depth)).expect("plan");
+    let plan = r.prepare(1920, 1080, DepthKind::Depth).expect("plan");
     let limits = ctx.device.limits();
     let band_limit = limits
         .max_storage_buffer_binding_size

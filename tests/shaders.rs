@@ -55,6 +55,20 @@ fn check_layout(file: &str, src: &str, struct_name: &str, size: usize, members: 
     );
 }
 
+/// Rust pads with one `[u32; 3]`; WGSL spells it as three scalars `_pad0.._pad2`.
+fn expand_pad(mut members: Vec<(&'static str, usize)>, name: &str) -> Vec<(&'static str, usize)> {
+    let pad = members
+        .iter()
+        .position(|(n, _)| *n == name)
+        .expect("padding member");
+    let base = members[pad].1;
+    members.splice(
+        pad..=pad,
+        [("_pad0", base), ("_pad1", base + 4), ("_pad2", base + 8)],
+    );
+    members
+}
+
 macro_rules! layout {
     ($ty:ty; $($field:ident),* $(,)?) => {
         (size_of::<$ty>(), vec![$((stringify!($field), offset_of!($ty, $field))),*])
@@ -81,8 +95,9 @@ fn uniform_structs_match_rust() {
         &members,
     );
 
-    let (size, members) =
-        layout!(ReduceParams; pixel_count, depth_is_inverse, pixels_per_workgroup, partial_count);
+    let (size, members) = layout!(ReduceParams; pixel_count, depth_is_inverse,
+        pixels_per_workgroup, partial_count, width, _pad);
+    let members = expand_pad(members, "_pad");
     check_layout(
         "reduce.wgsl",
         source::REDUCE,
@@ -91,15 +106,9 @@ fn uniform_structs_match_rust() {
         &members,
     );
 
-    // PackParams' Rust padding is one array; WGSL spells it as three scalars.
-    let (size, mut members) = layout!(PackParams; width, height, canvas_width, canvas_height,
+    let (size, members) = layout!(PackParams; width, height, canvas_width, canvas_height,
         depth_is_inverse, _pad, mean, std_dev);
-    let pad = members.iter().position(|(n, _)| *n == "_pad").unwrap();
-    let base = members[pad].1;
-    members.splice(
-        pad..=pad,
-        [("_pad0", base), ("_pad1", base + 4), ("_pad2", base + 8)],
-    );
+    let members = expand_pad(members, "_pad");
     check_layout("pack.wgsl", source::PACK, "PackParams", size, &members);
 
     let (size, members) = layout!(PositionParams; canvas_height, canvas_width, per_axis, _pad);

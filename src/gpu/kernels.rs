@@ -28,14 +28,20 @@ pub mod source {
 }
 
 /// Which pipeline a dispatch uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Kernel {
-    /// reduce.wgsl `partial_sums`.
-    ReducePartial,
-    /// reduce.wgsl `finish_means`.
-    ReduceFinish,
-    /// pack.wgsl.
-    Pack,
+    /// reduce.wgsl `partial_sums_buffers`.
+    ReducePartialBuffers,
+    /// reduce.wgsl `partial_sums_textures`.
+    ReducePartialTextures,
+    /// reduce.wgsl `finish_means` (layout of the buffer inputs).
+    ReduceFinishBuffers,
+    /// reduce.wgsl `finish_means` (layout of the texture inputs).
+    ReduceFinishTextures,
+    /// pack.wgsl `pack_frame_buffers`.
+    PackBuffers,
+    /// pack.wgsl `pack_frame_textures`.
+    PackTextures,
     /// position.wgsl.
     Position,
     /// conv3x3.wgsl `conv3x3`.
@@ -50,24 +56,44 @@ pub enum Kernel {
     Fuse,
 }
 
+impl Kernel {
+    /// The variant of an input-reading kernel for texture or buffer maps.
+    pub fn for_inputs(self, textures: bool) -> Self {
+        match (self, textures) {
+            (Kernel::ReducePartialBuffers, true) => Kernel::ReducePartialTextures,
+            (Kernel::ReduceFinishBuffers, true) => Kernel::ReduceFinishTextures,
+            (Kernel::PackBuffers, true) => Kernel::PackTextures,
+            (other, _) => other,
+        }
+    }
+}
+
 #[derive(Clone, Copy)]
 enum Slot {
     Uniform,
     Read,
     ReadWrite,
+    /// A float texture read with textureLoad (any float format, filterable or not).
+    Texture,
+    /// A write-only R32Float storage texture.
+    StoreR32,
 }
 
 /// Bind-group layouts, one per binding shape; binding 0 is always the dynamic-offset uniform.
 pub struct Layouts {
     /// conv3x3 and deconv4x4: params, weights, input, output, extra (position or skip).
     pub layer: wgpu::BindGroupLayout,
-    /// reduce: params, disparity, depth, partials, stats.
-    pub reduce: wgpu::BindGroupLayout,
-    /// pack: params, stats, rgb, disparity, depth, frame.
-    pub pack: wgpu::BindGroupLayout,
+    /// reduce from buffers: params, partials, stats, disparity (3), depth (4).
+    pub reduce_buffers: wgpu::BindGroupLayout,
+    /// reduce from textures: params, partials, stats, disparity (5), depth (6).
+    pub reduce_textures: wgpu::BindGroupLayout,
+    /// pack from buffers: params, stats, left, frame, disparity (4), depth (5).
+    pub pack_buffers: wgpu::BindGroupLayout,
+    /// pack from textures: params, stats, left, frame, disparity (6), depth (7).
+    pub pack_textures: wgpu::BindGroupLayout,
     /// position: params, table.
     pub position: wgpu::BindGroupLayout,
-    /// fuse: params, stats, frame, scale_shift, outputs.
+    /// fuse: params, stats, frame, scale_shift, three output storage textures.
     pub fuse: wgpu::BindGroupLayout,
 }
 
@@ -75,35 +101,38 @@ pub struct Layouts {
 pub struct Kernels {
     /// The layouts the plan builds bind groups against.
     pub layouts: Layouts,
-    reduce_partial: wgpu::ComputePipeline,
-    reduce_finish: wgpu::ComputePipeline,
-    pack: wgpu::ComputePipeline,
-    position: wgpu::ComputePipeline,
-    conv3x3: wgpu::ComputePipeline,
-    conv3x3_opm_input: wgpu::ComputePipeline,
-    conv3x3_mask_head: wgpu::ComputePipeline,
-    deconv4x4: wgpu::ComputePipeline,
-    fuse: wgpu::ComputePipeline,
+    pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
 }
 
 /// Bytes of the largest uniform struct; every slot binds this much.
 pub const PARAMS_BINDING_SIZE: u64 = 64;
 
-fn layout(device: &wgpu::Device, label: &str, slots: &[Slot]) -> wgpu::BindGroupLayout {
+fn layout(device: &wgpu::Device, label: &str, slots: &[(u32, Slot)]) -> wgpu::BindGroupLayout {
     let entries: Vec<_> = slots
         .iter()
-        .enumerate()
-        .map(|(i, slot)| wgpu::BindGroupLayoutEntry {
-            binding: i as u32,
+        .map(|&(binding, slot)| wgpu::BindGroupLayoutEntry {
+            binding,
             visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: match slot {
-                    Slot::Uniform => wgpu::BufferBindingType::Uniform,
-                    Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                    Slot::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+            ty: match slot {
+                Slot::Texture => wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
                 },
-                has_dynamic_offset: matches!(slot, Slot::Uniform),
-                min_binding_size: None,
+                Slot::StoreR32 => wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::WriteOnly,
+                    format: wgpu::TextureFormat::R32Float,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+                buffer => wgpu::BindingType::Buffer {
+                    ty: match buffer {
+                        Slot::Uniform => wgpu::BufferBindingType::Uniform,
+                        Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        _ => wgpu::BufferBindingType::Storage { read_only: false },
+                    },
+                    has_dynamic_offset: matches!(buffer, Slot::Uniform),
+                    min_binding_size: None,
+                },
             },
             count: None,
         })
@@ -151,23 +180,73 @@ impl Kernels {
             layer: layout(
                 device,
                 "dgor.bgl.layer",
-                &[Uniform, Read, Read, ReadWrite, Read],
+                &[
+                    (0, Uniform),
+                    (1, Read),
+                    (2, Read),
+                    (3, ReadWrite),
+                    (4, Read),
+                ],
             ),
-            reduce: layout(
+            reduce_buffers: layout(
                 device,
-                "dgor.bgl.reduce",
-                &[Uniform, Read, Read, ReadWrite, ReadWrite],
+                "dgor.bgl.reduce_buffers",
+                &[
+                    (0, Uniform),
+                    (1, ReadWrite),
+                    (2, ReadWrite),
+                    (3, Read),
+                    (4, Read),
+                ],
             ),
-            pack: layout(
+            reduce_textures: layout(
                 device,
-                "dgor.bgl.pack",
-                &[Uniform, Read, Read, Read, Read, ReadWrite],
+                "dgor.bgl.reduce_textures",
+                &[
+                    (0, Uniform),
+                    (1, ReadWrite),
+                    (2, ReadWrite),
+                    (5, Texture),
+                    (6, Texture),
+                ],
             ),
-            position: layout(device, "dgor.bgl.position", &[Uniform, ReadWrite]),
+            pack_buffers: layout(
+                device,
+                "dgor.bgl.pack_buffers",
+                &[
+                    (0, Uniform),
+                    (1, Read),
+                    (2, Texture),
+                    (3, ReadWrite),
+                    (4, Read),
+                    (5, Read),
+                ],
+            ),
+            pack_textures: layout(
+                device,
+                "dgor.bgl.pack_textures",
+                &[
+                    (0, Uniform),
+                    (1, Read),
+                    (2, Texture),
+                    (3, ReadWrite),
+                    (6, Texture),
+                    (7, Texture),
+                ],
+            ),
+            position: layout(device, "dgor.bgl.position", &[(0, Uniform), (1, ReadWrite)]),
             fuse: layout(
                 device,
                 "dgor.bgl.fuse",
-                &[Uniform, Read, Read, Read, ReadWrite],
+                &[
+                    (0, Uniform),
+                    (1, Read),
+                    (2, Read),
+                    (3, Read),
+                    (4, StoreR32),
+                    (5, StoreR32),
+                    (6, StoreR32),
+                ],
             ),
         };
         let conv = module(device, "conv3x3", source::CONV3X3);
@@ -176,32 +255,64 @@ impl Kernels {
         let pack = module(device, "pack", source::PACK);
         let position = module(device, "position", source::POSITION);
         let fuse = module(device, "fuse", source::FUSE);
-        Self {
-            reduce_partial: pipeline(device, &reduce, &layouts.reduce, "partial_sums"),
-            reduce_finish: pipeline(device, &reduce, &layouts.reduce, "finish_means"),
-            pack: pipeline(device, &pack, &layouts.pack, "pack_frame"),
-            position: pipeline(device, &position, &layouts.position, "position_tables"),
-            conv3x3: pipeline(device, &conv, &layouts.layer, "conv3x3"),
-            conv3x3_opm_input: pipeline(device, &conv, &layouts.layer, "conv3x3_opm_input"),
-            conv3x3_mask_head: pipeline(device, &conv, &layouts.layer, "conv3x3_mask_head"),
-            deconv4x4: pipeline(device, &deconv, &layouts.layer, "deconv4x4"),
-            fuse: pipeline(device, &fuse, &layouts.fuse, "fuse"),
-            layouts,
-        }
+        let l = &layouts;
+        let pipelines = vec![
+            (
+                Kernel::ReducePartialBuffers,
+                pipeline(device, &reduce, &l.reduce_buffers, "partial_sums_buffers"),
+            ),
+            (
+                Kernel::ReducePartialTextures,
+                pipeline(device, &reduce, &l.reduce_textures, "partial_sums_textures"),
+            ),
+            (
+                Kernel::ReduceFinishBuffers,
+                pipeline(device, &reduce, &l.reduce_buffers, "finish_means"),
+            ),
+            (
+                Kernel::ReduceFinishTextures,
+                pipeline(device, &reduce, &l.reduce_textures, "finish_means"),
+            ),
+            (
+                Kernel::PackBuffers,
+                pipeline(device, &pack, &l.pack_buffers, "pack_frame_buffers"),
+            ),
+            (
+                Kernel::PackTextures,
+                pipeline(device, &pack, &l.pack_textures, "pack_frame_textures"),
+            ),
+            (
+                Kernel::Position,
+                pipeline(device, &position, &l.position, "position_tables"),
+            ),
+            (
+                Kernel::Conv3x3,
+                pipeline(device, &conv, &l.layer, "conv3x3"),
+            ),
+            (
+                Kernel::Conv3x3OpmInput,
+                pipeline(device, &conv, &l.layer, "conv3x3_opm_input"),
+            ),
+            (
+                Kernel::Conv3x3MaskHead,
+                pipeline(device, &conv, &l.layer, "conv3x3_mask_head"),
+            ),
+            (
+                Kernel::Deconv4x4,
+                pipeline(device, &deconv, &l.layer, "deconv4x4"),
+            ),
+            (Kernel::Fuse, pipeline(device, &fuse, &l.fuse, "fuse")),
+        ];
+        Self { layouts, pipelines }
     }
 
     /// The pipeline for a kernel.
     pub fn pipeline(&self, kernel: Kernel) -> &wgpu::ComputePipeline {
-        match kernel {
-            Kernel::ReducePartial => &self.reduce_partial,
-            Kernel::ReduceFinish => &self.reduce_finish,
-            Kernel::Pack => &self.pack,
-            Kernel::Position => &self.position,
-            Kernel::Conv3x3 => &self.conv3x3,
-            Kernel::Conv3x3OpmInput => &self.conv3x3_opm_input,
-            Kernel::Conv3x3MaskHead => &self.conv3x3_mask_head,
-            Kernel::Deconv4x4 => &self.deconv4x4,
-            Kernel::Fuse => &self.fuse,
-        }
+        &self
+            .pipelines
+            .iter()
+            .find(|(k, _)| *k == kernel)
+            .expect("every kernel has a pipeline")
+            .1
     }
 }

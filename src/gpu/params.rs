@@ -55,6 +55,10 @@ pub struct ReduceParams {
     pub pixels_per_workgroup: u32,
     /// Workgroups of pass 1 (partials to fold in pass 2).
     pub partial_count: u32,
+    /// Frame width (texture inputs are addressed by column and row).
+    pub width: u32,
+    /// Padding to 16-byte multiples.
+    pub _pad: [u32; 3],
 }
 
 /// Parameters of the normalise-and-pad kernel (pack.wgsl).

@@ -6,8 +6,10 @@
 
 use bytemuck::Pod;
 
+use super::gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
 use super::kernels::{Kernel, Kernels, PARAMS_BINDING_SIZE};
 use super::params::{ConvParams, FuseParams, PackParams, PositionParams, ReduceParams};
+use super::resources::Resources;
 use super::weights::{DeviceWeights, LayerSlot};
 use crate::frame::DepthKind;
 use crate::model::canvas_size;
@@ -17,6 +19,9 @@ use crate::{Error, Result};
 const PIXELS_PER_REDUCE_WORKGROUP: u32 = 4096;
 /// Bytes per vec4 channel group of one pixel.
 const GROUP_BYTES: u64 = 16;
+/// Input sets (left view, disparity, depth) whose bind groups stay cached; hosts that rotate a
+/// few frame textures then never create bind groups per frame.
+const INPUT_CACHE: usize = 4;
 
 /// How a frame is split and how big the plan may grow.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -34,14 +39,54 @@ pub struct Dispatch {
     pub label: String,
     /// The pipeline.
     pub kernel: Kernel,
-    /// Index into the plan's bind groups.
-    pub bind_group: usize,
+    /// Which bind group it uses.
+    pub binding: Binding,
     /// Dynamic offset of its parameters in the uniform buffer.
     pub params_offset: u32,
     /// Workgroup counts.
     pub workgroups: [u32; 3],
     /// Multiply-accumulates it performs (for GFLOP/s reports), 0 for non-conv kernels.
     pub macs: u64,
+}
+
+/// Where a dispatch's bind group comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Binding {
+    /// One of the plan's own bind groups.
+    Plan(usize),
+    /// The reduction's bind group for the frame's input resources.
+    InputReduce,
+    /// The packing kernel's bind group for the frame's input resources.
+    InputPack,
+}
+
+/// Identity of a frame's input resources (cheap handle clones, compared by id).
+#[derive(Clone, PartialEq, Eq)]
+enum MapKey {
+    Texture(wgpu::TextureView),
+    Buffer(wgpu::Buffer),
+}
+
+impl From<GpuMap<'_>> for MapKey {
+    fn from(m: GpuMap<'_>) -> Self {
+        match m {
+            GpuMap::Texture(v) => MapKey::Texture(v.clone()),
+            GpuMap::Buffer(b) => MapKey::Buffer(b.clone()),
+        }
+    }
+}
+
+#[derive(Clone, PartialEq, Eq)]
+struct InputKey {
+    left: wgpu::TextureView,
+    disparity: MapKey,
+    depth: MapKey,
+}
+
+struct InputGroups {
+    key: InputKey,
+    reduce: wgpu::BindGroup,
+    pack: wgpu::BindGroup,
 }
 
 /// Everything needed to refine frames of one size.
@@ -62,25 +107,22 @@ pub struct Plan {
     pub band_count: usize,
     /// Bytes of all device buffers this plan owns.
     pub device_bytes: u64,
-    /// Upload target: interleaved RGB, `H·W·3` f32.
-    pub rgb: wgpu::Buffer,
-    /// Upload target: coarse disparity, `H·W` f32.
-    pub disparity: wgpu::Buffer,
-    /// Upload target: monocular map, `H·W` f32.
-    pub depth: wgpu::Buffer,
-    /// Three `H×W` f32 planes: refined disparity, occlusion, refined inverse depth.
-    pub outputs: wgpu::Buffer,
-    /// Mappable copy of `outputs`.
-    pub staging: wgpu::Buffer,
+    /// Where each frame's results land.
+    pub outputs: RefinedTextures,
     /// The replayed work of one frame.
     pub dispatches: Vec<Dispatch>,
     bind_groups: Vec<wgpu::BindGroup>,
+    params: wgpu::Buffer,
+    stats: wgpu::Buffer,
+    partials: wgpu::Buffer,
+    frame: wgpu::Buffer,
+    inputs: Vec<InputGroups>,
     // Kept alive for the bind groups; never touched after planning.
     _owned: Vec<wgpu::Buffer>,
 }
 
 struct Builder<'a> {
-    device: &'a wgpu::Device,
+    res: &'a Resources,
     align: u64,
     params: Vec<u8>,
     bytes: u64,
@@ -103,7 +145,7 @@ impl Builder<'_> {
             )));
         }
         self.bytes += size;
-        Ok(self.device.create_buffer(&wgpu::BufferDescriptor {
+        Ok(self.res.buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size,
             usage,
@@ -125,21 +167,26 @@ impl Builder<'_> {
     }
 }
 
-fn bind_group(
-    device: &wgpu::Device,
-    label: &str,
-    layout: &wgpu::BindGroupLayout,
-    params: &wgpu::Buffer,
-    buffers: &[&wgpu::Buffer],
-) -> wgpu::BindGroup {
-    let mut entries = vec![wgpu::BindGroupEntry {
+fn params_entry(params: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
         binding: 0,
         resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
             buffer: params,
             offset: 0,
             size: wgpu::BufferSize::new(PARAMS_BINDING_SIZE),
         }),
-    }];
+    }
+}
+
+/// A bind group of the params uniform followed by buffers at bindings 1, 2, ….
+fn bind_group(
+    res: &Resources,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    params: &wgpu::Buffer,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let mut entries = vec![params_entry(params)];
     entries.extend(
         buffers
             .iter()
@@ -149,10 +196,36 @@ fn bind_group(
                 resource: b.as_entire_binding(),
             }),
     );
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
+    res.bind_group(&wgpu::BindGroupDescriptor {
         label: Some(label),
         layout,
         entries: &entries,
+    })
+}
+
+fn map_resource(map: &MapKey) -> wgpu::BindingResource<'_> {
+    match map {
+        MapKey::Texture(v) => wgpu::BindingResource::TextureView(v),
+        MapKey::Buffer(b) => b.as_entire_binding(),
+    }
+}
+
+fn output_texture(res: &Resources, label: &str, width: usize, height: usize) -> wgpu::Texture {
+    res.texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: width as u32,
+            height: height as u32,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::R32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
     })
 }
 
@@ -196,7 +269,7 @@ impl Plan {
     /// Builds the plan for `width×height` frames and computes the position tables once.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        device: &wgpu::Device,
+        res: &Resources,
         queue: &wgpu::Queue,
         kernels: &Kernels,
         weights: &DeviceWeights,
@@ -205,7 +278,7 @@ impl Plan {
         depth_kind: DepthKind,
         options: BandOptions,
     ) -> Result<Self> {
-        let limits = device.limits();
+        let limits = res.device().limits();
         let (hp, wp) = canvas_size(height, width);
         let px = (width * height) as u64;
         let canvas_px = (hp * wp) as u64;
@@ -213,7 +286,7 @@ impl Plan {
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
         let mut b = Builder {
-            device,
+            res,
             align: limits.min_uniform_buffer_offset_alignment.max(1) as u64,
             params: Vec::new(),
             bytes: 0,
@@ -260,9 +333,12 @@ impl Plan {
         }
 
         use wgpu::BufferUsages as U;
-        let rgb = b.buffer("dgor.input.rgb", px * 12, U::STORAGE | U::COPY_DST)?;
-        let disparity = b.buffer("dgor.input.disparity", px * 4, U::STORAGE | U::COPY_DST)?;
-        let depth = b.buffer("dgor.input.depth", px * 4, U::STORAGE | U::COPY_DST)?;
+        let max_texture = limits.max_texture_dimension_2d as usize;
+        if width > max_texture || height > max_texture {
+            return Err(too_large(format!(
+                "textures are limited to {max_texture} pixels per side"
+            )));
+        }
         let partials = b.storage("dgor.reduce.partials", partial_count as u64 * 16)?;
         let stats = b.storage("dgor.reduce.stats", 16)?;
         let frame = b.storage("dgor.frame.packed", canvas_px * 2 * GROUP_BYTES)?;
@@ -284,8 +360,21 @@ impl Plan {
             canvas_px * drm[5].cout_groups as u64 * GROUP_BYTES,
         )?;
         let scale_shift = b.storage("dgor.drm.scale_shift", canvas_px * GROUP_BYTES)?;
-        let outputs = b.buffer("dgor.outputs", px * 12, U::STORAGE | U::COPY_SRC)?;
-        let staging = b.buffer("dgor.outputs.staging", px * 12, U::MAP_READ | U::COPY_DST)?;
+        let out_disparity = output_texture(res, "dgor.output.refined_disparity", width, height);
+        let out_occlusion = output_texture(res, "dgor.output.occlusion", width, height);
+        let out_inverse = output_texture(res, "dgor.output.refined_inverse_depth", width, height);
+        b.bytes += 3 * px * 4;
+        let view = |t: &wgpu::Texture| t.create_view(&wgpu::TextureViewDescriptor::default());
+        let outputs = RefinedTextures {
+            views: [
+                view(&out_disparity),
+                view(&out_occlusion),
+                view(&out_inverse),
+            ],
+            refined_disparity: out_disparity,
+            occlusion: out_occlusion,
+            refined_inverse_depth: out_inverse,
+        };
 
         let depth_is_inverse = (depth_kind == DepthKind::InverseDepth) as u32;
         let mut dispatches = Vec::new();
@@ -297,16 +386,6 @@ impl Plan {
             }};
         }
         let l = &kernels.layouts;
-        let g_reduce = add_group!(
-            "dgor.bg.reduce",
-            &l.reduce,
-            vec![&disparity, &depth, &partials, &stats]
-        );
-        let g_pack = add_group!(
-            "dgor.bg.pack",
-            &l.pack,
-            vec![&stats, &rgb, &disparity, &depth, &frame]
-        );
         let g_position = add_group!("dgor.bg.position", &l.position, vec![&position]);
         let w = &weights.buffer;
         let g_opm0 = add_group!(
@@ -358,11 +437,6 @@ impl Plan {
             &l.layer,
             vec![w, &up, &scale_shift, &position]
         );
-        let g_fuse = add_group!(
-            "dgor.bg.fuse",
-            &l.fuse,
-            vec![&stats, &frame, &scale_shift, &outputs]
-        );
 
         // One-off: position tables.
         let position_params = PositionParams {
@@ -374,7 +448,7 @@ impl Plan {
         let setup = Dispatch {
             label: "position tables".into(),
             kernel: Kernel::Position,
-            bind_group: g_position,
+            binding: Binding::Plan(g_position),
             params_offset: b.slot(&position_params),
             workgroups: [div_ceil_u32((hp + wp) * n, 64).max(1), 1, 1],
             macs: 0,
@@ -386,20 +460,22 @@ impl Plan {
             depth_is_inverse,
             pixels_per_workgroup: PIXELS_PER_REDUCE_WORKGROUP,
             partial_count: partial_count as u32,
+            width: width as u32,
+            _pad: [0; 3],
         };
         let reduce_offset = b.slot(&reduce);
         dispatches.push(Dispatch {
             label: "valid-pixel partial sums".into(),
-            kernel: Kernel::ReducePartial,
-            bind_group: g_reduce,
+            kernel: Kernel::ReducePartialBuffers,
+            binding: Binding::InputReduce,
             params_offset: reduce_offset,
             workgroups: [partial_count as u32, 1, 1],
             macs: 0,
         });
         dispatches.push(Dispatch {
             label: "valid-pixel means".into(),
-            kernel: Kernel::ReduceFinish,
-            bind_group: g_reduce,
+            kernel: Kernel::ReduceFinishBuffers,
+            binding: Binding::InputReduce,
             params_offset: reduce_offset,
             workgroups: [1, 1, 1],
             macs: 0,
@@ -417,8 +493,8 @@ impl Plan {
         };
         dispatches.push(Dispatch {
             label: "normalise and pad".into(),
-            kernel: Kernel::Pack,
-            bind_group: g_pack,
+            kernel: Kernel::PackBuffers,
+            binding: Binding::InputPack,
             params_offset: b.slot(&pack),
             workgroups: [div_ceil_u32(wp, 8), div_ceil_u32(hp, 8), 1],
             macs: 0,
@@ -463,7 +539,7 @@ impl Plan {
                 dispatches.push(Dispatch {
                     label: format!("{name} band {band}"),
                     kernel,
-                    bind_group: group,
+                    binding: Binding::Plan(group),
                     params_offset: b.slot(&params),
                     workgroups: conv_workgroups(wp, hi - lo, slot.cout_groups),
                     macs: cin_macs(slot) * ((hi - lo) * wp) as u64,
@@ -542,7 +618,7 @@ impl Plan {
             dispatches.push(Dispatch {
                 label: name.into(),
                 kernel,
-                bind_group: group,
+                binding: Binding::Plan(group),
                 params_offset: b.slot(&params),
                 workgroups,
                 macs: slot.cin_groups as u64
@@ -560,10 +636,11 @@ impl Plan {
             canvas_width: wp as u32,
             _pad: 0,
         };
+        let fuse_dispatch = dispatches.len();
         dispatches.push(Dispatch {
             label: "fuse and crop".into(),
             kernel: Kernel::Fuse,
-            bind_group: g_fuse,
+            binding: Binding::Plan(usize::MAX),
             params_offset: b.slot(&fuse),
             workgroups: [div_ceil_u32(width, 8), div_ceil_u32(height, 8), 1],
             macs: 0,
@@ -575,33 +652,53 @@ impl Plan {
             U::UNIFORM | U::COPY_DST,
         )?;
         queue.write_buffer(&params, 0, &b.params);
-        let bind_groups: Vec<wgpu::BindGroup> = groups
+        let mut bind_groups: Vec<wgpu::BindGroup> = groups
             .iter()
-            .map(|(label, layout, buffers)| bind_group(device, label, layout, &params, buffers))
+            .map(|(label, layout, buffers)| bind_group(res, label, layout, &params, buffers))
             .collect();
         drop(groups);
+        // Fusion writes the output textures, so its bind group is built by hand.
+        let mut fuse_entries = vec![params_entry(&params)];
+        for (i, buffer) in [&stats, &frame, &scale_shift].into_iter().enumerate() {
+            fuse_entries.push(wgpu::BindGroupEntry {
+                binding: i as u32 + 1,
+                resource: buffer.as_entire_binding(),
+            });
+        }
+        for (i, view) in outputs.views.iter().enumerate() {
+            fuse_entries.push(wgpu::BindGroupEntry {
+                binding: i as u32 + 4,
+                resource: wgpu::BindingResource::TextureView(view),
+            });
+        }
+        bind_groups.push(res.bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("dgor.bg.fuse"),
+            layout: &kernels.layouts.fuse,
+            entries: &fuse_entries,
+        }));
+        dispatches[fuse_dispatch].binding = Binding::Plan(bind_groups.len() - 1);
 
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("dgor.plan.setup"),
-        });
-        {
+        let mut encoder = res
+            .device()
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("dgor.plan.setup"),
+            });
+        if n > 0 {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("dgor.plan.position"),
                 timestamp_writes: None,
             });
-            if n > 0 {
-                pass.set_pipeline(kernels.pipeline(setup.kernel));
-                pass.set_bind_group(0, &bind_groups[setup.bind_group], &[setup.params_offset]);
-                let [x, y, z] = setup.workgroups;
-                pass.dispatch_workgroups(x, y, z);
-            }
+            pass.set_pipeline(kernels.pipeline(setup.kernel));
+            let Binding::Plan(g) = setup.binding else {
+                unreachable!("setup uses a plan bind group")
+            };
+            pass.set_bind_group(0, &bind_groups[g], &[setup.params_offset]);
+            let [x, y, z] = setup.workgroups;
+            pass.dispatch_workgroups(x, y, z);
         }
         queue.submit([encoder.finish()]);
 
         b.owned.extend([
-            partials,
-            stats,
-            frame,
             position,
             band_a,
             band_b,
@@ -612,7 +709,6 @@ impl Plan {
             post,
             up,
             scale_shift,
-            params,
         ]);
         Ok(Self {
             width,
@@ -623,29 +719,138 @@ impl Plan {
             band_rows,
             band_count,
             device_bytes: b.bytes,
-            rgb,
-            disparity,
-            depth,
             outputs,
-            staging,
             dispatches,
             bind_groups,
+            params,
+            stats,
+            partials,
+            frame,
+            inputs: Vec::new(),
             _owned: b.owned,
         })
     }
 
-    /// Records the frame's work into one compute pass.
-    pub fn encode(&self, kernels: &Kernels, encoder: &mut wgpu::CommandEncoder) {
+    /// The cached input bind groups for this frame's resources, built on first sight.
+    fn input_groups(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        frame: &GpuFrame<'_>,
+        textures: bool,
+    ) -> usize {
+        let key = InputKey {
+            left: frame.left.clone(),
+            disparity: frame.disparity.into(),
+            depth: frame.depth.into(),
+        };
+        if let Some(i) = self.inputs.iter().position(|g| g.key == key) {
+            return i;
+        }
+        if self.inputs.len() == INPUT_CACHE {
+            self.inputs.remove(0);
+        }
+        let l = &kernels.layouts;
+        let (reduce_layout, pack_layout, reduce_map0, pack_map0) = if textures {
+            (&l.reduce_textures, &l.pack_textures, 5, 6)
+        } else {
+            (&l.reduce_buffers, &l.pack_buffers, 3, 4)
+        };
+        let reduce = res.bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("dgor.bg.reduce"),
+            layout: reduce_layout,
+            entries: &[
+                params_entry(&self.params),
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.partials.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: self.stats.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: reduce_map0,
+                    resource: map_resource(&key.disparity),
+                },
+                wgpu::BindGroupEntry {
+                    binding: reduce_map0 + 1,
+                    resource: map_resource(&key.depth),
+                },
+            ],
+        });
+        let pack = res.bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("dgor.bg.pack"),
+            layout: pack_layout,
+            entries: &[
+                params_entry(&self.params),
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.stats.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&key.left),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: self.frame.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: pack_map0,
+                    resource: map_resource(&key.disparity),
+                },
+                wgpu::BindGroupEntry {
+                    binding: pack_map0 + 1,
+                    resource: map_resource(&key.depth),
+                },
+            ],
+        });
+        self.inputs.push(InputGroups { key, reduce, pack });
+        self.inputs.len() - 1
+    }
+
+    /// Records the frame's work into one compute pass of the caller's encoder.
+    pub fn encode(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+    ) -> Result<()> {
+        frame.validate()?;
+        if (frame.width, frame.height, frame.depth_kind)
+            != (self.width, self.height, self.depth_kind)
+        {
+            return Err(Error::InvalidInput(format!(
+                "the plan is for {}×{} {:?} frames, got {}×{} {:?}",
+                self.width,
+                self.height,
+                self.depth_kind,
+                frame.width,
+                frame.height,
+                frame.depth_kind
+            )));
+        }
+        let textures = frame.maps_are_textures()?;
+        let index = self.input_groups(res, kernels, frame, textures);
+        let inputs = &self.inputs[index];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("dgor.refine"),
             timestamp_writes: None,
         });
         for d in &self.dispatches {
-            pass.set_pipeline(kernels.pipeline(d.kernel));
-            pass.set_bind_group(0, &self.bind_groups[d.bind_group], &[d.params_offset]);
+            let (kernel, group) = match d.binding {
+                Binding::Plan(g) => (d.kernel, &self.bind_groups[g]),
+                Binding::InputReduce => (d.kernel.for_inputs(textures), &inputs.reduce),
+                Binding::InputPack => (d.kernel.for_inputs(textures), &inputs.pack),
+            };
+            pass.set_pipeline(kernels.pipeline(kernel));
+            pass.set_bind_group(0, group, &[d.params_offset]);
             let [x, y, z] = d.workgroups;
             pass.dispatch_workgroups(x, y, z);
         }
+        Ok(())
     }
 
     /// Total multiply-accumulates of one frame.

@@ -1,10 +1,12 @@
 //! The public GPU refiner: pipelines built once, a plan per frame size, errors as values.
 
+use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::Kernels;
 use super::plan::{BandOptions, Plan};
-use super::readback::read_f32;
+use super::resources::Resources;
+use super::upload::CpuUpload;
 use super::weights::DeviceWeights;
-use crate::frame::{Frame, Refined};
+use crate::frame::{DepthKind, Frame, Refined};
 use crate::preprocess::{frame_stats, FrameStats};
 use crate::weights::Weights;
 use crate::{Error, Result};
@@ -19,14 +21,16 @@ pub struct RefinerOptions {
 /// Runs DGORNet on a borrowed wgpu device.
 ///
 /// Creating it compiles every pipeline; the first frame of each size builds a [`Plan`] that later
-/// frames of that size replay without allocating.
+/// frames of that size replay without allocating. Two Refiners can share one device; a Refiner
+/// is `Send`, so it can live on a worker thread.
 pub struct Refiner {
-    device: wgpu::Device,
+    resources: Resources,
     queue: wgpu::Queue,
     kernels: Kernels,
     weights: DeviceWeights,
     options: RefinerOptions,
     plan: Option<Plan>,
+    upload: Option<CpuUpload>,
     last_stats: Option<FrameStats>,
 }
 
@@ -55,25 +59,30 @@ impl Refiner {
         weights: &Weights,
         options: RefinerOptions,
     ) -> Result<Self> {
+        let resources = Resources::new(device);
         let (kernels, weights) = scoped(device, "creating pipelines", || {
-            Ok((Kernels::new(device), DeviceWeights::upload(device, weights)))
+            Ok((
+                Kernels::new(device),
+                DeviceWeights::upload(&resources, weights),
+            ))
         })?;
         Ok(Self {
-            device: device.clone(),
+            resources,
             queue: queue.clone(),
             kernels,
             weights,
             options,
             plan: None,
+            upload: None,
             last_stats: None,
         })
     }
 
     /// Replaces the weights; the next frame builds a new plan.
     pub fn set_weights(&mut self, weights: &Weights) -> Result<()> {
-        let device = &self.device;
-        self.weights = scoped(device, "uploading weights", || {
-            Ok(DeviceWeights::upload(device, weights))
+        let res = &self.resources;
+        self.weights = scoped(res.device(), "uploading weights", || {
+            Ok(DeviceWeights::upload(res, weights))
         })?;
         self.plan = None;
         Ok(())
@@ -84,31 +93,35 @@ impl Refiner {
         self.plan.as_ref()
     }
 
-    /// μS, μD and the invalid-pixel counts of the last refined frame.
+    /// Buffers, textures and bind groups this Refiner has created, for allocation checks.
+    pub fn resources_created(&self) -> u64 {
+        self.resources.created()
+    }
+
+    /// μS, μD and the invalid-pixel counts of the last frame refined through [`Refiner::refine`].
     pub fn last_stats(&self) -> Option<FrameStats> {
         self.last_stats
     }
 
-    /// Makes sure a plan for this frame's size and depth kind exists.
-    pub fn prepare(&mut self, frame: &Frame<'_>) -> Result<&Plan> {
-        let fits = self.plan.as_ref().is_some_and(|p| {
-            p.width == frame.width && p.height == frame.height && p.depth_kind == frame.depth_kind
-        });
+    /// Builds (or keeps) the plan for frames of this size and depth kind.
+    pub fn prepare(&mut self, width: usize, height: usize, depth_kind: DepthKind) -> Result<&Plan> {
+        let fits = self
+            .plan
+            .as_ref()
+            .is_some_and(|p| (p.width, p.height, p.depth_kind) == (width, height, depth_kind));
         if !fits {
             // Drop the old plan first so its memory is free for the new one.
             self.plan = None;
-            let (device, queue, kernels, weights) =
-                (&self.device, &self.queue, &self.kernels, &self.weights);
-            let plan = scoped(device, "planning the frame", || {
+            let (res, queue, kernels, weights, bands) = (
+                &self.resources,
+                &self.queue,
+                &self.kernels,
+                &self.weights,
+                self.options.bands,
+            );
+            let plan = scoped(res.device(), "planning the frame", || {
                 Plan::new(
-                    device,
-                    queue,
-                    kernels,
-                    weights,
-                    frame.width,
-                    frame.height,
-                    frame.depth_kind,
-                    self.options.bands,
+                    res, queue, kernels, weights, width, height, depth_kind, bands,
                 )
             })?;
             self.plan = Some(plan);
@@ -116,41 +129,58 @@ impl Refiner {
         Ok(self.plan.as_ref().expect("plan was just built"))
     }
 
-    /// Refines one frame held in CPU memory.
+    /// Records one frame's refinement into the caller's encoder and returns where the results
+    /// will be once the caller submits it. No submit, no map; after the first frame of a size
+    /// (and the first sight of a set of input resources) nothing is allocated.
+    ///
+    /// Frames on the GPU are not checked for all-invalid maps (that needs a readback); such a
+    /// frame yields NaN outputs.
+    pub fn encode(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+    ) -> Result<&RefinedTextures> {
+        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        let plan = self.plan.as_mut().expect("prepared");
+        let (res, kernels) = (&self.resources, &self.kernels);
+        scoped(res.device(), "encoding a frame", || {
+            plan.encode(res, kernels, encoder, frame)
+        })?;
+        Ok(&plan.outputs)
+    }
+
+    /// Refines one frame held in CPU memory: upload, [`Refiner::encode`], submit, read back.
     pub fn refine(&mut self, frame: &Frame<'_>) -> Result<Refined> {
         frame.validate()?;
         // Checked on the host so an all-invalid map is an error, not NaN output.
         let stats = frame_stats(frame)?;
-        self.prepare(frame)?;
-        let plan = self.plan.as_ref().expect("prepared");
-        let (device, queue, kernels) = (&self.device, &self.queue, &self.kernels);
-        scoped(device, "refining a frame", || {
-            queue.write_buffer(&plan.rgb, 0, bytemuck::cast_slice(frame.rgb));
-            queue.write_buffer(&plan.disparity, 0, bytemuck::cast_slice(frame.disparity));
-            queue.write_buffer(&plan.depth, 0, bytemuck::cast_slice(frame.depth));
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("dgor.frame"),
-            });
-            plan.encode(kernels, &mut encoder);
-            encoder.copy_buffer_to_buffer(
-                &plan.outputs,
-                0,
-                &plan.staging,
-                0,
-                (frame.pixel_count() * 12) as u64,
-            );
-            queue.submit([encoder.finish()]);
+        if !self
+            .upload
+            .as_ref()
+            .is_some_and(|u| u.fits(frame.width, frame.height))
+        {
+            self.upload = None;
+            self.upload = Some(CpuUpload::new(&self.resources, frame.width, frame.height));
+        }
+        let mut upload = self.upload.take().expect("just ensured");
+        let result = self.refine_uploaded(&mut upload, frame);
+        self.upload = Some(upload);
+        self.last_stats = Some(stats);
+        result
+    }
+
+    fn refine_uploaded(&mut self, upload: &mut CpuUpload, frame: &Frame<'_>) -> Result<Refined> {
+        let device = self.resources.device().clone();
+        upload.write(&self.queue, frame);
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("dgor.frame"),
+        });
+        let outputs = self.encode(&mut encoder, &upload.gpu_frame(frame))?;
+        upload.copy_out(&mut encoder, outputs);
+        scoped(&device, "submitting a frame", || {
+            self.queue.submit([encoder.finish()]);
             Ok(())
         })?;
-        let values = read_f32(device, &plan.staging, frame.pixel_count() * 3)?;
-        self.last_stats = Some(stats);
-        let n = frame.pixel_count();
-        Ok(Refined {
-            width: frame.width,
-            height: frame.height,
-            refined_disparity: values[..n].to_vec(),
-            occlusion: values[n..2 * n].to_vec(),
-            refined_inverse_depth: values[2 * n..].to_vec(),
-        })
+        upload.read(&device)
     }
 }

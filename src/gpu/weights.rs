@@ -1,10 +1,9 @@
 //! The network's weights on the device: one storage buffer of packed vec4, with per-layer offsets.
 
-use wgpu::util::DeviceExt;
-
 use super::packing::{
     drm_input_lanes, groups, identity_lanes, opm_input_lanes, pack_bias, pack_weights,
 };
+use super::resources::Resources;
 use crate::model::ModelConfig;
 use crate::weights::{FoldedLayer, Weights};
 
@@ -35,7 +34,7 @@ pub struct DeviceWeights {
 
 impl DeviceWeights {
     /// Packs and uploads a checkpoint.
-    pub fn upload(device: &wgpu::Device, weights: &Weights) -> Self {
+    pub fn upload(res: &Resources, weights: &Weights) -> Self {
         let mut data: Vec<[f32; 4]> = Vec::new();
         let mut push = |layer: &FoldedLayer, lanes: Vec<Option<usize>>| {
             let cin_groups = (lanes.len() / 4) as u32;
@@ -77,11 +76,11 @@ impl DeviceWeights {
                 push(l, lanes)
             })
             .collect();
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("dgor.weights"),
-            contents: bytemuck::cast_slice(&data),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
+        let buffer = res.buffer_init(
+            "dgor.weights",
+            bytemuck::cast_slice(&data),
+            wgpu::BufferUsages::STORAGE,
+        );
         Self {
             buffer,
             opm,

@@ -1,0 +1,24 @@
+//! The checkpoint built into the binary, used when no `--weights` file is given.
+//!
+//! Today these are clearly labelled placeholder weights (`dgornet.placeholder = "true"`, see
+//! weights/README.md); the CLI says so whenever they are used. Shipping trained weights means
+//! changing the one constant below.
+
+use crate::{Result, Weights};
+
+/// The embedded checkpoint's bytes (safetensors, docs/MODEL.md §6).
+pub const DEFAULT_WEIGHTS: &[u8] = include_bytes!("../weights/dgornet-placeholder.safetensors");
+
+/// Validates and folds the embedded checkpoint.
+pub fn default_weights() -> Result<Weights> {
+    Weights::from_bytes(DEFAULT_WEIGHTS)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn embedded_weights_load_cleanly() {
+        let weights = super::default_weights().expect("embedded weights validate");
+        assert!(weights.warnings.is_empty(), "{:?}", weights.warnings);
+    }
+}

@@ -1,0 +1,121 @@
+//! Frames that already live on the GPU (the embedding path) and the textures results land in.
+//!
+//! Required formats and usages:
+//! - `left`: a 2-D texture of any float-sampled colour format (`Rgba8Unorm`, `Rgba16Float`,
+//!   `Rgba32Float`, …) with `TEXTURE_BINDING`, holding RGB code values in `[0, 1]` (use a
+//!   non-sRGB format, or the view would hand the shader linearised values).
+//! - `disparity` and `depth`: both `R32Float` textures with `TEXTURE_BINDING`, or both f32
+//!   storage buffers (`STORAGE`) of `width·height` row-major values.
+//! - Outputs: [`RefinedTextures`], `R32Float`, `TEXTURE_BINDING | STORAGE_BINDING | COPY_SRC`,
+//!   owned by the Refiner and valid until the frame size changes. R32Float is not filterable:
+//!   sample it with `textureLoad` or a non-filtering sampler.
+
+use crate::frame::DepthKind;
+use crate::{Error, Result};
+
+/// A single-channel f32 map on the GPU.
+#[derive(Clone, Copy, Debug)]
+pub enum GpuMap<'a> {
+    /// An `R32Float` texture of the frame's size.
+    Texture(&'a wgpu::TextureView),
+    /// An f32 storage buffer with at least `width·height` values, row-major.
+    Buffer(&'a wgpu::Buffer),
+}
+
+/// One frame whose inputs are GPU resources owned by the caller.
+#[derive(Clone, Copy, Debug)]
+pub struct GpuFrame<'a> {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// The left image.
+    pub left: &'a wgpu::TextureView,
+    /// Coarse disparity in pixels.
+    pub disparity: GpuMap<'a>,
+    /// Monocular depth or inverse depth.
+    pub depth: GpuMap<'a>,
+    /// What `depth` holds.
+    pub depth_kind: DepthKind,
+}
+
+impl GpuFrame<'_> {
+    /// True when the maps are textures (they must both be textures or both buffers).
+    pub(crate) fn maps_are_textures(&self) -> Result<bool> {
+        match (self.disparity, self.depth) {
+            (GpuMap::Texture(_), GpuMap::Texture(_)) => Ok(true),
+            (GpuMap::Buffer(_), GpuMap::Buffer(_)) => Ok(false),
+            _ => Err(Error::InvalidInput(
+                "disparity and depth must both be textures or both be buffers".into(),
+            )),
+        }
+    }
+
+    /// Checks sizes, formats and usages against what the shaders need.
+    pub(crate) fn validate(&self) -> Result<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::InvalidInput(format!(
+                "frame is {}×{}; both sides must be at least 1",
+                self.width, self.height
+            )));
+        }
+        let size = (self.width as u32, self.height as u32);
+        let texture = |what: &str, view: &wgpu::TextureView, r32: bool| {
+            let t = view.texture();
+            if (t.width(), t.height()) != size {
+                return Err(Error::InvalidInput(format!(
+                    "{what} texture is {}×{}, the frame is {}×{}",
+                    t.width(),
+                    t.height(),
+                    size.0,
+                    size.1
+                )));
+            }
+            if !t.usage().contains(wgpu::TextureUsages::TEXTURE_BINDING) {
+                return Err(Error::InvalidInput(format!(
+                    "{what} texture lacks TEXTURE_BINDING usage"
+                )));
+            }
+            if r32 && t.format() != wgpu::TextureFormat::R32Float {
+                return Err(Error::InvalidInput(format!(
+                    "{what} texture is {:?}, expected R32Float",
+                    t.format()
+                )));
+            }
+            Ok(())
+        };
+        texture("left", self.left, false)?;
+        let needed = (self.width * self.height * 4) as u64;
+        for (what, map) in [("disparity", self.disparity), ("depth", self.depth)] {
+            match map {
+                GpuMap::Texture(v) => texture(what, v, true)?,
+                GpuMap::Buffer(b) => {
+                    if b.size() < needed {
+                        return Err(Error::InvalidInput(format!(
+                            "{what} buffer has {} bytes, the frame needs {needed}",
+                            b.size()
+                        )));
+                    }
+                    if !b.usage().contains(wgpu::BufferUsages::STORAGE) {
+                        return Err(Error::InvalidInput(format!(
+                            "{what} buffer lacks STORAGE usage"
+                        )));
+                    }
+                }
+            }
+        }
+        self.maps_are_textures().map(|_| ())
+    }
+}
+
+/// The results of a frame, on the GPU (see the module docs for formats and usages).
+pub struct RefinedTextures {
+    /// Refined disparity in pixels.
+    pub refined_disparity: wgpu::Texture,
+    /// Occlusion probability `1 − M`.
+    pub occlusion: wgpu::Texture,
+    /// Refined inverse depth in disparity units.
+    pub refined_inverse_depth: wgpu::Texture,
+    /// Views of the three, in the same order, for binding.
+    pub views: [wgpu::TextureView; 3],
+}

@@ -4,6 +4,7 @@ pub mod cpu;
 pub mod error;
 pub mod frame;
 pub mod model;
+pub mod pointcloud;
 pub mod preprocess;
 pub mod weights;
 
@@ -12,7 +13,7 @@ pub use frame::{DepthKind, Frame, Refined};
 pub use model::ModelConfig;
 pub use weights::Weights;
 pub mod gpu;
-pub use gpu::{BandOptions, Refiner, RefinerOptions};
+pub use gpu::{BandOptions, ConvAlgorithm, Refiner, RefinerOptions};
 pub mod default_weights;
 pub mod io;
 pub mod metrics;

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Runs the viewer under Xvfb (lavapipe is enough) and saves a screenshot of its window.
+#   scripts/viewer-screenshot.sh OUT.png [viewer args…]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:?usage: scripts/viewer-screenshot.sh OUT.png [viewer args]}
+shift
+command -v Xvfb >/dev/null && command -v import >/dev/null || {
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq xvfb imagemagick \
+    libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 >/dev/null
+}
+scripts/setup-vulkan.sh
+cargo build --release --example viewer
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
+display=:$((90 + RANDOM % 9))
+Xvfb "$display" -screen 0 1024x768x24 >/dev/null 2>&1 &
+xvfb=$!
+trap 'kill $xvfb 2>/dev/null || true' EXIT
+sleep 1
+DISPLAY=$display ./target/release/examples/viewer --frames 1000000 "$@" &
+viewer=$!
+# Wait until the viewer has presented a few frames (its title counts them).
+for _ in $(seq 1 600); do
+  sleep 1
+  title=$(DISPLAY=$display xwininfo -root -tree 2>/dev/null | grep -o 'frame [0-9]*' | head -1 || true)
+  [ "${title#frame }" != "$title" ] && [ "${title#frame }" -ge 3 ] && break
+done
+geometry=$(DISPLAY=$display xwininfo -root -tree | grep 'dgor-gpu viewer' | grep -o '[0-9]*x[0-9]*+[0-9]*+[0-9]*' | head -1)
+DISPLAY=$display import -window root -crop "${geometry%%+*}+0+0" "$out"
+kill $viewer 2>/dev/null || true
+echo "saved $out ($geometry): $(DISPLAY=$display xwininfo -root -tree 2>/dev/null | grep -o 'dgor-gpu viewer[^"]*' | head -1)"

@@ -1,8 +1,99 @@
 //! dgor-gpu refines stereo-laparoscopy disparity with DGORNet, in WGSL compute shaders on wgpu.
+//!
+//! A stereo network's coarse disparity is wrong where one camera cannot see what the other sees
+//! (occlusions, tool edges, image borders). DGORNet predicts a per-pixel weight `M` on the stereo
+//! value and a scale/shift (`K`, `B`) that aligns a monocular depth map, then fuses them:
+//! `d̂ = K·d + B`, `ŝ = M·s + (1 − M)·d̂`. `docs/MODEL.md` defines every detail; this crate runs it
+//! on any Vulkan device — a datacentre GPU, a laptop GPU, or Mesa's lavapipe on a plain CPU.
+//!
+//! # Refining frames in CPU memory
+//!
+//! ```no_run
+//! use dgor_gpu::gpu::{create_device, AdapterSelection};
+//! use dgor_gpu::{DepthKind, Frame, Refiner, RefinerOptions, Weights};
+//!
+//! # fn main() -> dgor_gpu::Result<()> {
+//! let weights = Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)?;
+//! let gpu = create_device(&AdapterSelection::Auto)?;
+//! let mut refiner = Refiner::new(&gpu.device, &gpu.queue, &weights, RefinerOptions::default())?;
+//! let (width, height) = (320, 256);
+//! let rgb = vec![0.5f32; width * height * 3]; // interleaved RGB in [0, 1]
+//! let disparity = vec![20.0f32; width * height]; // pixels; NaN/≤0 = invalid
+//! let depth = vec![80.0f32; width * height]; // up to scale and shift
+//! let frame = Frame { width, height, rgb: &rgb, disparity: &disparity, depth: &depth, depth_kind: DepthKind::Depth };
+//! let refined = refiner.refine(&frame)?;
+//! println!("occlusion at (0,0): {}", refined.occlusion[0]);
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! # Embedding in a real-time viewer
+//!
+//! A viewer owns its device and has its frames on the GPU already. The Refiner borrows the
+//! device, reads the caller's textures (or storage buffers) where they are, and records its work
+//! into the caller's command encoder: no submit, no map, and after the first frame of a size no
+//! allocation. The results are `R32Float` textures the render pass can read
+//! (see [`gpu::gpu_frame`] for the formats and usages required).
+//!
+//! ```no_run
+//! use dgor_gpu::gpu::{GpuFrame, GpuMap};
+//! use dgor_gpu::{DepthKind, Refiner, RefinerOptions, Weights};
+//!
+//! fn draw_frame(
+//!     device: &wgpu::Device,
+//!     queue: &wgpu::Queue,
+//!     refiner: &mut Refiner,
+//!     left: &wgpu::TextureView,      // Rgba8Unorm, TEXTURE_BINDING
+//!     disparity: &wgpu::TextureView, // R32Float, TEXTURE_BINDING
+//!     depth: &wgpu::TextureView,     // R32Float, TEXTURE_BINDING
+//!     (width, height): (usize, usize),
+//! ) -> dgor_gpu::Result<()> {
+//!     let mut encoder = device.create_command_encoder(&Default::default());
+//!     let frame = GpuFrame {
+//!         width,
+//!         height,
+//!         left,
+//!         disparity: GpuMap::Texture(disparity),
+//!         depth: GpuMap::Texture(depth),
+//!         depth_kind: DepthKind::Depth,
+//!     };
+//!     let refined = refiner.encode(&mut encoder, &frame)?;
+//!     let _refined_disparity: &wgpu::TextureView = &refined.views[0];
+//!     let _occlusion: &wgpu::TextureView = &refined.views[1];
+//!     // … record the render pass that samples them into the same encoder …
+//!     queue.submit([encoder.finish()]);
+//!     Ok(())
+//! }
+//!
+//! # fn main() -> dgor_gpu::Result<()> {
+//! # let (device, queue): (wgpu::Device, wgpu::Queue) = unimplemented!();
+//! let weights = Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)?;
+//! let mut refiner = Refiner::new(&device, &queue, &weights, RefinerOptions::default())?;
+//! # let views: [wgpu::TextureView; 3] = unimplemented!();
+//! draw_frame(&device, &queue, &mut refiner, &views[0], &views[1], &views[2], (640, 512))?;
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! # Where things are
+//!
+//! [`weights`] loads and validates PyTorch checkpoints; [`cpu`] is the reference forward pass
+//! the GPU engine is tested against; [`gpu`] is the engine; [`io`] reads and writes the file
+//! formats of the field; [`metrics`] computes EPE, Bad3 and depth RMSE; [`pointcloud`] writes
+//! PLY. ARCHITECTURE.md explains the data flow.
+//!
+
+
+#![warn(missing_docs)]
 
 pub mod cpu;
+pub mod default_weights;
 pub mod error;
 pub mod frame;
+pub mod gpu;
+pub mod io;
+pub mod metrics;
+pub mod bench;
 pub mod model;
 pub mod pointcloud;
 pub mod preprocess;
@@ -10,10 +101,6 @@ pub mod weights;
 
 pub use error::{Error, Result};
 pub use frame::{DepthKind, Frame, Refined};
+pub use gpu::{BandOptions, ConvAlgorithm, Refiner, RefinerOptions};
 pub use model::ModelConfig;
 pub use weights::Weights;
-pub mod gpu;
-pub use gpu::{BandOptions, ConvAlgorithm, Refiner, RefinerOptions};
-pub mod default_weights;
-pub mod io;
-pub mod metrics;

@@ -1,0 +1,142 @@
+"""Training frames in memory and random crop batches of frame pairs for the trainer.
+
+A `FrameStore` holds frames of one resolution (synthetic sequences from `synthdata`, or
+SCARED-style keyframes from `scared`) with everything the loss needs, and the list of training
+pairs (k−1, k); keyframes without a temporal neighbour are pairs (k, k) with `has_flow` false,
+so OFDLoss ignores them while the supervised and mask terms still train.
+
+Preprocessing follows docs/MODEL.md §2 on the **full frame** (μS, μD and the position map are
+those of the whole frame, as at inference), and crops are cut from the normalised planes, so the
+network sees in training exactly what it sees at inference.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .preprocess import (DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD, canvas_size, inverse_depth,
+                         normalise_by_mean, normalise_image, position_map)
+
+
+@dataclass
+class FrameStore:
+    """Frames of one size. Arrays have a leading frame axis; see `synthdata.SEQ_KEYS`."""
+
+    left: np.ndarray          # uint8 [N,H,W,3]
+    coarse: np.ndarray        # float32 [N,H,W] px, > 0
+    mono: np.ndarray          # float32 [N,H,W] monocular depth (depth_kind "depth")
+    gt: np.ndarray            # float32 [N,H,W] px
+    gt_valid: np.ndarray      # bool [N,H,W]
+    lrc: np.ndarray           # bool [N,H,W]
+    flow_left: np.ndarray     # float32 [N,H,W,2] flow into frame k, on frame k−1's grid
+    flow_right: np.ndarray    # float32 [N,H,W,2]
+    pairs: np.ndarray         # int64 [P,3]: (index k−1, index k, has_flow)
+    occlusion: np.ndarray | None = None
+    names: list = field(default_factory=list)
+
+    def __post_init__(self):
+        n, h, w = self.coarse.shape
+        self.h, self.w = h, w
+        self.x = np.empty((n, 3, h, w), np.float32)
+        self.s = np.empty((n, h, w), np.float32)
+        self.d = np.empty((n, h, w), np.float32)
+        self.mu_s = np.empty(n, np.float64)
+        for i in range(n):
+            self.x[i] = normalise_image(self.left[i] / 255.0, DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD)
+            s, self.mu_s[i] = normalise_by_mean(self.coarse[i], "disparity")
+            d, _ = normalise_by_mean(inverse_depth(self.mono[i], "depth"), "inverse depth")
+            self.s[i], self.d[i] = s, d
+        self._pos = {}
+
+    def __len__(self):
+        return self.coarse.shape[0]
+
+    def position(self, n: int) -> np.ndarray:
+        """The full frame's position map (canvas per §2), cropped back to H×W."""
+        if n not in self._pos:
+            hp, wp = canvas_size(self.h, self.w)
+            self._pos[n] = position_map(hp, wp, n)[:, :self.h, :self.w].astype(np.float32)
+        return self._pos[n]
+
+
+def load_synthetic(directory) -> FrameStore:
+    """All sequences of a `synthdata` dataset directory as one store."""
+    directory = Path(directory)
+    meta = json.loads((directory / "dataset.json").read_text())
+    parts = {k: [] for k in ("left", "coarse", "mono", "gt_disparity", "gt_valid", "lrc",
+                             "flow_left", "flow_right", "occlusion")}
+    pairs, names, base = [], [], 0
+    for seq in meta["sequences"]:
+        with np.load(directory / seq["file"]) as z:
+            for k in parts:
+                parts[k].append(z[k])
+            f = z["coarse"].shape[0]
+        pairs += [(base + k - 1, base + k, 1) for k in range(1, f)]
+        names += [f"{seq['file']}:{k}" for k in range(f)]
+        base += f
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return FrameStore(left=cat["left"], coarse=cat["coarse"], mono=cat["mono"],
+                      gt=cat["gt_disparity"], gt_valid=cat["gt_valid"], lrc=cat["lrc"],
+                      flow_left=cat["flow_left"], flow_right=cat["flow_right"],
+                      pairs=np.array(pairs, np.int64).reshape(-1, 3), occlusion=cat["occlusion"],
+                      names=names)
+
+
+def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, crop: tuple,
+               n_pos: int) -> dict[str, torch.Tensor]:
+    """A batch of `pairs` random crop pairs (same crop in frames k−1 and k).
+
+    Returns network inputs `x, pos, d, s` and loss targets for 2·pairs crops laid out as
+    [k−1 crops | k crops] (see losses.semi_supervised_loss). `crop` = (h, w), multiples of 4.
+    Stores are drawn in proportion to their number of pairs.
+    """
+    ch, cw = crop
+    weights = np.array([len(s.pairs) for s in stores], np.float64)
+    which = rng.choice(len(stores), size=pairs, p=weights / weights.sum())
+    rows = {k: [] for k in ("x", "pos", "d", "s", "mu_s", "gt", "gt_valid", "lrc")}
+    fl, fr, off, has = [], [], [], []
+    picks = []
+    for si in which:
+        st = stores[si]
+        p = st.pairs[rng.integers(len(st.pairs))]
+        y0 = int(rng.integers(0, st.h - ch + 1))
+        x0 = int(rng.integers(0, st.w - cw + 1))
+        picks.append((st, p, y0, x0))
+    for half in (0, 1):
+        for st, p, y0, x0 in picks:
+            i = int(p[half])
+            sl = (slice(y0, y0 + ch), slice(x0, x0 + cw))
+            rows["x"].append(st.x[i][(slice(None),) + sl])
+            rows["pos"].append(st.position(n_pos)[(slice(None),) + sl])
+            rows["d"].append(st.d[i][sl][None])
+            rows["s"].append(st.s[i][sl][None])
+            rows["mu_s"].append(np.float32(st.mu_s[i]))
+            rows["gt"].append(st.gt[i][sl][None])
+            rows["gt_valid"].append(st.gt_valid[i][sl][None])
+            rows["lrc"].append(st.lrc[i][sl][None])
+    for st, p, y0, x0 in picks:
+        k0, k1, hf = (int(v) for v in p)
+        # flow into frame k is stored at row k, on frame k−1's grid
+        fl.append(st.flow_left[k1][y0:y0 + ch, x0:x0 + cw].transpose(2, 0, 1))
+        fr.append(st.flow_right[k1].transpose(2, 0, 1))
+        off.append((x0, y0))
+        has.append(hf)
+    t = {k: torch.from_numpy(np.ascontiguousarray(np.stack(v))) for k, v in rows.items()}
+    t["gt_valid"] = t["gt_valid"].bool()
+    t["lrc"] = t["lrc"].float()
+    # full right flows of different store sizes cannot stack; all stores in one batch must
+    # then share a size: pad to the largest
+    hmax = max(a.shape[1] for a in fr)
+    wmax = max(a.shape[2] for a in fr)
+    fr = [np.pad(a, ((0, 0), (0, hmax - a.shape[1]), (0, wmax - a.shape[2])), mode="edge")
+          for a in fr]
+    t["flow_left"] = torch.from_numpy(np.ascontiguousarray(np.stack(fl)))
+    t["flow_right"] = torch.from_numpy(np.ascontiguousarray(np.stack(fr)))
+    t["offset"] = torch.tensor(off, dtype=torch.float32)
+    t["has_flow"] = torch.tensor(has, dtype=torch.float32)
+    return t

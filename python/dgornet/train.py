@@ -1,0 +1,193 @@
+"""Train DGORNet with the paper's semi-supervised loss and export a checkpoint.
+
+    PYTHONPATH=python python -m dgornet.train --data /tmp/dgor/train [--scared ROOT] \
+        --steps 500 --batch-pairs 4 --crop 96 96 --lr 1e-3 \
+        --out weights/dgornet-synthetic.safetensors [--no-position-map] [--no-ofd]
+
+Optimiser and schedule follow the paper: AdamW (weight decay 1e-4) with cosine annealing.
+Two deliberate departures for the small CPU budget, both flags:
+- `--lr` defaults to 1e-3 instead of the paper's 1e-4. The paper trains 10 epochs over 17k
+  samples at batch 6 (~29k steps); a CPU run here has a few hundred steps, and 1e-4 moves the
+  weights too little in that many steps. A short linear warm-up (`--warmup`) precedes the cosine.
+- The heads start near "keep the coarse input": the OPM logit bias is +2 (M ≈ 0.88) and the
+  DRM head starts at K ≈ 1, B ≈ 0 with small weights (so d̂ ≈ d). Training then only has to
+  learn where and how to deviate (`--plain-init` turns this off).
+
+A batch is `--batch-pairs` pairs of consecutive frames cropped at the same place (2× that many
+crops); every crop gets the supervised and mask terms, the pairs give OFDLoss.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .data import FrameStore, load_synthetic, make_batch
+from .export import export
+from .losses import WEIGHTS, semi_supervised_loss
+from .model import DGORNet
+
+
+def init_model(n_pos: int, seed: int, plain: bool = False) -> DGORNet:
+    torch.manual_seed(seed)
+    model = DGORNet(n_pos)
+    if not plain:
+        with torch.no_grad():
+            model.opm.head.bias.fill_(2.0)
+            model.drm.head.weight.mul_(0.1)
+            model.drm.head.bias.copy_(torch.tensor([1.0, 0.0]))
+    return model
+
+
+def lr_at(step: int, steps: int, lr: float, warmup: int) -> float:
+    if step < warmup:
+        return lr * (step + 1) / warmup
+    p = (step - warmup) / max(steps - warmup, 1)
+    return 0.5 * lr * (1 + math.cos(math.pi * p))
+
+
+def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 96),
+          lr: float = 1e-3, warmup: int = 20, weight_decay: float = 1e-4, use_ofd: bool = True,
+          n_pos: int = 4, seed: int = 0, log_path=None, plain_init: bool = False,
+          log_every: int = 10, model: DGORNet | None = None,
+          device: str = "cpu") -> tuple[DGORNet, list[dict]]:
+    """Run `steps` optimiser steps; returns the model (eval mode, on the CPU) and the per-step
+    log. The batches are drawn on the CPU with numpy (deterministic by `seed`) and moved to
+    `device`."""
+    model = model if model is not None else init_model(n_pos, seed, plain_init)
+    model.to(device).train()
+    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
+    rng = np.random.default_rng(seed)
+    log, t0 = [], time.time()
+    fh = open(log_path, "a") if log_path else None
+    try:
+        for step in range(steps):
+            for g in opt.param_groups:
+                g["lr"] = lr_at(step, steps, lr, warmup)
+            b = {k: v.to(device) for k, v in make_batch(stores, rng, batch_pairs, crop, n_pos).items()}
+            out = model.forward_canvas(b["x"], b["pos"], b["d"], b["s"])
+            total, terms = semi_supervised_loss(out, b, use_ofd)
+            opt.zero_grad(set_to_none=True)
+            total.backward()
+            opt.step()
+            rec = dict(step=step, total=float(total.detach()), lr=opt.param_groups[0]["lr"],
+                       elapsed_s=round(time.time() - t0, 2), **terms)
+            log.append(rec)
+            if fh and (step % log_every == 0 or step == steps - 1):
+                fh.write(json.dumps(rec) + "\n")
+                fh.flush()
+    finally:
+        if fh:
+            fh.close()
+    return model.cpu().eval(), log
+
+
+def summarise(log: list[dict], last: int = 50) -> dict:
+    tail = log[-last:]
+    keys = ["total"] + list(WEIGHTS)
+    return {k: round(float(np.mean([r[k] for r in tail])), 4) for k in keys}
+
+
+def git_commit() -> str:
+    """`git rev-parse HEAD` of the repository holding this file, else of the working
+    directory; "+dirty" is appended when the python/ tree has uncommitted changes."""
+    for cwd in (Path(__file__).resolve().parent, Path.cwd()):
+        try:
+            head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                  check=True, cwd=cwd).stdout.strip()
+            dirty = subprocess.run(["git", "status", "--porcelain", "--", "python"],
+                                   capture_output=True, text=True, cwd=cwd).stdout.strip()
+            return head + ("+dirty (python/ had uncommitted changes)" if dirty else "")
+        except Exception:
+            continue
+    return "unknown"
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(prog="python -m dgornet.train", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", action="append", default=[], help="synthdata directory (repeatable)")
+    p.add_argument("--scared", action="append", default=[],
+                   help="SCARED-style keyframe root (see dgornet.scared; repeatable)")
+    p.add_argument("--scared-simulate-mono", action="store_true",
+                   help="simulate monocular depth for keyframes without mono.tiff")
+    p.add_argument("--steps", type=int, default=500)
+    p.add_argument("--batch-pairs", type=int, default=4)
+    p.add_argument("--crop", type=int, nargs=2, default=(96, 96), metavar=("H", "W"))
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--warmup", type=int, default=20)
+    p.add_argument("--weight-decay", type=float, default=1e-4)
+    p.add_argument("--no-position-map", action="store_true", help="N = 0 (ablation w/o PE)")
+    p.add_argument("--no-ofd", action="store_true", help="drop OFDLoss (ablation)")
+    p.add_argument("--plain-init", action="store_true")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--device", default="cpu", help="torch device, e.g. cuda")
+    p.add_argument("--out", required=True)
+    p.add_argument("--log", default=None, help="JSON-lines training log")
+    p.add_argument("--description", default=None)
+    a = p.parse_args(argv)
+
+    torch.set_num_threads(a.threads)
+    try:
+        import cv2
+        cv2.setNumThreads(1)
+    except ImportError:
+        pass
+    stores = [load_synthetic(d) for d in a.data]
+    if a.scared:
+        from .scared import load_keyframes
+        stores += [load_keyframes(r, simulate_mono=a.scared_simulate_mono) for r in a.scared]
+    if not stores:
+        p.error("give at least one --data or --scared")
+    n_pos = 0 if a.no_position_map else 4
+    if a.log:
+        Path(a.log).write_text("")
+    t0 = time.time()
+    model, log = train(stores, a.steps, a.batch_pairs, tuple(a.crop), a.lr, a.warmup,
+                       a.weight_decay, not a.no_ofd, n_pos, a.seed, a.log, a.plain_init,
+                       device=a.device, log_every=1)
+    wall = time.time() - t0
+    final = summarise(log)
+    data_desc = "; ".join(
+        [f"synthetic {d} ({json.loads((Path(d) / 'dataset.json').read_text())['sequences'].__len__()} seq)"
+         for d in a.data] + [f"SCARED-style keyframes {r}" for r in a.scared])
+    try:
+        ds = json.loads((Path(a.data[0]) / "dataset.json").read_text()) if a.data else {}
+        data_desc += (f"; generated by `python -m dgornet.synthdata --seed {ds.get('seed')} "
+                      f"--sequences {len(ds.get('sequences', []))} --frames {ds.get('frames')} "
+                      f"--width {ds.get('width')} --height {ds.get('height')}`") if ds else ""
+    except Exception:
+        pass
+    cfg = dict(steps=a.steps, batch_pairs=a.batch_pairs, crop=list(a.crop), lr=a.lr,
+               warmup=a.warmup, weight_decay=a.weight_decay, ofd=not a.no_ofd,
+               position_channels_per_axis=n_pos, seed=a.seed, device=a.device,
+               wall_s=round(wall, 1))
+    desc = a.description or (
+        "DGORNet trained on synthetic stereo-laparoscopy data (dgornet.synthdata) with the "
+        "paper's semi-supervised loss" + ("" if not a.no_ofd else " without OFDLoss")
+        + ("" if n_pos else ", no position map") + f". Config: {json.dumps(cfg)}")
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    meta = export(model.float(), a.out, {
+        "placeholder": False,
+        "description": desc,
+        "training_data": data_desc,
+        "commit": git_commit(),
+        "final_losses": json.dumps(final),
+    })
+    print(json.dumps(dict(out=a.out, wall_s=round(wall, 1), final_losses=final, config=cfg)))
+    for k, v in meta.items():
+        print(f"  {k} = {v}")
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    main()

@@ -1,0 +1,99 @@
+"""Trainer smoke test, the SCARED-style loader and the evaluation helpers."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from dgornet import scared, synthdata
+from dgornet.data import load_synthetic, make_batch
+from dgornet.evaluate import Accumulator, align_depth
+from dgornet.export import load
+from dgornet.train import main as train_main
+from dgornet.train import train
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    d = tmp_path_factory.mktemp("synth")
+    synthdata.write_dataset(d, seed=3, sequences=1, frames=2, width=64, height=48)
+    return d
+
+
+def test_batch_layout(tiny):
+    st = load_synthetic(tiny)
+    assert st.pairs.tolist() == [[0, 1, 1]]
+    b = make_batch([st], np.random.default_rng(0), 2, (32, 32), 4)
+    assert b["x"].shape == (4, 3, 32, 32) and b["pos"].shape == (4, 8, 32, 32)
+    assert b["flow_left"].shape == (2, 2, 32, 32) and b["flow_right"].shape == (2, 2, 48, 64)
+    # crops are normalised with the full frame's mean (as at inference)
+    x0, y0 = (int(v) for v in b["offset"][0])
+    assert np.allclose(b["s"][0, 0].numpy(), st.s[0][y0:y0 + 32, x0:x0 + 32])
+
+
+def test_trainer_loss_decreases(tiny):
+    """A few iterations on one tiny pair (full-frame crop, so every batch is the same)."""
+    st = load_synthetic(tiny)
+    _, log = train([st], steps=15, batch_pairs=1, crop=(48, 64), lr=2e-3, warmup=1, seed=0)
+    first, last = log[0]["total"], np.mean([r["total"] for r in log[-3:]])
+    assert np.isfinite(last) and last < 0.8 * first, (first, last)
+
+
+def test_train_cli_exports_checkpoint(tiny, tmp_path):
+    out = tmp_path / "w.safetensors"
+    train_main(["--data", str(tiny), "--steps", "2", "--batch-pairs", "1", "--crop", "32", "32",
+                "--out", str(out), "--no-position-map", "--no-ofd", "--log", str(tmp_path / "l")])
+    model, meta = load(out)
+    assert model.position_channels_per_axis == 0
+    assert meta["dgornet.placeholder"] == "false"
+    for k in ("training_data", "commit", "final_losses", "description"):
+        assert meta["dgornet." + k]
+    assert "total" in json.loads(meta["dgornet.final_losses"])
+
+
+@pytest.mark.parametrize("use_depth", [True, False])
+def test_scared_keyframes_feed_the_trainer(tmp_path, use_depth):
+    scared.write_standin(tmp_path, keyframes=2, seed=4, width=64, height=48, use_depth=use_depth)
+    st = scared.load_keyframes(tmp_path)
+    ref, _ = synthdata.generate_sequence(4, 2, 48, 64, "test", 0.0)
+    assert len(st) == 2 and st.pairs[:, 2].tolist() == [0, 0]
+    assert not st.gt_valid[:, :6].any()          # the unlabelled band
+    v = st.gt_valid
+    assert v[:, 6:].all()
+    assert np.allclose(st.gt[v], ref["gt_disparity"][v], atol=1e-3)
+    assert np.array_equal(st.left, ref["left"])
+    _, log = train([st], steps=2, batch_pairs=2, crop=(32, 32), seed=1)
+    assert all(r["ofd"] == 0.0 for r in log)     # keyframes have no temporal pair
+    assert all(np.isfinite(r["total"]) for r in log)
+
+
+def test_scared_loader_refuses_without_mono(tmp_path):
+    (d,) = scared.write_standin(tmp_path, keyframes=1, seed=4, width=64, height=48)
+    (d / "mono.tiff").unlink()
+    with pytest.raises(ValueError, match="mono"):
+        scared.load_keyframes(tmp_path)
+    assert len(scared.load_keyframes(tmp_path, simulate_mono=True)) == 1
+
+
+def test_align_depth_recovers_affine_inverse_depth():
+    rng = np.random.default_rng(0)
+    mono = rng.uniform(40, 150, (20, 30))
+    disp = 800.0 / mono + 1.5
+    mask = rng.random((20, 30)) > 0.5
+    assert np.allclose(align_depth(mono, disp, mask), disp)
+
+
+def test_accumulator_metrics():
+    acc = Accumulator(fb=100.0)
+    gt = np.array([[10.0, 10.0, 20.0, 20.0]])
+    pred = np.array([[10.0, 14.0, 20.0, 25.0]])
+    valid = np.ones_like(gt, bool)
+    occ = np.array([[False, False, True, True]])
+    acc.add(pred, gt, valid, occ, np.ones_like(valid))
+    r = acc.result()
+    assert r["all"]["epe"] == pytest.approx(9 / 4)
+    assert r["all"]["bad3"] == pytest.approx(50.0)
+    assert r["occluded"]["epe"] == pytest.approx(2.5)
+    dz = np.array([0, 100 / 14 - 10, 0, 100 / 25 - 5])
+    assert r["all"]["rmse_mm"] == pytest.approx(np.sqrt(np.mean(dz ** 2)))

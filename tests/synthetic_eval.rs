@@ -1,0 +1,119 @@
+//! The Rust engine on the shipped weights reproduces the PyTorch evaluation numbers
+//! (`tests/data/synthetic_eval/manifest.json`) to 0.01 px EPE, on the GPU and on the CPU reference.
+
+mod common;
+
+use std::path::Path;
+
+use common::{gpu, report};
+use dgor_gpu::{cpu, DepthKind, Frame, Refiner, RefinerOptions, Weights};
+use safetensors::SafeTensors;
+
+struct EvalFrame {
+    width: usize,
+    height: usize,
+    rgb: Vec<f32>,
+    disparity: Vec<f32>,
+    depth: Vec<f32>,
+    gt: Vec<f32>,
+    occluded: Vec<bool>,
+}
+
+fn floats(t: &SafeTensors<'_>, name: &str) -> Vec<f32> {
+    let v = t
+        .tensor(name)
+        .unwrap_or_else(|_| panic!("eval frame lacks `{name}`"));
+    assert_eq!(v.dtype(), safetensors::Dtype::F32, "{name}");
+    v.data()
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+fn load(path: &Path) -> EvalFrame {
+    let bytes = std::fs::read(path).unwrap();
+    let t = SafeTensors::deserialize(&bytes).unwrap();
+    let shape = t.tensor("disparity").unwrap().shape().to_vec();
+    let occlusion = t.tensor("occlusion").unwrap();
+    assert_eq!(occlusion.dtype(), safetensors::Dtype::U8);
+    EvalFrame {
+        height: shape[0],
+        width: shape[1],
+        rgb: floats(&t, "rgb"),
+        disparity: floats(&t, "disparity"),
+        depth: floats(&t, "depth"),
+        gt: floats(&t, "gt_disparity"),
+        occluded: occlusion.data().iter().map(|&b| b == 1).collect(),
+    }
+}
+
+/// (Σ|err|, n) over all, occluded and non-occluded labelled pixels.
+fn epe_sums(refined: &[f32], f: &EvalFrame) -> [(f64, usize); 3] {
+    let mut sums = [(0.0, 0); 3];
+    for i in 0..refined.len() {
+        if f.gt[i] > 0.0 {
+            let e = (refined[i] as f64 - f.gt[i] as f64).abs();
+            let region = if f.occluded[i] { 1 } else { 2 };
+            for k in [0, region] {
+                sums[k].0 += e;
+                sums[k].1 += 1;
+            }
+        }
+    }
+    sums
+}
+
+#[test]
+fn engine_reproduces_pytorch_epe_on_the_eval_subset() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/synthetic_eval");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let weights_path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(manifest["weights"].as_str().unwrap());
+    let weights = Weights::from_file(&weights_path).expect("shipped weights load");
+    assert!(!weights.is_placeholder());
+    let tolerance = manifest["tolerance_px"].as_f64().unwrap();
+    assert!(tolerance <= 0.01);
+    let mut refiner = gpu().map(|ctx| {
+        Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap()
+    });
+    let frames = manifest["frames"].as_array().unwrap();
+    assert!(frames.len() >= 3);
+    let mut failures = Vec::new();
+    for entry in frames {
+        let name = entry["file"].as_str().unwrap();
+        let f = load(&dir.join(name));
+        let frame = Frame {
+            width: f.width,
+            height: f.height,
+            rgb: &f.rgb,
+            disparity: &f.disparity,
+            depth: &f.depth,
+            depth_kind: DepthKind::Depth,
+        };
+        let mut outputs = vec![(
+            "cpu",
+            cpu::refine(&weights, &frame).unwrap().refined_disparity,
+        )];
+        if let Some(r) = refiner.as_mut() {
+            outputs.push(("gpu", r.refine(&frame).unwrap().refined_disparity));
+        }
+        for (engine, refined) in outputs {
+            let sums = epe_sums(&refined, &f);
+            for (k, region) in ["all", "occluded", "non_occluded"].iter().enumerate() {
+                let ours = sums[k].0 / sums[k].1 as f64;
+                let torch = entry["refined_epe"][region].as_f64().unwrap();
+                let diff = (ours - torch).abs();
+                report(&format!("{name} {engine} EPE {region}: {ours:.4} px (PyTorch {torch:.4}, |diff| {diff:.1e})"));
+                if diff > tolerance {
+                    failures.push(format!("{name} {engine} {region}: {ours} vs {torch}"));
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "EPE differs from PyTorch by more than {tolerance} px:\n{}",
+        failures.join("\n")
+    );
+}

@@ -7,9 +7,9 @@ PyTorch runs `DGORNet.forward_canvas` (network + fusion on the padded canvas, ev
 float32, inference_mode) on the CPU with `--threads` threads (default 2) and on CUDA when
 present. With `--with-dgor`, each size first runs dgor-gpu's measurement
 (`cargo test --release --test perf_report -- --ignored`, lavapipe by default through
-`LP_NUM_THREADS=--threads`) and then PyTorch, so both see the same machine load, and the
-script prints size × (dgor-gpu ms, PyTorch CPU ms, ratio = PyTorch / dgor-gpu; above 1 means
-dgor-gpu is faster).
+`LP_NUM_THREADS=--threads`) for every `--variants` entry and then PyTorch, so all see the same
+machine load, and the script prints size × (dgor-gpu ms, PyTorch CPU ms, ratio = PyTorch /
+dgor-gpu; above 1 means dgor-gpu is faster).
 """
 
 from __future__ import annotations
@@ -90,8 +90,9 @@ def main() -> None:
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--with-dgor", action="store_true", help="also run dgor-gpu per size")
     ap.add_argument("--dgor-frames", type=int, default=3)
-    ap.add_argument("--conv", default="auto", help="dgor-gpu kernel variant: auto|direct|tiled")
-    ap.add_argument("--scale", type=int, default=1, help="dgor-gpu network scale: 1 or 2")
+    ap.add_argument("--variants", default="auto:1",
+                    help="dgor-gpu variants CONV:SCALE, comma-separated (CONV auto|direct|tiled, "
+                         "SCALE 1|2); the first is the one the ratio column uses")
     ap.add_argument("--no-cuda", action="store_true")
     ap.add_argument("--layer-sizes", default="320x256,640x512",
                     help="sizes at which dgor-gpu also times each layer (one extra frame)")
@@ -114,42 +115,50 @@ def main() -> None:
     for size in args.sizes.split(","):
         w, h = parse_size(size)
         layers = size in args.layer_sizes.split(",")
-        dgor = (run_dgor(w, h, args.dgor_frames, args.threads, args.conv, args.scale, layers)
-                if args.with_dgor else None)
+        variants = {}
+        if args.with_dgor:
+            for v in args.variants.split(","):
+                conv, scale = v.split(":")
+                variants[v] = run_dgor(w, h, args.dgor_frames, args.threads, conv, int(scale),
+                                       layers and not variants)
+        dgor = next(iter(variants.values()), None)
         cpu_ms = statistics.median(time_torch(model, "cpu", w, h, args.repeats, args.warmup))
         cuda_ms = None
         if cuda:
             cuda_ms = statistics.median(time_torch(model.to("cuda"), "cuda", w, h, 20, 3))
             model.to("cpu")
-        rows.append((w, h, dgor, cpu_ms, cuda_ms))
+        rows.append((w, h, dgor, cpu_ms, cuda_ms, variants))
         print(f"{w}x{h}: PyTorch CPU {cpu_ms:.1f} ms" + (f", CUDA {cuda_ms:.2f} ms" if cuda_ms else "")
-              + (f", dgor-gpu {dgor['median_ms']:.1f} ms" if dgor else ""), flush=True)
+              + "".join(f", dgor-gpu {k} {v['median_ms']:.1f} ms (GPU-resident {v['gpu_frame_ms']:.1f} ms,"
+                        f" FMA peak then {v['fma_peak_gflops']:.1f} GFLOP/s)" for k, v in variants.items()),
+              flush=True)
 
     print()
-    header = "| size | dgor-gpu ms | PyTorch CPU ms | ratio (PyTorch / dgor) |"
+    names = list(rows[0][5]) if rows else []
+    header = "| size | " + "".join(f"dgor-gpu {n} ms | " for n in names) + "PyTorch CPU ms | " + \
+        "".join(f"ratio {n} (PyTorch / dgor) | " for n in names)
     if cuda:
-        header += " PyTorch CUDA ms |"
-    print(header)
+        header += "PyTorch CUDA ms |"
+    print(header.rstrip())
     print("|" + "---|" * (header.count("|") - 1))
-    for w, h, dgor, cpu_ms, cuda_ms in rows:
-        ours = f"{dgor['median_ms']:.1f}" if dgor else "-"
-        ratio = f"{cpu_ms / dgor['median_ms']:.3f}" if dgor else "-"
-        line = f"| {w}×{h} | {ours} | {cpu_ms:.1f} | {ratio} |"
+    for w, h, dgor, cpu_ms, cuda_ms, variants in rows:
+        line = f"| {w}×{h} | " + "".join(f"{v['median_ms']:.1f} | " for v in variants.values())
+        line += f"{cpu_ms:.1f} | " + "".join(f"{cpu_ms / v['median_ms']:.3f} | " for v in variants.values())
         if cuda:
-            line += f" {cuda_ms:.2f} |"
-        print(line)
+            line += f"{cuda_ms:.2f} |"
+        print(line.rstrip())
     if rows and rows[0][2]:
         d = rows[0][2]
-        print(f"\ndgor-gpu adapter: {d['adapter']}, conv {d['conv']}, half resolution {d['half_resolution']}, "
-              f"FMA peak {d['fma_peak_gflops']:.1f} GFLOP/s")
-        for w, h, dgor, _, _ in rows:
+        print(f"\ndgor-gpu adapter: {d['adapter']}; first variant: conv {d['conv']}, "
+              f"half resolution {d['half_resolution']}")
+        for w, h, dgor, _, _, _ in rows:
             print(f"\nper layer at {w}×{h} (GFLOP/s, fraction of FMA peak):")
             if not dgor["layers"]:
                 continue
             for l in dgor["layers"]:
                 if l["macs"]:
                     print(f"  {l['name']:<14} {l['kernel']:<22} {l['ms']:>10.1f} ms {l['gflops']:>7.2f} GFLOP/s "
-                          f"{100 * l['gflops'] / dgor['fma_peak_gflops']:>5.1f}%")
+                          f"{100 * l['gflops'] / dgor['fma_peak_gflops']:>5.1f}% of {dgor['fma_peak_gflops']:.1f}")
 
 
 if __name__ == "__main__":

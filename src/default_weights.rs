@@ -1,13 +1,14 @@
 //! The checkpoint built into the binary, used when no `--weights` file is given.
 //!
-//! Today these are clearly labelled placeholder weights (`dgornet.placeholder = "true"`, see
-//! weights/README.md); the CLI says so whenever they are used. Shipping trained weights means
-//! changing the one constant below.
+//! These are the weights trained on synthetic stereo-laparoscopy data
+//! (`weights/dgornet-synthetic.safetensors`; provenance in weights/README.md, results in
+//! docs/RESULTS.md). Shipping other weights means changing the one constant below; if they are
+//! placeholders (`dgornet.placeholder = "true"`) the CLI says so whenever they are used.
 
 use crate::{Result, Weights};
 
 /// The embedded checkpoint's bytes (safetensors, docs/MODEL.md §6).
-pub const DEFAULT_WEIGHTS: &[u8] = include_bytes!("../weights/dgornet-placeholder.safetensors");
+pub const DEFAULT_WEIGHTS: &[u8] = include_bytes!("../weights/dgornet-synthetic.safetensors");
 
 /// Validates and folds the embedded checkpoint.
 pub fn default_weights() -> Result<Weights> {

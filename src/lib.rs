@@ -83,9 +83,9 @@
 //! PLY. ARCHITECTURE.md explains the data flow.
 //!
 
-
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod cpu;
 pub mod default_weights;
 pub mod error;
@@ -93,7 +93,6 @@ pub mod frame;
 pub mod gpu;
 pub mod io;
 pub mod metrics;
-pub mod bench;
 pub mod model;
 pub mod pointcloud;
 pub mod preprocess;

@@ -9,7 +9,11 @@ use dgor_gpu::{BandOptions, DepthKind, ModelConfig, Refiner, RefinerOptions, Wei
 
 fn refiner(bands: BandOptions, weights: &Weights) -> Option<Refiner> {
     let ctx = gpu()?;
-    Some(Refiner::new(&ctx.device, &ctx.queue, weights, RefinerOptions { bands }).expect("refiner"))
+    let options = RefinerOptions {
+        bands,
+        ..Default::default()
+    };
+    Some(Refiner::new(&ctx.device, &ctx.queue, weights, options).expect("refiner"))
 }
 
 #[test]
@@ -85,7 +89,6 @@ fn full_hd_plan_stays_within_the_memory_bound() {
     let weights = Weights::random(ModelConfig::default(), 2);
     let Some(ctx) = gpu() else { return };
     let mut r = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap();
-    let data = RandomFrame::new(1920, 1080, 5);
     let plan = r.prepare(1920, 1080, DepthKind::Depth).expect("plan");
     let limits = ctx.device.limits();
     let band_limit = limits

@@ -3,7 +3,9 @@
 use std::mem::{offset_of, size_of};
 
 use dgor_gpu::gpu::kernels::source;
-use dgor_gpu::gpu::params::{ConvParams, FuseParams, PackParams, PositionParams, ReduceParams};
+use dgor_gpu::gpu::params::{
+    ConvParams, FmaParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
+};
 
 fn parse(name: &str, src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -94,6 +96,33 @@ fn uniform_structs_match_rust() {
         size,
         &members,
     );
+    check_layout(
+        "conv3x3_tiled.wgsl",
+        source::CONV3X3_TILED,
+        "ConvParams",
+        size,
+        &members,
+    );
+
+    let (size, members) = layout!(ResampleParams; width, height, canvas_width, half_width,
+        half_height, half_canvas_width, half_canvas_height, _pad);
+    check_layout(
+        "resample.wgsl",
+        source::RESAMPLE,
+        "ResampleParams",
+        size,
+        &members,
+    );
+
+    let (size, members) = layout!(FmaParams; iterations, _pad);
+    let members = expand_pad(members, "_pad");
+    check_layout(
+        "fma_peak.wgsl",
+        source::FMA_PEAK,
+        "FmaParams",
+        size,
+        &members,
+    );
 
     let (size, members) = layout!(ReduceParams; pixel_count, depth_is_inverse,
         pixels_per_workgroup, partial_count, width, _pad);
@@ -124,7 +153,11 @@ fn uniform_structs_match_rust() {
     check_layout("fuse.wgsl", source::FUSE, "FuseParams", size, &members);
 
     // Every struct fits the binding size the bind groups use.
-    for s in [size_of::<ConvParams>(), size_of::<PackParams>()] {
+    for s in [
+        size_of::<ConvParams>(),
+        size_of::<PackParams>(),
+        size_of::<ResampleParams>(),
+    ] {
         assert!(s as u64 <= dgor_gpu::gpu::kernels::PARAMS_BINDING_SIZE);
     }
 }

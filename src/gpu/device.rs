@@ -109,7 +109,7 @@ pub fn create_device(selection: &AdapterSelection) -> Result<GpuContext> {
     let adapter = &adapters[index];
     let info = adapter.get_info();
     // Optional features that later kernels and timing use when present.
-    let wanted = wgpu::Features::TIMESTAMP_QUERY;
+    let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SUBGROUP;
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("dgor.device"),
         required_features: adapter.features() & wanted,

@@ -16,14 +16,23 @@ pub mod source {
     pub const POSITION: &str = include_str!("../../shaders/position.wgsl");
     /// Fusion and crop.
     pub const FUSE: &str = include_str!("../../shaders/fuse.wgsl");
+    /// Register-tiled 3×3 convolutions with subgroup-shared weights.
+    pub const CONV3X3_TILED: &str = include_str!("../../shaders/conv3x3_tiled.wgsl");
+    /// Half-resolution mode: downsampling the packed frame, upsampling fusion.
+    pub const RESAMPLE: &str = include_str!("../../shaders/resample.wgsl");
+    /// FMA-throughput microbenchmark (src/bench.rs).
+    pub const FMA_PEAK: &str = include_str!("../../shaders/fma_peak.wgsl");
     /// Every shader with its file name, for validation tests.
-    pub const ALL: [(&str, &str); 6] = [
+    pub const ALL: [(&str, &str); 9] = [
         ("conv3x3.wgsl", CONV3X3),
         ("deconv4x4.wgsl", DECONV4X4),
         ("reduce.wgsl", REDUCE),
         ("pack.wgsl", PACK),
         ("position.wgsl", POSITION),
         ("fuse.wgsl", FUSE),
+        ("conv3x3_tiled.wgsl", CONV3X3_TILED),
+        ("resample.wgsl", RESAMPLE),
+        ("fma_peak.wgsl", FMA_PEAK),
     ];
 }
 
@@ -54,6 +63,18 @@ pub enum Kernel {
     Deconv4x4,
     /// fuse.wgsl.
     Fuse,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled` (needs subgroups of at least 8 lanes).
+    Conv3x3Tiled,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled_opm_input`.
+    Conv3x3TiledOpmInput,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16` (16 output channels per invocation).
+    Conv3x3Tiled16,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
+    Conv3x3Tiled16OpmInput,
+    /// resample.wgsl `downsample_frame` (half-resolution mode).
+    DownsampleFrame,
+    /// resample.wgsl `fuse_upsampled` (half-resolution mode).
+    FuseUpsampled,
 }
 
 impl Kernel {
@@ -95,6 +116,10 @@ pub struct Layouts {
     pub position: wgpu::BindGroupLayout,
     /// fuse: params, stats, frame, scale_shift, three output storage textures.
     pub fuse: wgpu::BindGroupLayout,
+    /// downsample: params, full-resolution frame, half-resolution frame.
+    pub downsample: wgpu::BindGroupLayout,
+    /// fuse_upsampled: fuse's bindings plus the half-resolution frame (7).
+    pub fuse_upsampled: wgpu::BindGroupLayout,
 }
 
 /// All pipelines of the engine.
@@ -102,6 +127,13 @@ pub struct Kernels {
     /// The layouts the plan builds bind groups against.
     pub layouts: Layouts,
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
+    tiled: bool,
+}
+
+/// True when `device` can run conv3x3_tiled.wgsl: subgroup operations with at least 8 lanes.
+pub fn supports_tiled(device: &wgpu::Device) -> bool {
+    device.features().contains(wgpu::Features::SUBGROUP)
+        && device.adapter_info().subgroup_min_size >= 8
 }
 
 /// Bytes of the largest uniform struct; every slot binds this much.
@@ -248,6 +280,25 @@ impl Kernels {
                     (6, StoreR32),
                 ],
             ),
+            downsample: layout(
+                device,
+                "dgor.bgl.downsample",
+                &[(0, Uniform), (1, Read), (2, ReadWrite)],
+            ),
+            fuse_upsampled: layout(
+                device,
+                "dgor.bgl.fuse_upsampled",
+                &[
+                    (0, Uniform),
+                    (1, Read),
+                    (2, Read),
+                    (3, Read),
+                    (4, StoreR32),
+                    (5, StoreR32),
+                    (6, StoreR32),
+                    (7, Read),
+                ],
+            ),
         };
         let conv = module(device, "conv3x3", source::CONV3X3);
         let deconv = module(device, "deconv4x4", source::DECONV4X4);
@@ -255,8 +306,9 @@ impl Kernels {
         let pack = module(device, "pack", source::PACK);
         let position = module(device, "position", source::POSITION);
         let fuse = module(device, "fuse", source::FUSE);
+        let resample = module(device, "resample", source::RESAMPLE);
         let l = &layouts;
-        let pipelines = vec![
+        let mut pipelines = vec![
             (
                 Kernel::ReducePartialBuffers,
                 pipeline(device, &reduce, &l.reduce_buffers, "partial_sums_buffers"),
@@ -302,8 +354,45 @@ impl Kernels {
                 pipeline(device, &deconv, &l.layer, "deconv4x4"),
             ),
             (Kernel::Fuse, pipeline(device, &fuse, &l.fuse, "fuse")),
+            (
+                Kernel::DownsampleFrame,
+                pipeline(device, &resample, &l.downsample, "downsample_frame"),
+            ),
+            (
+                Kernel::FuseUpsampled,
+                pipeline(device, &resample, &l.fuse_upsampled, "fuse_upsampled"),
+            ),
         ];
-        Self { layouts, pipelines }
+        let tiled = supports_tiled(device);
+        if tiled {
+            let conv_tiled = module(device, "conv3x3_tiled", source::CONV3X3_TILED);
+            pipelines.push((
+                Kernel::Conv3x3Tiled,
+                pipeline(device, &conv_tiled, &l.layer, "conv3x3_tiled"),
+            ));
+            pipelines.push((
+                Kernel::Conv3x3TiledOpmInput,
+                pipeline(device, &conv_tiled, &l.layer, "conv3x3_tiled_opm_input"),
+            ));
+            pipelines.push((
+                Kernel::Conv3x3Tiled16,
+                pipeline(device, &conv_tiled, &l.layer, "conv3x3_tiled16"),
+            ));
+            pipelines.push((
+                Kernel::Conv3x3Tiled16OpmInput,
+                pipeline(device, &conv_tiled, &l.layer, "conv3x3_tiled16_opm_input"),
+            ));
+        }
+        Self {
+            layouts,
+            pipelines,
+            tiled,
+        }
+    }
+
+    /// True when the tiled convolution was compiled (see [`supports_tiled`]).
+    pub fn has_tiled(&self) -> bool {
+        self.tiled
     }
 
     /// The pipeline for a kernel.

@@ -14,5 +14,5 @@ pub mod weights;
 
 pub use device::{create_device, AdapterSelection, GpuContext};
 pub use gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
-pub use plan::BandOptions;
+pub use plan::{BandOptions, ConvAlgorithm};
 pub use refiner::{Refiner, RefinerOptions};

@@ -94,3 +94,36 @@ pub fn pack_bias(layer: &FoldedLayer) -> Vec<[f32; 4]> {
         .map(|c| [c[0], c[1], c[2], c[3]])
         .collect()
 }
+
+/// Output channels one tiled-kernel invocation computes (conv3x3_tiled.wgsl).
+pub const TILED_OUT_CHANNELS: usize = 8;
+
+/// Weights for conv3x3_tiled.wgsl: `[pair][tap][g][lane 0..7] → vec4(input channels 4g … 4g+3)`
+/// of output channel `8·pair + lane`. Only for 3×3 layers whose `cout` is a multiple of 8.
+pub fn pack_weights_tiled(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
+    let spec = &layer.spec;
+    assert!(
+        matches!(spec.kind, LayerKind::Conv3x3 { .. }) && spec.cout % TILED_OUT_CHANNELS == 0,
+        "tiled packing needs a 3×3 layer with cout a multiple of {TILED_OUT_CHANNELS}"
+    );
+    let (cin, cout) = (spec.cin, spec.cout);
+    let cin_groups = lanes.len() / 4;
+    let mut out = Vec::with_capacity(cout * 9 * cin_groups);
+    for pair in 0..cout / TILED_OUT_CHANNELS {
+        for k in 0..9 {
+            for g in 0..cin_groups {
+                for lane in 0..TILED_OUT_CHANNELS {
+                    let o = pair * TILED_OUT_CHANNELS + lane;
+                    let mut v = [0.0f32; 4];
+                    for (i, slot) in v.iter_mut().enumerate() {
+                        if let Some(c) = lanes[g * 4 + i] {
+                            *slot = layer.weight[(o * cin + c) * 9 + k];
+                        }
+                    }
+                    out.push(v);
+                }
+            }
+        }
+    }
+    out
+}

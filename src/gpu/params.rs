@@ -110,3 +110,35 @@ pub struct FuseParams {
     /// Padding to 16 bytes.
     pub _pad: u32,
 }
+
+/// Parameters of the half-resolution kernels (resample.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct ResampleParams {
+    /// Frame width.
+    pub width: u32,
+    /// Frame height.
+    pub height: u32,
+    /// Full-resolution canvas width.
+    pub canvas_width: u32,
+    /// Half-resolution frame width (full canvas width / 2).
+    pub half_width: u32,
+    /// Half-resolution frame height (full canvas height / 2).
+    pub half_height: u32,
+    /// Half-resolution canvas width (multiple of 4).
+    pub half_canvas_width: u32,
+    /// Half-resolution canvas height (multiple of 4).
+    pub half_canvas_height: u32,
+    /// Padding to 16-byte multiples.
+    pub _pad: u32,
+}
+
+/// Parameters of the FMA-peak microbenchmark (fma_peak.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct FmaParams {
+    /// Loop iterations per invocation (128 flops each).
+    pub iterations: u32,
+    /// Padding to 16 bytes.
+    pub _pad: [u32; 3],
+}

@@ -8,7 +8,9 @@ use bytemuck::Pod;
 
 use super::gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
 use super::kernels::{Kernel, Kernels, PARAMS_BINDING_SIZE};
-use super::params::{ConvParams, FuseParams, PackParams, PositionParams, ReduceParams};
+use super::params::{
+    ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
+};
 use super::resources::Resources;
 use super::weights::{DeviceWeights, LayerSlot};
 use crate::frame::DepthKind;
@@ -30,6 +32,33 @@ pub struct BandOptions {
     pub max_band_rows: Option<usize>,
     /// Upper bound on one band buffer in bytes; the device's binding limit applies regardless.
     pub max_band_bytes: Option<u64>,
+}
+
+/// How the OPM's wide 3×3 convolutions are computed (the small DRM layers always run direct).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ConvAlgorithm {
+    /// The fastest variant the device supports: [`ConvAlgorithm::Tiled`] where the device has
+    /// subgroups of at least 8 lanes (measured faster on lavapipe, docs/PERFORMANCE.md), else
+    /// [`ConvAlgorithm::Direct`].
+    #[default]
+    Auto,
+    /// conv3x3.wgsl: 4 pixels × 4 output channels per invocation; the reference variant.
+    Direct,
+    /// conv3x3_tiled.wgsl: 2×2 pixels × 16 (or 8) output channels per invocation, weights
+    /// shared through subgroup broadcasts. Needs `Features::SUBGROUP` with subgroups of ≥ 8
+    /// lanes.
+    Tiled,
+}
+
+/// What a plan is built for besides the frame size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Band limits.
+    pub bands: BandOptions,
+    /// Convolution variant.
+    pub conv: ConvAlgorithm,
+    /// Run the network at half resolution and upsample M, K and B (ARCHITECTURE.md).
+    pub half_resolution: bool,
 }
 
 /// One recorded dispatch.
@@ -105,6 +134,12 @@ pub struct Plan {
     pub band_rows: usize,
     /// Number of OPM bands.
     pub band_count: usize,
+    /// The convolution variant the OPM runs (never `Auto`).
+    pub conv_algorithm: ConvAlgorithm,
+    /// Whether the network runs at half resolution.
+    pub half_resolution: bool,
+    /// The canvas the network runs on: `(width, height)`, the half canvas in half mode.
+    pub network_canvas: (usize, usize),
     /// Bytes of all device buffers this plan owns.
     pub device_bytes: u64,
     /// Where each frame's results land.
@@ -242,6 +277,18 @@ fn conv_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] 
     ]
 }
 
+/// One DRM layer: name, kernel, bind group, parameters, output size.
+type DrmStep<'a> = (&'a str, Kernel, usize, ConvParams, (usize, usize));
+
+/// Workgroups of a conv3x3_tiled dispatch: 2×2 px × 8 channels per invocation, 8×8 invocations.
+fn tiled_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
+    [
+        div_ceil_u32(out_width.div_ceil(2), 8),
+        div_ceil_u32(rows.div_ceil(2), 8),
+        cout_groups / 2,
+    ]
+}
+
 /// A ConvParams for a whole-tensor (unbanded) layer.
 fn whole(
     slot: &LayerSlot,
@@ -276,12 +323,32 @@ impl Plan {
         width: usize,
         height: usize,
         depth_kind: DepthKind,
-        options: BandOptions,
+        plan_options: PlanOptions,
     ) -> Result<Self> {
+        let options = plan_options.bands;
+        let half_resolution = plan_options.half_resolution;
+        let conv_algorithm = match plan_options.conv {
+            ConvAlgorithm::Auto if kernels.has_tiled() => ConvAlgorithm::Tiled,
+            ConvAlgorithm::Auto => ConvAlgorithm::Direct,
+            ConvAlgorithm::Tiled if !kernels.has_tiled() => {
+                return Err(Error::InvalidInput(
+                    "ConvAlgorithm::Tiled needs a device with Features::SUBGROUP and subgroups of at least 8 lanes".into(),
+                ))
+            }
+            other => other,
+        };
         let limits = res.device().limits();
         let (hp, wp) = canvas_size(height, width);
         let px = (width * height) as u64;
         let canvas_px = (hp * wp) as u64;
+        // The network's canvas: the full one, or in half mode the canvas of the 2×2-averaged
+        // full canvas (Hp/2 × Wp/2, padded to multiples of 4).
+        let (nh, nw) = if half_resolution {
+            canvas_size(hp / 2, wp / 2)
+        } else {
+            (hp, wp)
+        };
+        let net_px = (nh * nw) as u64;
         let max_binding = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
@@ -306,11 +373,11 @@ impl Plan {
             .map(|s| s.cout_groups as u64)
             .max()
             .unwrap_or(1);
-        let row_bytes = wp as u64 * widest * GROUP_BYTES;
+        let row_bytes = nw as u64 * widest * GROUP_BYTES;
         let band_limit = max_binding.min(options.max_band_bytes.unwrap_or(u64::MAX));
         let fit_rows = (band_limit / row_bytes) as usize;
-        let mut band_rows = if fit_rows >= hp {
-            hp
+        let mut band_rows = if fit_rows >= nh {
+            nh
         } else {
             fit_rows.saturating_sub(2 * halo)
         };
@@ -323,8 +390,8 @@ impl Plan {
                 row_bytes * (2 * halo as u64 + 1)
             )));
         }
-        let band_count = hp.div_ceil(band_rows);
-        let band_buffer_rows = (band_rows + 2 * halo).min(hp) as u64;
+        let band_count = nh.div_ceil(band_rows);
+        let band_buffer_rows = (band_rows + 2 * halo).min(nh) as u64;
         let partial_count = px.div_ceil(PIXELS_PER_REDUCE_WORKGROUP as u64) as usize;
         if partial_count > max_wg || hp.div_ceil(8) > max_wg {
             return Err(too_large(
@@ -343,10 +410,16 @@ impl Plan {
         let stats = b.storage("dgor.reduce.stats", 16)?;
         let frame = b.storage("dgor.frame.packed", canvas_px * 2 * GROUP_BYTES)?;
         let n = weights.config.position_channels_per_axis;
-        let position = b.storage("dgor.position.tables", ((hp + wp) * n.max(1) * 4) as u64)?;
+        let position = b.storage("dgor.position.tables", ((nh + nw) * n.max(1) * 4) as u64)?;
+        let net_frame = if half_resolution {
+            Some(b.storage("dgor.frame.half", net_px * 2 * GROUP_BYTES)?)
+        } else {
+            None
+        };
+        let nf = net_frame.as_ref().unwrap_or(&frame);
         let band_a = b.storage("dgor.opm.band_a", band_buffer_rows * row_bytes)?;
         let band_b = b.storage("dgor.opm.band_b", band_buffer_rows * row_bytes)?;
-        let (h2, w2, h4, w4) = (hp / 2, wp / 2, hp / 4, wp / 4);
+        let (h2, w2, h4, w4) = (nh / 2, nw / 2, nh / 4, nw / 4);
         let drm = &weights.drm;
         let half = |g: u32| (h2 * w2) as u64 * g as u64 * GROUP_BYTES;
         let conv1 = b.storage("dgor.drm.conv1", half(drm[0].cout_groups))?;
@@ -357,9 +430,9 @@ impl Plan {
         let post = b.storage("dgor.drm.post", half(drm[4].cout_groups))?;
         let up = b.storage(
             "dgor.drm.up",
-            canvas_px * drm[5].cout_groups as u64 * GROUP_BYTES,
+            net_px * drm[5].cout_groups as u64 * GROUP_BYTES,
         )?;
-        let scale_shift = b.storage("dgor.drm.scale_shift", canvas_px * GROUP_BYTES)?;
+        let scale_shift = b.storage("dgor.drm.scale_shift", net_px * GROUP_BYTES)?;
         let out_disparity = output_texture(res, "dgor.output.refined_disparity", width, height);
         let out_occlusion = output_texture(res, "dgor.output.occlusion", width, height);
         let out_inverse = output_texture(res, "dgor.output.refined_inverse_depth", width, height);
@@ -391,7 +464,7 @@ impl Plan {
         let g_opm0 = add_group!(
             "dgor.bg.opm.input",
             &l.layer,
-            vec![w, &frame, &band_a, &position]
+            vec![w, nf, &band_a, &position]
         );
         let g_ab = add_group!(
             "dgor.bg.opm.a_to_b",
@@ -407,12 +480,12 @@ impl Plan {
         let g_head = add_group!(
             "dgor.bg.opm.head",
             &l.layer,
-            vec![w, last_band, &frame, &position]
+            vec![w, last_band, nf, &position]
         );
         let g_conv1 = add_group!(
             "dgor.bg.drm.conv1",
             &l.layer,
-            vec![w, &frame, &conv1, &position]
+            vec![w, nf, &conv1, &position]
         );
         let g_conv2 = add_group!(
             "dgor.bg.drm.conv2",
@@ -440,8 +513,8 @@ impl Plan {
 
         // One-off: position tables.
         let position_params = PositionParams {
-            canvas_height: hp as u32,
-            canvas_width: wp as u32,
+            canvas_height: nh as u32,
+            canvas_width: nw as u32,
             per_axis: n as u32,
             _pad: 0,
         };
@@ -450,7 +523,7 @@ impl Plan {
             kernel: Kernel::Position,
             binding: Binding::Plan(g_position),
             params_offset: b.slot(&position_params),
-            workgroups: [div_ceil_u32((hp + wp) * n, 64).max(1), 1, 1],
+            workgroups: [div_ceil_u32((nh + nw) * n, 64).max(1), 1, 1],
             macs: 0,
         };
 
@@ -499,60 +572,114 @@ impl Plan {
             workgroups: [div_ceil_u32(wp, 8), div_ceil_u32(hp, 8), 1],
             macs: 0,
         });
+        let resample = ResampleParams {
+            width: width as u32,
+            height: height as u32,
+            canvas_width: wp as u32,
+            half_width: (wp / 2) as u32,
+            half_height: (hp / 2) as u32,
+            half_canvas_width: nw as u32,
+            half_canvas_height: nh as u32,
+            _pad: 0,
+        };
+        let resample_offset = b.slot(&resample);
+        if half_resolution {
+            dispatches.push(Dispatch {
+                label: "downsample to half resolution".into(),
+                kernel: Kernel::DownsampleFrame,
+                binding: Binding::Plan(usize::MAX),
+                params_offset: resample_offset,
+                workgroups: [div_ceil_u32(nw, 8), div_ceil_u32(nh, 8), 1],
+                macs: 0,
+            });
+        }
+        let downsample_dispatch = dispatches.len().checked_sub(1).filter(|_| half_resolution);
 
         // OPM in bands: layer l computes its band rows widened by the halo still ahead of it.
         let cin_macs =
             |slot: &LayerSlot| slot.cin_groups as u64 * 4 * slot.cout_groups as u64 * 4 * 9;
         for band in 0..band_count {
             let r0 = band * band_rows;
-            let r1 = (r0 + band_rows).min(hp);
+            let r1 = (r0 + band_rows).min(nh);
             let mut in_row0 = 0;
             for (li, slot) in weights.opm.iter().enumerate() {
                 let ext = halo - li;
                 let lo = r0.saturating_sub(ext);
-                let hi = (r1 + ext).min(hp);
+                let hi = (r1 + ext).min(nh);
                 let is_head = li == opm_layers - 1;
+                let tiled = match (conv_algorithm, slot.tiled_weight_offset) {
+                    // Block 0's position groups must each lie in one table.
+                    (ConvAlgorithm::Tiled, Some(offset)) if li > 0 || n % 4 == 0 => Some(offset),
+                    _ => None,
+                };
                 let params = ConvParams {
-                    in_width: wp as u32,
-                    in_height: hp as u32,
+                    in_width: nw as u32,
+                    in_height: nh as u32,
                     in_row0: in_row0 as u32,
                     cin_groups: slot.cin_groups,
-                    out_width: wp as u32,
+                    out_width: nw as u32,
                     out_rows: (hi - lo) as u32,
                     out_row0: lo as u32,
                     cout_groups: slot.cout_groups,
                     out_buf_row0: if is_head { 0 } else { lo as u32 },
                     stride: 1,
                     leaky: (!is_head) as u32,
-                    weight_offset: slot.weight_offset,
+                    weight_offset: tiled.unwrap_or(slot.weight_offset),
                     bias_offset: slot.bias_offset,
                     pos_per_axis: n as u32,
-                    pos_cols_offset: (hp * n) as u32,
+                    pos_cols_offset: (nh * n) as u32,
                     skip: 0,
                 };
+                // 16 output channels per invocation where they divide the layer.
+                let wide = tiled.is_some() && slot.cout_groups % 4 == 0;
+                let inner = if wide {
+                    Kernel::Conv3x3Tiled16
+                } else if tiled.is_some() {
+                    Kernel::Conv3x3Tiled
+                } else {
+                    Kernel::Conv3x3
+                };
                 let (kernel, group, name) = match li {
+                    0 if wide => (
+                        Kernel::Conv3x3Tiled16OpmInput,
+                        g_opm0,
+                        "opm.blocks.0".to_string(),
+                    ),
+                    0 if tiled.is_some() => (
+                        Kernel::Conv3x3TiledOpmInput,
+                        g_opm0,
+                        "opm.blocks.0".to_string(),
+                    ),
                     0 => (Kernel::Conv3x3OpmInput, g_opm0, "opm.blocks.0".to_string()),
                     _ if is_head => (Kernel::Conv3x3MaskHead, g_head, "opm.head".to_string()),
-                    _ if li % 2 == 1 => (Kernel::Conv3x3, g_ab, format!("opm.blocks.{li}")),
-                    _ => (Kernel::Conv3x3, g_ba, format!("opm.blocks.{li}")),
+                    _ if li % 2 == 1 => (inner, g_ab, format!("opm.blocks.{li}")),
+                    _ => (inner, g_ba, format!("opm.blocks.{li}")),
+                };
+                let workgroups = if wide {
+                    let [x, y, z] = tiled_workgroups(nw, hi - lo, slot.cout_groups);
+                    [x, y, z / 2]
+                } else if tiled.is_some() {
+                    tiled_workgroups(nw, hi - lo, slot.cout_groups)
+                } else {
+                    conv_workgroups(nw, hi - lo, slot.cout_groups)
                 };
                 dispatches.push(Dispatch {
                     label: format!("{name} band {band}"),
                     kernel,
                     binding: Binding::Plan(group),
                     params_offset: b.slot(&params),
-                    workgroups: conv_workgroups(wp, hi - lo, slot.cout_groups),
-                    macs: cin_macs(slot) * ((hi - lo) * wp) as u64,
+                    workgroups,
+                    macs: cin_macs(slot) * ((hi - lo) * nw) as u64,
                 });
                 in_row0 = lo;
             }
         }
 
         // DRM on the whole canvas.
-        let full = (wp, hp);
+        let full = (nw, nh);
         let halfwh = (w2, h2);
         let quarterwh = (w4, h4);
-        let drm_steps: [(&str, Kernel, usize, ConvParams, (usize, usize)); 7] = [
+        let drm_steps: [DrmStep<'_>; 7] = [
             (
                 "drm.conv1",
                 Kernel::Conv3x3,
@@ -637,11 +764,20 @@ impl Plan {
             _pad: 0,
         };
         let fuse_dispatch = dispatches.len();
+        let (fuse_kernel, fuse_offset, fuse_label) = if half_resolution {
+            (
+                Kernel::FuseUpsampled,
+                resample_offset,
+                "upsample, fuse and crop",
+            )
+        } else {
+            (Kernel::Fuse, b.slot(&fuse), "fuse and crop")
+        };
         dispatches.push(Dispatch {
-            label: "fuse and crop".into(),
-            kernel: Kernel::Fuse,
+            label: fuse_label.into(),
+            kernel: fuse_kernel,
             binding: Binding::Plan(usize::MAX),
-            params_offset: b.slot(&fuse),
+            params_offset: fuse_offset,
             workgroups: [div_ceil_u32(width, 8), div_ceil_u32(height, 8), 1],
             macs: 0,
         });
@@ -671,12 +807,32 @@ impl Plan {
                 resource: wgpu::BindingResource::TextureView(view),
             });
         }
+        if let Some(half) = &net_frame {
+            fuse_entries.push(wgpu::BindGroupEntry {
+                binding: 7,
+                resource: half.as_entire_binding(),
+            });
+        }
         bind_groups.push(res.bind_group(&wgpu::BindGroupDescriptor {
             label: Some("dgor.bg.fuse"),
-            layout: &kernels.layouts.fuse,
+            layout: if half_resolution {
+                &kernels.layouts.fuse_upsampled
+            } else {
+                &kernels.layouts.fuse
+            },
             entries: &fuse_entries,
         }));
         dispatches[fuse_dispatch].binding = Binding::Plan(bind_groups.len() - 1);
+        if let (Some(i), Some(half)) = (downsample_dispatch, &net_frame) {
+            bind_groups.push(bind_group(
+                res,
+                "dgor.bg.downsample",
+                &kernels.layouts.downsample,
+                &params,
+                &[&frame, half],
+            ));
+            dispatches[i].binding = Binding::Plan(bind_groups.len() - 1);
+        }
 
         let mut encoder = res
             .device()
@@ -698,6 +854,7 @@ impl Plan {
         }
         queue.submit([encoder.finish()]);
 
+        b.owned.extend(net_frame);
         b.owned.extend([
             position,
             band_a,
@@ -718,6 +875,9 @@ impl Plan {
             depth_kind,
             band_rows,
             band_count,
+            conv_algorithm,
+            half_resolution,
+            network_canvas: (nw, nh),
             device_bytes: b.bytes,
             outputs,
             dispatches,
@@ -818,6 +978,53 @@ impl Plan {
         encoder: &mut wgpu::CommandEncoder,
         frame: &GpuFrame<'_>,
     ) -> Result<()> {
+        self.record(res, kernels, encoder, frame, None, 0..self.dispatches.len())
+    }
+
+    /// Records only dispatches `range` (in one compute pass). Replaying every dispatch in order,
+    /// each range in its own submission, computes the same frame; src/bench.rs times layers
+    /// this way on adapters whose timestamps do not wait for the work (lavapipe).
+    pub fn encode_range(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        range: std::ops::Range<usize>,
+    ) -> Result<()> {
+        self.record(res, kernels, encoder, frame, None, range)
+    }
+
+    /// Like [`Plan::encode`], but one compute pass per dispatch, with timestamps `2i` and
+    /// `2i + 1` of `queries` written at the start and end of dispatch `i` (for src/bench.rs;
+    /// needs `Features::TIMESTAMP_QUERY` and `2 · dispatches.len()` queries).
+    pub fn encode_timed(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        queries: &wgpu::QuerySet,
+    ) -> Result<()> {
+        self.record(
+            res,
+            kernels,
+            encoder,
+            frame,
+            Some(queries),
+            0..self.dispatches.len(),
+        )
+    }
+
+    fn record(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        queries: Option<&wgpu::QuerySet>,
+        range: std::ops::Range<usize>,
+    ) -> Result<()> {
         frame.validate()?;
         if (frame.width, frame.height, frame.depth_kind)
             != (self.width, self.height, self.depth_kind)
@@ -835,11 +1042,7 @@ impl Plan {
         let textures = frame.maps_are_textures()?;
         let index = self.input_groups(res, kernels, frame, textures);
         let inputs = &self.inputs[index];
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("dgor.refine"),
-            timestamp_writes: None,
-        });
-        for d in &self.dispatches {
+        let work = |pass: &mut wgpu::ComputePass<'_>, d: &Dispatch| {
             let (kernel, group) = match d.binding {
                 Binding::Plan(g) => (d.kernel, &self.bind_groups[g]),
                 Binding::InputReduce => (d.kernel.for_inputs(textures), &inputs.reduce),
@@ -849,6 +1052,30 @@ impl Plan {
             pass.set_bind_group(0, group, &[d.params_offset]);
             let [x, y, z] = d.workgroups;
             pass.dispatch_workgroups(x, y, z);
+        };
+        match queries {
+            None => {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("dgor.refine"),
+                    timestamp_writes: None,
+                });
+                for d in &self.dispatches[range] {
+                    work(&mut pass, d);
+                }
+            }
+            Some(query_set) => {
+                for (i, d) in self.dispatches.iter().enumerate() {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some(&d.label),
+                        timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
+                            query_set,
+                            beginning_of_pass_write_index: Some(2 * i as u32),
+                            end_of_pass_write_index: Some(2 * i as u32 + 1),
+                        }),
+                    });
+                    work(&mut pass, d);
+                }
+            }
         }
         Ok(())
     }

@@ -2,7 +2,7 @@
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::Kernels;
-use super::plan::{BandOptions, Plan};
+use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanOptions};
 use super::resources::Resources;
 use super::upload::CpuUpload;
 use super::weights::DeviceWeights;
@@ -16,6 +16,31 @@ use crate::{Error, Result};
 pub struct RefinerOptions {
     /// Row-band limits for the OPM (defaults come from the device's binding limit).
     pub bands: BandOptions,
+    /// Which convolution kernels the OPM uses (docs/PERFORMANCE.md).
+    pub conv_algorithm: ConvAlgorithm,
+    /// Network resolution divisor: 0 or 1 runs at full resolution, 2 runs the network at half
+    /// resolution and upsamples M, K and B before the full-resolution fusion (an approximation
+    /// outside the model contract; ARCHITECTURE.md "Half-resolution mode").
+    pub scale: u32,
+}
+
+impl RefinerOptions {
+    fn plan_options(&self) -> Result<PlanOptions> {
+        let half_resolution = match self.scale {
+            0 | 1 => false,
+            2 => true,
+            other => {
+                return Err(Error::InvalidInput(format!(
+                    "scale must be 1 or 2, got {other}"
+                )))
+            }
+        };
+        Ok(PlanOptions {
+            bands: self.bands,
+            conv: self.conv_algorithm,
+            half_resolution,
+        })
+    }
 }
 
 /// Runs DGORNet on a borrowed wgpu device.
@@ -59,6 +84,7 @@ impl Refiner {
         weights: &Weights,
         options: RefinerOptions,
     ) -> Result<Self> {
+        options.plan_options()?;
         let resources = Resources::new(device);
         let (kernels, weights) = scoped(device, "creating pipelines", || {
             Ok((
@@ -117,7 +143,7 @@ impl Refiner {
                 &self.queue,
                 &self.kernels,
                 &self.weights,
-                self.options.bands,
+                self.options.plan_options()?,
             );
             let plan = scoped(res.device(), "planning the frame", || {
                 Plan::new(
@@ -147,6 +173,37 @@ impl Refiner {
             plan.encode(res, kernels, encoder, frame)
         })?;
         Ok(&plan.outputs)
+    }
+
+    /// [`Refiner::encode`] with one compute pass per dispatch and timestamps around each
+    /// (`Plan::encode_timed`); src/bench.rs reads them for per-layer GFLOP/s.
+    pub(crate) fn encode_timed(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        queries: &wgpu::QuerySet,
+    ) -> Result<()> {
+        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        let plan = self.plan.as_mut().expect("prepared");
+        let (res, kernels) = (&self.resources, &self.kernels);
+        scoped(res.device(), "encoding a timed frame", || {
+            plan.encode_timed(res, kernels, encoder, frame, queries)
+        })
+    }
+
+    /// [`Refiner::encode`] of dispatches `range` only (`Plan::encode_range`), for src/bench.rs.
+    pub(crate) fn encode_range(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        range: std::ops::Range<usize>,
+    ) -> Result<()> {
+        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        let plan = self.plan.as_mut().expect("prepared");
+        let (res, kernels) = (&self.resources, &self.kernels);
+        scoped(res.device(), "encoding part of a frame", || {
+            plan.encode_range(res, kernels, encoder, frame, range)
+        })
     }
 
     /// Refines one frame held in CPU memory: upload, [`Refiner::encode`], submit, read back.

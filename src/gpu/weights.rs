@@ -2,9 +2,10 @@
 
 use super::packing::{
     drm_input_lanes, groups, identity_lanes, opm_input_lanes, pack_bias, pack_weights,
+    pack_weights_tiled, TILED_OUT_CHANNELS,
 };
 use super::resources::Resources;
-use crate::model::ModelConfig;
+use crate::model::{LayerKind, ModelConfig};
 use crate::weights::{FoldedLayer, Weights};
 
 /// Where one layer's data sits in the weights buffer, in vec4 units.
@@ -18,6 +19,8 @@ pub struct LayerSlot {
     pub cin_groups: u32,
     /// Output channel groups.
     pub cout_groups: u32,
+    /// First weight in the tiled kernel's layout, for 3×3 layers with `cout` a multiple of 8.
+    pub tiled_weight_offset: Option<u32>,
 }
 
 /// Uploaded weights.
@@ -42,11 +45,19 @@ impl DeviceWeights {
             data.extend(pack_weights(layer, &lanes));
             let bias_offset = data.len() as u32;
             data.extend(pack_bias(layer));
+            let tiled = matches!(layer.spec.kind, LayerKind::Conv3x3 { .. })
+                && layer.spec.cout % TILED_OUT_CHANNELS == 0;
+            let tiled_weight_offset = tiled.then(|| {
+                let offset = data.len() as u32;
+                data.extend(pack_weights_tiled(layer, &lanes));
+                offset
+            });
             LayerSlot {
                 weight_offset,
                 bias_offset,
                 cin_groups,
                 cout_groups: groups(layer.spec.cout) as u32,
+                tiled_weight_offset,
             }
         };
         let n = weights.config.position_channels_per_axis;

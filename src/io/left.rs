@@ -135,7 +135,8 @@ mod tests {
         )
         .unwrap();
         assert_eq!((image.width, image.height), (3, 2));
-        let px = &image.rgb[(1 * 3 + 2) * 3..][..3]; // row 1, column 2: code 201
+        let (row, column) = (1, 2); // code 100·2 + 1 = 201
+        let px = &image.rgb[(row * 3 + column) * 3..][..3];
         for &v in px {
             assert!((v - 201.0 / 255.0).abs() < 1e-6, "got {v}");
         }

@@ -114,19 +114,30 @@ pub fn decode_map(bytes: &[u8], options: &MapOptions) -> std::result::Result<Map
     }
 }
 
-/// Reads a mask: any map format or an 8/16-bit grey PNG; a pixel is in the mask when its value
-/// is finite and greater than zero.
+/// Reads a mask: an OpenEXR or PFM map, or a PNG of any colour type; a pixel is in the mask when
+/// its value is finite and greater than zero (PNG: any colour channel non-zero).
 pub fn read_mask(path: &Path, limits: &Limits) -> Result<(usize, usize, Vec<bool>)> {
     let bytes = read_bytes(path)?;
     decode_mask(&bytes, limits).map_err(format_error(path))
 }
 
-fn decode_mask(
+/// Decodes a mask as [`read_mask`] does.
+pub fn decode_mask(
     bytes: &[u8],
     limits: &Limits,
 ) -> std::result::Result<(usize, usize, Vec<bool>), String> {
+    if MapFormat::sniff(bytes) == Some(MapFormat::Png) {
+        let image = decode_image(bytes, limits, &[ImageFormat::Png])?;
+        let (width, height) = (image.width() as usize, image.height() as usize);
+        let inside = image
+            .to_rgb16()
+            .pixels()
+            .map(|p| p.0.iter().any(|&c| c > 0))
+            .collect();
+        return Ok((width, height, inside));
+    }
     let options = MapOptions {
-        png_scale: Some(1.0),
+        png_scale: None,
         limits: *limits,
     };
     let map = decode_map(bytes, &options)?;
@@ -238,6 +249,20 @@ mod tests {
         assert_eq!(map.values, [0.0, 1.0, 65535.0 / 256.0]);
         let err = decode_map(&bytes, &MapOptions::default()).unwrap_err();
         assert!(err.contains("needs a scale"), "{err}");
+    }
+
+    #[test]
+    fn masks_accept_colour_pngs_and_float_maps() {
+        let rgb = ImageBuffer::from_fn(3, 1, |x, _| image::Rgb([[0u8, 9, 0][x as usize], 0, 0]));
+        let mut bytes = Cursor::new(Vec::new());
+        DynamicImage::ImageRgb8(rgb)
+            .write_to(&mut bytes, ImageFormat::Png)
+            .unwrap();
+        let (w, h, inside) = decode_mask(&bytes.into_inner(), &Limits::default()).unwrap();
+        assert_eq!((w, h, inside), (3, 1, vec![false, true, false]));
+        let pfm = encode_pfm(3, 1, &[f32::NAN, 0.5, -1.0]);
+        let (_, _, inside) = decode_mask(&pfm, &Limits::default()).unwrap();
+        assert_eq!(inside, [false, true, false]);
     }
 
     #[test]

@@ -57,7 +57,7 @@ impl Limits {
                 "image is {width}×{height}; both sides must be at least 1"
             ));
         }
-        let pixels = width.checked_mul(height).unwrap_or(u64::MAX);
+        let pixels = width.saturating_mul(height);
         if width > self.max_width || height > self.max_height || pixels > self.max_pixels {
             return Err(format!(
                 "image is {width}×{height}, larger than the limit of {}×{} and {} pixels",

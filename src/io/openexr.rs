@@ -101,8 +101,9 @@ pub fn decode_exr(bytes: &[u8], limits: &Limits) -> Result<ExrMap, String> {
     }
     let Some((header, channel)) = chosen else {
         return Err(format!(
-            "no channel named {} in this OpenEXR file (it has: {})",
-            MAP_CHANNELS.join(", "),
+            "no channel named {} or {} in this OpenEXR file (it has: {})",
+            MAP_CHANNELS[..MAP_CHANNELS.len() - 1].join(", "),
+            MAP_CHANNELS[MAP_CHANNELS.len() - 1],
             if all_names.is_empty() {
                 "none".into()
             } else {
@@ -191,6 +192,10 @@ fn describe(what: &str, error: ::exr::error::Error) -> String {
     match error {
         ::exr::error::Error::Io(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
             "OpenEXR file is truncated".into()
+        }
+        // The crate's word for offsets or sizes that point past the end of the data.
+        ::exr::error::Error::Invalid(m) if m.contains("missing bytes") => {
+            "OpenEXR file is truncated (its offsets point past the end)".into()
         }
         ::exr::error::Error::NotSupported(m) => {
             format!("unsupported OpenEXR feature: {}", one_line(&m))

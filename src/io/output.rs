@@ -88,7 +88,9 @@ pub(crate) fn encode_png(
 ) -> std::result::Result<Vec<u8>, String> {
     use image::ImageEncoder;
     let mut out = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut out)
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    // Previews are photographs of noise-like maps: the best compression halves them.
+    PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive)
         .write_image(pixels, width as u32, height as u32, color)
         .map_err(|e| format!("cannot encode PNG: {e}"))?;
     Ok(out)

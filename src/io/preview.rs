@@ -25,7 +25,7 @@ pub struct PreviewInputs<'a> {
     pub note: Option<&'a str>,
 }
 
-const MARGIN: usize = 8;
+const MARGIN: usize = 12;
 const BACKGROUND: [u8; 3] = [28, 28, 30];
 const TEXT: [u8; 3] = [235, 235, 235];
 const NOTE: [u8; 3] = [255, 190, 60];

@@ -1,0 +1,321 @@
+// Register-tiled 3×3 stride-1 convolution: 2×2 output pixels × 8 or 16 output channels per
+// invocation, with the weights spread over a subgroup and shared through subgroupBroadcast.
+//
+// Why this shape: on CPU adapters (lavapipe) every storage-buffer load is a per-lane loop, so a
+// load costs tens of FMAs. A 2×2 block reads a 4×4 input patch (16 loads for 36 pixel-taps, the
+// direct kernel does 36), and one vec4 weight load per lane gives the whole subgroup the 32
+// weights of a tap (4 input × 8 output channels) instead of 32 redundant uniform loads.
+// Needs a subgroup size of at least 8; every invocation runs the loop (no early return) so the
+// broadcasts see all lanes.
+//
+// Entry points (the `16` ones compute two output-channel pairs, for cout a multiple of 16;
+// measured ~1.3–1.5× faster than one pair on lavapipe, docs/PERFORMANCE.md):
+//   conv3x3_tiled, conv3x3_tiled16                       generic layer: `input` → `output`
+//   conv3x3_tiled_opm_input, conv3x3_tiled16_opm_input   OPM block 0: reads the packed frame
+//       [r g b d | s M 0 0] and the position tables where they lie (N a multiple of 4, so
+//       each position group is one vec4 of one table)
+//
+// Tensors and band rows as in conv3x3.wgsl. Weights: [pair][tap][g][lane 0..7] vec4, where lane
+// l of output-channel pair `pair` is output channel 8·pair + l and the vec4 holds input channels
+// 4g … 4g+3 (packing.rs `pack_weights_tiled`). The bias is the direct layout's, per group.
+
+// Keep in sync with `ConvParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+struct ConvParams {
+    in_width: u32,
+    in_height: u32,
+    in_row0: u32,
+    cin_groups: u32,
+    out_width: u32,
+    out_rows: u32,
+    out_row0: u32,
+    cout_groups: u32,
+    out_buf_row0: u32,
+    stride: u32,
+    leaky: u32,
+    weight_offset: u32,
+    bias_offset: u32,
+    pos_per_axis: u32,
+    pos_cols_offset: u32,
+    skip: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: ConvParams;
+@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
+// Only conv3x3_tiled_opm_input reads this: the row then column sine tables, as vec4.
+@group(0) @binding(4) var<storage, read> position: array<vec4<f32>>;
+
+// Which source the current entry point reads its input channels from.
+const SOURCE_TENSOR: u32 = 0u;
+const SOURCE_OPM_INPUT: u32 = 1u;
+
+const LEAKY_SLOPE: f32 = 0.1;
+
+// Channel group `g` of input pixel (row, col), zero outside the tensor. The load always
+// happens (at a clamped address) so that no lane branches.
+fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
+    let inside = row >= i32(params.in_row0) && col >= 0 && row < i32(params.in_height)
+        && col < i32(params.in_width);
+    let r = select(0u, u32(row) - params.in_row0, inside);
+    let c = select(0u, u32(col), inside);
+    var v: vec4<f32>;
+    if source == SOURCE_TENSOR {
+        v = input[(r * params.in_width + c) * params.cin_groups + g];
+    } else {
+        // Group 0 = r g b d, group 1 = s (M masked out), groups 2.. = position rows, columns.
+        let p = (r * params.in_width + c) * 2u;
+        let n4 = params.pos_per_axis / 4u;
+        let k = g - 2u;
+        let table = select(
+            params.pos_cols_offset / 4u + c * n4 + (k - n4),
+            (r + params.in_row0) * n4 + k,
+            k < n4,
+        );
+        if g == 0u {
+            v = input[p];
+        } else if g == 1u {
+            v = vec4<f32>(input[p + 1u].x, 0.0, 0.0, 0.0);
+        } else {
+            v = position[table];
+        }
+    }
+    return select(vec4<f32>(0.0), v, inside);
+}
+
+// The 32 weights of one tap: column `lo_i` holds input channel i's weights for output channels
+// 0–3 of the pair, `hi_i` for 4–7.
+struct Tap {
+    lo0: vec4<f32>,
+    lo1: vec4<f32>,
+    lo2: vec4<f32>,
+    lo3: vec4<f32>,
+    hi0: vec4<f32>,
+    hi1: vec4<f32>,
+    hi2: vec4<f32>,
+    hi3: vec4<f32>,
+}
+
+fn spread(w: vec4<f32>) -> Tap {
+    return Tap(
+        vec4<f32>(subgroupBroadcast(w.x, 0u), subgroupBroadcast(w.x, 1u), subgroupBroadcast(w.x, 2u), subgroupBroadcast(w.x, 3u)),
+        vec4<f32>(subgroupBroadcast(w.y, 0u), subgroupBroadcast(w.y, 1u), subgroupBroadcast(w.y, 2u), subgroupBroadcast(w.y, 3u)),
+        vec4<f32>(subgroupBroadcast(w.z, 0u), subgroupBroadcast(w.z, 1u), subgroupBroadcast(w.z, 2u), subgroupBroadcast(w.z, 3u)),
+        vec4<f32>(subgroupBroadcast(w.w, 0u), subgroupBroadcast(w.w, 1u), subgroupBroadcast(w.w, 2u), subgroupBroadcast(w.w, 3u)),
+        vec4<f32>(subgroupBroadcast(w.x, 4u), subgroupBroadcast(w.x, 5u), subgroupBroadcast(w.x, 6u), subgroupBroadcast(w.x, 7u)),
+        vec4<f32>(subgroupBroadcast(w.y, 4u), subgroupBroadcast(w.y, 5u), subgroupBroadcast(w.y, 6u), subgroupBroadcast(w.y, 7u)),
+        vec4<f32>(subgroupBroadcast(w.z, 4u), subgroupBroadcast(w.z, 5u), subgroupBroadcast(w.z, 6u), subgroupBroadcast(w.z, 7u)),
+        vec4<f32>(subgroupBroadcast(w.w, 4u), subgroupBroadcast(w.w, 5u), subgroupBroadcast(w.w, 6u), subgroupBroadcast(w.w, 7u)),
+    );
+}
+
+// Eight output channels of one pixel.
+struct Pair {
+    lo: vec4<f32>,
+    hi: vec4<f32>,
+}
+
+fn mac(p: Pair, x: vec4<f32>, t: Tap) -> Pair {
+    let lo = fma(t.lo3, vec4<f32>(x.w), fma(t.lo2, vec4<f32>(x.z), fma(t.lo1, vec4<f32>(x.y), fma(t.lo0, vec4<f32>(x.x), p.lo))));
+    let hi = fma(t.hi3, vec4<f32>(x.w), fma(t.hi2, vec4<f32>(x.z), fma(t.hi1, vec4<f32>(x.y), fma(t.hi0, vec4<f32>(x.x), p.hi))));
+    return Pair(lo, hi);
+}
+
+fn activate(v: vec4<f32>) -> vec4<f32> {
+    if params.leaky != 0u {
+        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
+    }
+    return v;
+}
+
+fn store(row: u32, col: u32, og: u32, p: Pair) {
+    if row < params.out_row0 + params.out_rows && col < params.out_width {
+        let base = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
+        output[base] = activate(p.lo);
+        output[base + 1u] = activate(p.hi);
+    }
+}
+
+fn run(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
+    let pair = wg.z;
+    let og = pair * 2u;
+    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
+    let col = (wg.x * 8u + local % 8u) * 2u;
+    let bias = Pair(weights[params.bias_offset + og], weights[params.bias_offset + og + 1u]);
+    var a00 = bias;
+    var a01 = bias;
+    var a10 = bias;
+    var a11 = bias;
+    let y = i32(row) - 1;
+    let x = i32(col) - 1;
+    let groups = params.cin_groups;
+    // Taps of one (pair, g) are `groups · 8` vec4 apart.
+    let tap_stride = groups * 8u;
+    var w = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
+    for (var g = 0u; g < groups; g++) {
+        let x00 = pixel(source, y, x, g);
+        let x01 = pixel(source, y, x + 1, g);
+        let x02 = pixel(source, y, x + 2, g);
+        let x03 = pixel(source, y, x + 3, g);
+        let x10 = pixel(source, y + 1, x, g);
+        let x11 = pixel(source, y + 1, x + 1, g);
+        let x12 = pixel(source, y + 1, x + 2, g);
+        let x13 = pixel(source, y + 1, x + 3, g);
+        let x20 = pixel(source, y + 2, x, g);
+        let x21 = pixel(source, y + 2, x + 1, g);
+        let x22 = pixel(source, y + 2, x + 2, g);
+        let x23 = pixel(source, y + 2, x + 3, g);
+        let x30 = pixel(source, y + 3, x, g);
+        let x31 = pixel(source, y + 3, x + 1, g);
+        let x32 = pixel(source, y + 3, x + 2, g);
+        let x33 = pixel(source, y + 3, x + 3, g);
+
+        var t = spread(weights[w]);
+        a00 = mac(a00, x00, t); a01 = mac(a01, x01, t); a10 = mac(a10, x10, t); a11 = mac(a11, x11, t);
+        t = spread(weights[w + tap_stride]);
+        a00 = mac(a00, x01, t); a01 = mac(a01, x02, t); a10 = mac(a10, x11, t); a11 = mac(a11, x12, t);
+        t = spread(weights[w + 2u * tap_stride]);
+        a00 = mac(a00, x02, t); a01 = mac(a01, x03, t); a10 = mac(a10, x12, t); a11 = mac(a11, x13, t);
+        t = spread(weights[w + 3u * tap_stride]);
+        a00 = mac(a00, x10, t); a01 = mac(a01, x11, t); a10 = mac(a10, x20, t); a11 = mac(a11, x21, t);
+        t = spread(weights[w + 4u * tap_stride]);
+        a00 = mac(a00, x11, t); a01 = mac(a01, x12, t); a10 = mac(a10, x21, t); a11 = mac(a11, x22, t);
+        t = spread(weights[w + 5u * tap_stride]);
+        a00 = mac(a00, x12, t); a01 = mac(a01, x13, t); a10 = mac(a10, x22, t); a11 = mac(a11, x23, t);
+        t = spread(weights[w + 6u * tap_stride]);
+        a00 = mac(a00, x20, t); a01 = mac(a01, x21, t); a10 = mac(a10, x30, t); a11 = mac(a11, x31, t);
+        t = spread(weights[w + 7u * tap_stride]);
+        a00 = mac(a00, x21, t); a01 = mac(a01, x22, t); a10 = mac(a10, x31, t); a11 = mac(a11, x32, t);
+        t = spread(weights[w + 8u * tap_stride]);
+        a00 = mac(a00, x22, t); a01 = mac(a01, x23, t); a10 = mac(a10, x32, t); a11 = mac(a11, x33, t);
+        w += 8u;
+    }
+    store(row, col, og, a00);
+    store(row, col + 1u, og, a01);
+    store(row + 1u, col, og, a10);
+    store(row + 1u, col + 1u, og, a11);
+}
+
+// 64 invocations as an 8×8 block of 2×2-pixel tiles (subgroup builtins need a 1-D workgroup).
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    run(SOURCE_TENSOR, wg, local, lane);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled_opm_input(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    run(SOURCE_OPM_INPUT, wg, local, lane);
+}
+
+// Sixteen output channels of one pixel: two pairs.
+struct Quad {
+    a: Pair,
+    b: Pair,
+}
+
+fn mac2(q: Quad, x: vec4<f32>, ta: Tap, tb: Tap) -> Quad {
+    return Quad(mac(q.a, x, ta), mac(q.b, x, tb));
+}
+
+// As `run`, with two output-channel pairs (16 channels) per invocation: every input load feeds
+// twice the FMAs, at the price of twice the accumulators.
+fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
+    let pair = wg.z * 2u;
+    let og = pair * 2u;
+    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
+    let col = (wg.x * 8u + local % 8u) * 2u;
+    let ba = Pair(weights[params.bias_offset + og], weights[params.bias_offset + og + 1u]);
+    let bb = Pair(weights[params.bias_offset + og + 2u], weights[params.bias_offset + og + 3u]);
+    var a00 = Quad(ba, bb);
+    var a01 = a00;
+    var a10 = a00;
+    var a11 = a00;
+    let y = i32(row) - 1;
+    let x = i32(col) - 1;
+    let groups = params.cin_groups;
+    let tap_stride = groups * 8u;
+    var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
+    var wb = wa + 9u * tap_stride;
+    for (var g = 0u; g < groups; g++) {
+        let x00 = pixel(source, y, x, g);
+        let x01 = pixel(source, y, x + 1, g);
+        let x02 = pixel(source, y, x + 2, g);
+        let x03 = pixel(source, y, x + 3, g);
+        let x10 = pixel(source, y + 1, x, g);
+        let x11 = pixel(source, y + 1, x + 1, g);
+        let x12 = pixel(source, y + 1, x + 2, g);
+        let x13 = pixel(source, y + 1, x + 3, g);
+        let x20 = pixel(source, y + 2, x, g);
+        let x21 = pixel(source, y + 2, x + 1, g);
+        let x22 = pixel(source, y + 2, x + 2, g);
+        let x23 = pixel(source, y + 2, x + 3, g);
+        let x30 = pixel(source, y + 3, x, g);
+        let x31 = pixel(source, y + 3, x + 1, g);
+        let x32 = pixel(source, y + 3, x + 2, g);
+        let x33 = pixel(source, y + 3, x + 3, g);
+
+        var ta = spread(weights[wa]);
+        var tb = spread(weights[wb]);
+        a00 = mac2(a00, x00, ta, tb); a01 = mac2(a01, x01, ta, tb); a10 = mac2(a10, x10, ta, tb); a11 = mac2(a11, x11, ta, tb);
+        ta = spread(weights[wa + tap_stride]);
+        tb = spread(weights[wb + tap_stride]);
+        a00 = mac2(a00, x01, ta, tb); a01 = mac2(a01, x02, ta, tb); a10 = mac2(a10, x11, ta, tb); a11 = mac2(a11, x12, ta, tb);
+        ta = spread(weights[wa + 2u * tap_stride]);
+        tb = spread(weights[wb + 2u * tap_stride]);
+        a00 = mac2(a00, x02, ta, tb); a01 = mac2(a01, x03, ta, tb); a10 = mac2(a10, x12, ta, tb); a11 = mac2(a11, x13, ta, tb);
+        ta = spread(weights[wa + 3u * tap_stride]);
+        tb = spread(weights[wb + 3u * tap_stride]);
+        a00 = mac2(a00, x10, ta, tb); a01 = mac2(a01, x11, ta, tb); a10 = mac2(a10, x20, ta, tb); a11 = mac2(a11, x21, ta, tb);
+        ta = spread(weights[wa + 4u * tap_stride]);
+        tb = spread(weights[wb + 4u * tap_stride]);
+        a00 = mac2(a00, x11, ta, tb); a01 = mac2(a01, x12, ta, tb); a10 = mac2(a10, x21, ta, tb); a11 = mac2(a11, x22, ta, tb);
+        ta = spread(weights[wa + 5u * tap_stride]);
+        tb = spread(weights[wb + 5u * tap_stride]);
+        a00 = mac2(a00, x12, ta, tb); a01 = mac2(a01, x13, ta, tb); a10 = mac2(a10, x22, ta, tb); a11 = mac2(a11, x23, ta, tb);
+        ta = spread(weights[wa + 6u * tap_stride]);
+        tb = spread(weights[wb + 6u * tap_stride]);
+        a00 = mac2(a00, x20, ta, tb); a01 = mac2(a01, x21, ta, tb); a10 = mac2(a10, x30, ta, tb); a11 = mac2(a11, x31, ta, tb);
+        ta = spread(weights[wa + 7u * tap_stride]);
+        tb = spread(weights[wb + 7u * tap_stride]);
+        a00 = mac2(a00, x21, ta, tb); a01 = mac2(a01, x22, ta, tb); a10 = mac2(a10, x31, ta, tb); a11 = mac2(a11, x32, ta, tb);
+        ta = spread(weights[wa + 8u * tap_stride]);
+        tb = spread(weights[wb + 8u * tap_stride]);
+        a00 = mac2(a00, x22, ta, tb); a01 = mac2(a01, x23, ta, tb); a10 = mac2(a10, x32, ta, tb); a11 = mac2(a11, x33, ta, tb);
+        wa += 8u;
+        wb += 8u;
+    }
+    store(row, col, og, a00.a);
+    store(row, col + 1u, og, a01.a);
+    store(row + 1u, col, og, a10.a);
+    store(row + 1u, col + 1u, og, a11.a);
+    store(row, col, og + 2u, a00.b);
+    store(row, col + 1u, og + 2u, a01.b);
+    store(row + 1u, col, og + 2u, a10.b);
+    store(row + 1u, col + 1u, og + 2u, a11.b);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled16(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    run16(SOURCE_TENSOR, wg, local, lane);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled16_opm_input(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    run16(SOURCE_OPM_INPUT, wg, local, lane);
+}

@@ -1,0 +1,94 @@
+// Half-resolution mode (RefinerOptions::scale = 2, ARCHITECTURE.md "Half-resolution mode"):
+// `downsample_frame` box-filters the packed full-resolution canvas 2×2 into the network's
+// half-resolution canvas; `fuse_upsampled` samples M, K and B bilinearly back up and fuses them
+// with the full-resolution s and d (the fusion and crop of fuse.wgsl).
+
+// Keep in sync with `ResampleParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+struct ResampleParams {
+    width: u32,
+    height: u32,
+    canvas_width: u32,
+    half_width: u32,
+    half_height: u32,
+    half_canvas_width: u32,
+    half_canvas_height: u32,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: ResampleParams;
+
+// downsample_frame bindings.
+@group(0) @binding(1) var<storage, read> full_frame: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> half_frame: array<vec4<f32>>;
+
+// Half canvas pixel (i, j) replicates half-frame pixel (min(i, h2−1), min(j, w2−1)), which is
+// the mean of full-canvas pixels (2i′ + a, 2j′ + b), a, b ∈ {0, 1}. M is left 0 for the OPM head.
+@compute @workgroup_size(8, 8, 1)
+fn downsample_frame(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= params.half_canvas_width || id.y >= params.half_canvas_height {
+        return;
+    }
+    let i = min(id.y, params.half_height - 1u) * 2u;
+    let j = min(id.x, params.half_width - 1u) * 2u;
+    let w = params.canvas_width;
+    let p00 = (i * w + j) * 2u;
+    let p01 = p00 + 2u;
+    let p10 = p00 + w * 2u;
+    let p11 = p10 + 2u;
+    let a = (full_frame[p00] + full_frame[p01] + full_frame[p10] + full_frame[p11]) * 0.25;
+    let b = (full_frame[p00 + 1u] + full_frame[p01 + 1u] + full_frame[p10 + 1u] + full_frame[p11 + 1u]) * 0.25;
+    let dst = (id.y * params.half_canvas_width + id.x) * 2u;
+    half_frame[dst] = a;
+    half_frame[dst + 1u] = vec4<f32>(b.x, 0.0, 0.0, 0.0);
+}
+
+// fuse_upsampled bindings (the first ones as in fuse.wgsl).
+@group(0) @binding(1) var<storage, read> stats: vec4<f32>;
+@group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> half_scale_shift: array<vec4<f32>>;
+@group(0) @binding(4) var refined_disparity: texture_storage_2d<r32float, write>;
+@group(0) @binding(5) var occlusion: texture_storage_2d<r32float, write>;
+@group(0) @binding(6) var refined_inverse_depth: texture_storage_2d<r32float, write>;
+@group(0) @binding(7) var<storage, read> half_network_frame: array<vec4<f32>>;
+
+// (M, K, B) at half-canvas pixel (i, j).
+fn mkb(i: u32, j: u32) -> vec3<f32> {
+    let p = i * params.half_canvas_width + j;
+    let kb = half_scale_shift[p];
+    return vec3<f32>(half_network_frame[p * 2u + 1u].y, kb.x, kb.y);
+}
+
+// Bilinear sampling with half-pixel centres (PyTorch `align_corners=False`), clamped to the
+// half frame: full pixel y samples half row y/2 − 1/4.
+fn axis(o: u32, n: u32) -> vec3<f32> {
+    let f = clamp(f32(o) * 0.5 - 0.25, 0.0, f32(n - 1u));
+    let i0 = floor(f);
+    let i1 = min(i0 + 1.0, f32(n - 1u));
+    return vec3<f32>(i0, i1, f - i0);
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn fuse_upsampled(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= params.width || id.y >= params.height {
+        return;
+    }
+    let ay = axis(id.y, params.half_height);
+    let ax = axis(id.x, params.half_width);
+    let y0 = u32(ay.x);
+    let y1 = u32(ay.y);
+    let x0 = u32(ax.x);
+    let x1 = u32(ax.y);
+    let top = mix(mkb(y0, x0), mkb(y0, x1), ax.z);
+    let bottom = mix(mkb(y1, x0), mkb(y1, x1), ax.z);
+    let v = mix(top, bottom, ay.z);
+    let canvas = id.y * params.canvas_width + id.x;
+    let d = frame[canvas * 2u].w;
+    let s = frame[canvas * 2u + 1u].x;
+    let m = v.x;
+    let inverse_depth = v.y * d + v.z;
+    let refined = m * s + (1.0 - m) * inverse_depth;
+    let xy = id.xy;
+    textureStore(refined_disparity, xy, vec4<f32>(stats.x * refined, 0.0, 0.0, 1.0));
+    textureStore(occlusion, xy, vec4<f32>(1.0 - m, 0.0, 0.0, 1.0));
+    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * inverse_depth, 0.0, 0.0, 1.0));
+}

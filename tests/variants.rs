@@ -1,0 +1,399 @@
+//! Every kernel variant against the golden fixtures and the CPU reference, the half-resolution
+//! mode against a CPU implementation of its definition, and "no per-frame setup".
+//!
+//! Tolerances as for the default engine: ≤ 1e-3 px on refined disparity and refined inverse
+//! depth, ≤ 1e-4 on occlusion; banded output equals whole-frame output to ≤ 1e-4.
+
+mod common;
+
+use common::random_frame::{max_abs_diff, RandomFrame};
+use common::{case_paths, compare, gpu, report, Case};
+use dgor_gpu::gpu::kernels::supports_tiled;
+use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
+use dgor_gpu::preprocess::position_map;
+use dgor_gpu::weights::FoldedLayer;
+use dgor_gpu::{
+    cpu, BandOptions, ConvAlgorithm, DepthKind, Frame, ModelConfig, Refined, Refiner,
+    RefinerOptions, Weights,
+};
+
+/// The explicit variants this device runs (Auto resolves to one of them).
+fn variants(device: &wgpu::Device) -> Vec<ConvAlgorithm> {
+    let mut v = vec![ConvAlgorithm::Direct];
+    if supports_tiled(device) {
+        v.push(ConvAlgorithm::Tiled);
+    } else {
+        report("device lacks subgroups ≥ 8: ConvAlgorithm::Tiled not tested");
+    }
+    v
+}
+
+fn refiner(weights: &Weights, options: RefinerOptions) -> Option<Refiner> {
+    let ctx = gpu()?;
+    Some(Refiner::new(&ctx.device, &ctx.queue, weights, options).expect("refiner"))
+}
+
+fn errors(a: &Refined, b: &Refined) -> (f64, f64, f64) {
+    (
+        max_abs_diff(&a.refined_disparity, &b.refined_disparity),
+        max_abs_diff(&a.occlusion, &b.occlusion),
+        max_abs_diff(&a.refined_inverse_depth, &b.refined_inverse_depth),
+    )
+}
+
+#[test]
+fn every_variant_matches_golden_fixtures() {
+    let Some(ctx) = gpu() else { return };
+    let weights = Weights::from_file(common::weights_path()).expect("fixture weights load");
+    let mut failures = Vec::new();
+    for conv in variants(&ctx.device) {
+        let options = RefinerOptions {
+            conv_algorithm: conv,
+            ..Default::default()
+        };
+        let mut r = refiner(&weights, options).unwrap();
+        for path in case_paths(3) {
+            let case = Case::load(&path);
+            let out = r.refine(&case.frame()).expect("refine");
+            assert_eq!(r.plan().unwrap().conv_algorithm, conv);
+            let mut line = format!("{conv:?} golden {}:", case.name);
+            for (name, ours, tol) in [
+                ("refined_disparity", &out.refined_disparity, 1e-3),
+                ("occlusion", &out.occlusion, 1e-4),
+                ("refined_inverse_depth", &out.refined_inverse_depth, 1e-3),
+            ] {
+                let c = compare(&case, name, None, ours).expect("comparable");
+                line += &format!(" {name} {:.2e}", c.max_abs_error);
+                if c.max_abs_error > tol {
+                    failures.push(format!("{conv:?} {}: {c:?} > {tol:e}", case.name));
+                }
+            }
+            report(&line);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn every_variant_matches_cpu_whole_and_banded() {
+    let Some(ctx) = gpu() else { return };
+    for conv in variants(&ctx.device) {
+        for (i, &(w, h)) in [(1, 1), (9, 5), (37, 50), (64, 17), (23, 61)]
+            .iter()
+            .enumerate()
+        {
+            let seed = 100 + i as u64;
+            let weights = Weights::random(ModelConfig::default(), seed);
+            let data = RandomFrame::new(w, h, seed);
+            let kind = if i % 2 == 0 {
+                DepthKind::Depth
+            } else {
+                DepthKind::InverseDepth
+            };
+            let frame = data.frame(kind);
+            let reference = cpu::refine(&weights, &frame).expect("cpu");
+            let options = RefinerOptions {
+                conv_algorithm: conv,
+                ..Default::default()
+            };
+            let whole = refiner(&weights, options).unwrap().refine(&frame).unwrap();
+            let banded_options = RefinerOptions {
+                bands: BandOptions {
+                    max_band_rows: Some(3),
+                    ..Default::default()
+                },
+                ..options
+            };
+            let banded = refiner(&weights, banded_options)
+                .unwrap()
+                .refine(&frame)
+                .unwrap();
+            let (ed, eo, ei) = errors(&whole, &reference);
+            let (bd, bo, bi) = errors(&banded, &whole);
+            report(&format!(
+                "{conv:?} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs whole {:.2e}",
+                bd.max(bo).max(bi)
+            ));
+            assert!(
+                ed <= 1e-3 && ei <= 1e-3,
+                "{conv:?} {w}×{h}: {ed:e} / {ei:e} > 1e-3"
+            );
+            assert!(eo <= 1e-4, "{conv:?} {w}×{h}: occlusion {eo:e} > 1e-4");
+            assert!(
+                bd.max(bo).max(bi) <= 1e-4,
+                "{conv:?} {w}×{h}: banded differs by {:e}",
+                bd.max(bo).max(bi)
+            );
+        }
+    }
+}
+
+#[test]
+fn frames_after_the_first_create_nothing() {
+    let weights = Weights::random(ModelConfig::default(), 5);
+    if gpu().is_none() {
+        return;
+    }
+    for scale in [1, 2] {
+        let options = RefinerOptions {
+            scale,
+            ..Default::default()
+        };
+        let mut r = refiner(&weights, options).unwrap();
+        let data = RandomFrame::new(40, 28, 3);
+        let frame = data.frame(DepthKind::Depth);
+        r.refine(&frame).expect("first frame");
+        let after_first = r.resources_created();
+        for _ in 0..3 {
+            r.refine(&frame).expect("later frame");
+        }
+        assert_eq!(
+            r.resources_created(),
+            after_first,
+            "scale {scale}: frames after the first created {} objects",
+            r.resources_created() - after_first
+        );
+        report(&format!(
+            "scale {scale}: {after_first} objects for the first frame, 0 after"
+        ));
+    }
+}
+
+#[test]
+fn scale_must_be_1_or_2() {
+    let Some(ctx) = gpu() else { return };
+    let weights = Weights::random(ModelConfig::default(), 1);
+    let options = RefinerOptions {
+        scale: 3,
+        ..Default::default()
+    };
+    assert!(Refiner::new(&ctx.device, &ctx.queue, &weights, options).is_err());
+}
+
+// ---- The half-resolution definition on the CPU (ARCHITECTURE.md "Half-resolution mode") ----
+
+/// Channels-first planes.
+struct Planes {
+    channels: usize,
+    height: usize,
+    width: usize,
+    data: Vec<f64>,
+}
+
+impl Planes {
+    fn zeros(channels: usize, height: usize, width: usize) -> Self {
+        Self {
+            channels,
+            height,
+            width,
+            data: vec![0.0; channels * height * width],
+        }
+    }
+    fn at(&self, c: usize, y: usize, x: usize) -> f64 {
+        self.data[(c * self.height + y) * self.width + x]
+    }
+    fn concat(parts: &[&Planes]) -> Self {
+        let mut out = Planes::zeros(0, parts[0].height, parts[0].width);
+        for p in parts {
+            out.channels += p.channels;
+            out.data.extend_from_slice(&p.data);
+        }
+        out
+    }
+}
+
+fn apply(layer: &FoldedLayer, x: &Planes) -> Planes {
+    let (cin, cout) = (layer.spec.cin, layer.spec.cout);
+    assert_eq!(x.channels, cin);
+    let (ih, iw) = (x.height, x.width);
+    let mut out = match layer.spec.kind {
+        LayerKind::Conv3x3 { stride } => {
+            let (oh, ow) = (ih.div_ceil(stride), iw.div_ceil(stride));
+            let mut out = Planes::zeros(cout, oh, ow);
+            for o in 0..cout {
+                for y in 0..oh {
+                    for xx in 0..ow {
+                        let mut acc = layer.bias[o] as f64;
+                        for c in 0..cin {
+                            for k in 0..9 {
+                                let (iy, ix) = (stride * y + k / 3, stride * xx + k % 3);
+                                if iy >= 1 && ix >= 1 && iy - 1 < ih && ix - 1 < iw {
+                                    acc += x.at(c, iy - 1, ix - 1)
+                                        * layer.weight[(o * cin + c) * 9 + k] as f64;
+                                }
+                            }
+                        }
+                        out.data[(o * oh + y) * ow + xx] = acc;
+                    }
+                }
+            }
+            out
+        }
+        LayerKind::Deconv4x4 => {
+            let (oh, ow) = (2 * ih, 2 * iw);
+            let mut out = Planes::zeros(cout, oh, ow);
+            for o in 0..cout {
+                out.data[o * oh * ow..(o + 1) * oh * ow].fill(layer.bias[o] as f64);
+            }
+            for c in 0..cin {
+                for iy in 0..ih {
+                    for ix in 0..iw {
+                        for k in 0..16 {
+                            let (y, xx) = (2 * iy + k / 4, 2 * ix + k % 4);
+                            if y >= 1 && xx >= 1 && y - 1 < oh && xx - 1 < ow {
+                                for o in 0..cout {
+                                    out.data[(o * oh + y - 1) * ow + xx - 1] += x.at(c, iy, ix)
+                                        * layer.weight[(c * cout + o) * 16 + k] as f64;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            out
+        }
+    };
+    if layer.spec.leaky_relu {
+        out.data.iter_mut().for_each(|v| {
+            *v = if *v >= 0.0 {
+                *v
+            } else {
+                LEAKY_SLOPE as f64 * *v
+            }
+        });
+    }
+    out
+}
+
+/// (M, K, B) of the network on a canvas of normalised image, d and s.
+fn network(weights: &Weights, image: &Planes, d: &Planes, s: &Planes) -> [Planes; 3] {
+    let (h, w) = (image.height, image.width);
+    let n = weights.config.position_channels_per_axis;
+    let pos = Planes {
+        channels: 2 * n,
+        height: h,
+        width: w,
+        data: position_map(h, w, n).into_iter().map(f64::from).collect(),
+    };
+    let mut x = Planes::concat(&[image, &pos, d, s]);
+    for layer in &weights.opm {
+        x = apply(layer, &x);
+    }
+    x.data
+        .iter_mut()
+        .for_each(|v| *v = 1.0 / (1.0 + (-*v).exp()));
+    let mask = x;
+    let drm = &weights.drm;
+    let input = Planes::concat(&[image, &mask, d, s]);
+    let pre = apply(&drm[1], &apply(&drm[0], &input));
+    let low = apply(&drm[3], &apply(&drm[2], &pre));
+    let mut post = apply(&drm[4], &low);
+    for (p, k) in post.data.iter_mut().zip(&pre.data) {
+        let v = *p + k;
+        *p = if v >= 0.0 { v } else { LEAKY_SLOPE as f64 * v };
+    }
+    let kb = apply(&drm[6], &apply(&drm[5], &post));
+    let plane = |c: usize| Planes {
+        channels: 1,
+        height: h,
+        width: w,
+        data: kb.data[c * h * w..(c + 1) * h * w].to_vec(),
+    };
+    [mask, plane(0), plane(1)]
+}
+
+/// The half-resolution mode, written out: 2×2 box filter of the full canvas, replicate padding
+/// to a multiple of 4, the network, bilinear (half-pixel centres, clamped) upsampling of M, K,
+/// B over the Hp/2 × Wp/2 half frame, fusion with the full-resolution s and d.
+fn refine_half(weights: &Weights, frame: &Frame<'_>) -> Refined {
+    let t = cpu::trace(weights, frame).expect("cpu trace");
+    let (hp, wp) = (t.s.height, t.s.width);
+    let full = |p: &cpu::Tensor| Planes {
+        channels: p.channels,
+        height: p.height,
+        width: p.width,
+        data: p.data.iter().map(|&v| v as f64).collect(),
+    };
+    let (image, s, d) = (full(&t.image_normalized), full(&t.s), full(&t.d));
+    let (h2, w2) = (hp / 2, wp / 2);
+    let (nh, nw) = canvas_size(h2, w2);
+    let down = |p: &Planes| {
+        let mut out = Planes::zeros(p.channels, nh, nw);
+        for c in 0..p.channels {
+            for i in 0..nh {
+                for j in 0..nw {
+                    let (y, x) = (2 * i.min(h2 - 1), 2 * j.min(w2 - 1));
+                    out.data[(c * nh + i) * nw + j] = (p.at(c, y, x)
+                        + p.at(c, y, x + 1)
+                        + p.at(c, y + 1, x)
+                        + p.at(c, y + 1, x + 1))
+                        / 4.0;
+                }
+            }
+        }
+        out
+    };
+    let [m, k, b] = network(weights, &down(&image), &down(&d), &down(&s));
+    let axis = |o: usize, n: usize| {
+        let f = (o as f64 * 0.5 - 0.25).clamp(0.0, (n - 1) as f64);
+        let i0 = f.floor();
+        (i0 as usize, ((i0 + 1.0) as usize).min(n - 1), f - i0)
+    };
+    let up = |p: &Planes, y: usize, x: usize| {
+        let (y0, y1, wy) = axis(y, h2);
+        let (x0, x1, wx) = axis(x, w2);
+        let top = p.at(0, y0, x0) * (1.0 - wx) + p.at(0, y0, x1) * wx;
+        let bottom = p.at(0, y1, x0) * (1.0 - wx) + p.at(0, y1, x1) * wx;
+        top * (1.0 - wy) + bottom * wy
+    };
+    let (h, w) = (frame.height, frame.width);
+    let mu_s = t.stats.mu_s;
+    let mut out = Refined {
+        width: w,
+        height: h,
+        refined_disparity: Vec::new(),
+        occlusion: Vec::new(),
+        refined_inverse_depth: Vec::new(),
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let (mm, kk, bb) = (up(&m, y, x), up(&k, y, x), up(&b, y, x));
+            let dh = kk * d.at(0, y, x) + bb;
+            let sh = mm * s.at(0, y, x) + (1.0 - mm) * dh;
+            out.refined_disparity.push((mu_s * sh) as f32);
+            out.occlusion.push((1.0 - mm) as f32);
+            out.refined_inverse_depth.push((mu_s * dh) as f32);
+        }
+    }
+    out
+}
+
+#[test]
+fn half_resolution_matches_its_cpu_definition() {
+    let Some(ctx) = gpu() else { return };
+    for (i, &(w, h)) in [(1, 1), (13, 7), (37, 50), (64, 40)].iter().enumerate() {
+        let seed = 40 + i as u64;
+        let weights = Weights::random(ModelConfig::default(), seed);
+        let data = RandomFrame::new(w, h, seed);
+        let frame = data.frame(DepthKind::Depth);
+        let reference = refine_half(&weights, &frame);
+        let full_cpu = cpu::refine(&weights, &frame).unwrap();
+        for conv in variants(&ctx.device) {
+            let options = RefinerOptions {
+                scale: 2,
+                conv_algorithm: conv,
+                ..Default::default()
+            };
+            let mut r = refiner(&weights, options).unwrap();
+            let out = r.refine(&frame).expect("half-resolution refine");
+            assert!(r.plan().unwrap().half_resolution);
+            let (ed, eo, ei) = errors(&out, &reference);
+            let (fd, _, _) = errors(&out, &full_cpu);
+            report(&format!(
+                "half resolution {conv:?} {w}×{h} vs its cpu definition: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e} (vs full resolution: disparity {fd:.2e})"
+            ));
+            assert!(ed <= 1e-3 && ei <= 1e-3, "{w}×{h}: {ed:e} / {ei:e} > 1e-3");
+            assert!(eo <= 1e-4, "{w}×{h}: occlusion {eo:e} > 1e-4");
+        }
+    }
+}

@@ -12,6 +12,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use dgor_gpu::bench::{fma_peak_gflops, BenchOptions};
 use dgor_gpu::default_weights::default_weights;
 use dgor_gpu::gpu::device::{list_adapters, pick_adapter, ADAPTER_ENV};
 use dgor_gpu::gpu::{create_device, AdapterSelection, GpuContext};
@@ -23,7 +24,7 @@ use dgor_gpu::io::{
 use dgor_gpu::metrics::{evaluate, Calibration, Metrics, BAD_THRESHOLD_PX};
 use dgor_gpu::pointcloud::{write_ply, Reprojection};
 use dgor_gpu::preprocess::inverse_depth;
-use dgor_gpu::{DepthKind, Error, Frame, Refined, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{ConvAlgorithm, DepthKind, Error, Frame, Refined, Refiner, RefinerOptions, Weights};
 
 /// The hint that ends every "no adapter" message.
 const INSTALL_HINT: &str = "list adapters with `dgor-gpu devices`; without a GPU driver, install \
@@ -44,11 +45,48 @@ struct Cli {
 enum Command {
     /// Refine one frame (LEFT DISP DEPTH) or a sequence (--left-dir, --disp-dir, --depth-dir,
     /// --out-dir).
-    Refine(RefineArgs),
+    Refine(Box<RefineArgs>),
     /// List the Vulkan adapters, their limits, and which one would be picked.
     Devices(DevicesArgs),
     /// Score a disparity against ground truth: EPE, Bad3 and, with calibration, depth RMSE.
     Eval(EvalArgs),
+    /// Time the refinement: ms per frame, CPU encode time, GFLOP/s per layer.
+    Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ConvArg {
+    /// The fastest variant the adapter supports.
+    Auto,
+    /// The reference direct kernel.
+    Direct,
+    /// Register-tiled kernels with subgroup weight sharing.
+    Tiled,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Frame size.
+    #[arg(long, value_name = "WxH", default_value = "640x512")]
+    size: String,
+    /// Timed frames (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    frames: usize,
+    /// Convolution kernels.
+    #[arg(long, value_enum, default_value_t = ConvArg::Auto)]
+    conv: ConvArg,
+    /// 2 runs the network at half resolution (an approximation; ARCHITECTURE.md).
+    #[arg(long, default_value_t = 1)]
+    scale: u32,
+    /// Skip the per-layer timing.
+    #[arg(long)]
+    no_layers: bool,
+    /// A checkpoint instead of the embedded weights.
+    #[arg(long, value_name = "FILE")]
+    weights: Option<PathBuf>,
+    /// Adapter to use (name substring or index).
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -239,6 +277,7 @@ fn main() -> ExitCode {
         Command::Refine(args) => refine_frame(&args),
         Command::Devices(args) => devices(&args),
         Command::Eval(args) => eval(&args),
+        Command::Bench(args) => bench(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -1084,5 +1123,44 @@ fn eval(args: &EvalArgs) -> Result<(), Failure> {
     if calibration.is_none() {
         println!("(depth RMSE needs --focal and --baseline)");
     }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// bench
+
+fn bench(args: &BenchArgs) -> Result<(), Failure> {
+    let (width, height) = args
+        .size
+        .split_once(['x', 'X', '×'])
+        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+        .filter(|&(w, h)| w > 0 && h > 0)
+        .ok_or_else(|| input(format!("--size {}: expected WxH, e.g. 640x512", args.size)))?;
+    if args.frames == 0 {
+        return Err(input("--frames must be at least 1".to_string()));
+    }
+    let (weights, _) = load_weights(args.weights.as_deref())?;
+    let context = open_device(args.adapter.as_deref())?;
+    let conv_algorithm = match args.conv {
+        ConvArg::Auto => ConvAlgorithm::Auto,
+        ConvArg::Direct => ConvAlgorithm::Direct,
+        ConvArg::Tiled => ConvAlgorithm::Tiled,
+    };
+    let options = BenchOptions {
+        width,
+        height,
+        frames: args.frames,
+        refiner: RefinerOptions {
+            conv_algorithm,
+            scale: args.scale,
+            ..Default::default()
+        },
+        per_layer: !args.no_layers,
+        ..Default::default()
+    };
+    let peak = fma_peak_gflops(&context.device, &context.queue)?;
+    let report = dgor_gpu::bench::run(&context.device, &context.queue, &weights, &options)?;
+    println!("{report}");
+    println!("FMA peak of this adapter (shaders/fma_peak.wgsl): {peak:.1} GFLOP/s");
     Ok(())
 }

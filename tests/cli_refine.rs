@@ -379,3 +379,22 @@ fn point_cloud_needs_a_calibration() {
     );
     assert!(!ply.exists() && !dir.path().join("refined.exr").exists());
 }
+
+/// `dgor-gpu bench` times a small frame; a malformed size is a usage error.
+#[test]
+fn bench_reports_ms_per_frame() {
+    let (code, _, stderr) = run(dgor().args(["bench", "--size", "sixteen", "--frames", "1"]));
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("expected WxH"), "{stderr}");
+    if !gpu_available() {
+        return;
+    }
+    let (code, stdout, stderr) =
+        run(dgor().args(["bench", "--size", "16x8", "--frames", "1", "--no-layers"]));
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    assert!(
+        stdout.contains("median") && stdout.contains("CPU encode"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("FMA peak"), "{stdout}");
+}

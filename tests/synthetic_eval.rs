@@ -50,10 +50,10 @@ fn load(path: &Path) -> EvalFrame {
 /// (Σ|err|, n) over all, occluded and non-occluded labelled pixels.
 fn epe_sums(refined: &[f32], f: &EvalFrame) -> [(f64, usize); 3] {
     let mut sums = [(0.0, 0); 3];
-    for i in 0..refined.len() {
-        if f.gt[i] > 0.0 {
-            let e = (refined[i] as f64 - f.gt[i] as f64).abs();
-            let region = if f.occluded[i] { 1 } else { 2 };
+    for ((&r, &g), &occluded) in refined.iter().zip(&f.gt).zip(&f.occluded) {
+        if g > 0.0 {
+            let e = (r as f64 - g as f64).abs();
+            let region = if occluded { 1 } else { 2 };
             for k in [0, region] {
                 sums[k].0 += e;
                 sums[k].1 += 1;

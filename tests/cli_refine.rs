@@ -299,6 +299,7 @@ fn readme_sample_command_accepts_the_committed_samples() {
 /// notice comes as soon as the weights load).
 #[test]
 fn placeholder_weights_are_announced() {
+    let dir = tempfile::tempdir().unwrap();
     let (code, stdout, stderr) = run(dgor()
         .current_dir(root())
         .args([
@@ -307,10 +308,9 @@ fn placeholder_weights_are_announced() {
             "samples/disp.exr",
             "samples/depth.exr",
             "-o",
-            "target/sample/placeholder.exr",
-            "--weights",
-            "weights/dgornet-placeholder.safetensors",
         ])
+        .arg(dir.path().join("placeholder.exr"))
+        .args(["--weights", "weights/dgornet-placeholder.safetensors"])
         .env("DGOR_ADAPTER", "nonexistent-name"));
     assert_eq!(code, 1, "stdout:\n{stdout}\nstderr:\n{stderr}");
     assert!(stderr.contains("PLACEHOLDER"), "{stderr}");

@@ -33,6 +33,7 @@ fn options() -> RefinerOptions {
     let conv_algorithm = match std::env::var("DGOR_CONV").as_deref() {
         Ok("direct") => ConvAlgorithm::Direct,
         Ok("tiled") => ConvAlgorithm::Tiled,
+        Ok("winograd") => ConvAlgorithm::Winograd,
         _ => ConvAlgorithm::Auto,
     };
     let scale = std::env::var("DGOR_SCALE")

@@ -12,7 +12,7 @@ use std::borrow::Cow;
 use std::fmt;
 use std::time::Instant;
 
-use crate::gpu::kernels::source;
+use crate::gpu::kernels::{source, Kernel};
 use crate::gpu::params::FmaParams;
 use crate::gpu::plan::ConvAlgorithm;
 use crate::gpu::{GpuFrame, GpuMap};
@@ -417,6 +417,11 @@ fn sum_layers(dispatches: &[crate::gpu::plan::Dispatch], ms: &[f64]) -> Vec<Laye
             .next()
             .unwrap_or(&d.label)
             .to_string();
+        let name = if std::env::var("DGOR_BENCH_SPLIT").is_ok() {
+            format!("{name} {:?}", d.kernel)
+        } else {
+            name
+        };
         match layers.iter_mut().find(|l| l.name == name) {
             Some(l) => {
                 l.dispatches += 1;
@@ -425,7 +430,12 @@ fn sum_layers(dispatches: &[crate::gpu::plan::Dispatch], ms: &[f64]) -> Vec<Laye
             }
             None => layers.push(LayerTime {
                 name,
-                kernel: format!("{:?}", d.kernel),
+                kernel: match d.kernel {
+                    Kernel::WinogradInput | Kernel::WinogradGemm | Kernel::WinogradOutput => {
+                        "Winograd F(4×4,3×3)".to_string()
+                    }
+                    other => format!("{other:?}"),
+                },
                 dispatches: 1,
                 ms,
                 macs: d.macs,
@@ -659,7 +669,12 @@ impl LayerRunner {
                 }
                 None => layers.push(PlannedLayer {
                     name: name.to_string(),
-                    kernel: format!("{:?}", d.kernel),
+                    kernel: match d.kernel {
+                        Kernel::WinogradInput | Kernel::WinogradGemm | Kernel::WinogradOutput => {
+                            "Winograd F(4×4,3×3)".to_string()
+                        }
+                        other => format!("{other:?}"),
+                    },
                     dispatches: vec![i],
                     macs: d.macs,
                 }),

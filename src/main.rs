@@ -62,6 +62,8 @@ enum ConvArg {
     Direct,
     /// Register-tiled kernels with subgroup weight sharing.
     Tiled,
+    /// Winograd F(4×4, 3×3) for the wide OPM layers, tiled kernels elsewhere.
+    Winograd,
 }
 
 #[derive(Args)]
@@ -1145,6 +1147,7 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
         ConvArg::Auto => ConvAlgorithm::Auto,
         ConvArg::Direct => ConvAlgorithm::Direct,
         ConvArg::Tiled => ConvAlgorithm::Tiled,
+        ConvArg::Winograd => ConvAlgorithm::Winograd,
     };
     let options = BenchOptions {
         width,

@@ -24,6 +24,7 @@ fn performance_report() {
     let conv_algorithm = match env("DGOR_CONV", "auto").as_str() {
         "direct" => ConvAlgorithm::Direct,
         "tiled" => ConvAlgorithm::Tiled,
+        "winograd" => ConvAlgorithm::Winograd,
         _ => ConvAlgorithm::Auto,
     };
     let scale: u32 = env("DGOR_SCALE", "1").parse().expect("DGOR_SCALE");

@@ -5,6 +5,7 @@ use std::mem::{offset_of, size_of};
 use dgor_gpu::gpu::kernels::source;
 use dgor_gpu::gpu::params::{
     ConvParams, FmaParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
+    WinogradParams,
 };
 
 fn parse(name: &str, src: &str) -> naga::Module {
@@ -104,6 +105,17 @@ fn uniform_structs_match_rust() {
         &members,
     );
 
+    let (size, members) = layout!(WinogradParams; in_width, in_height, in_row0, cin_groups,
+        out_width, out_rows, out_row0, cout_groups, out_buf_row0, leaky, weight_offset, bias_offset,
+        tiles_x, tiles_padded, in_row_end, tile_count);
+    check_layout(
+        "conv3x3_winograd.wgsl",
+        source::CONV3X3_WINOGRAD,
+        "WinogradParams",
+        size,
+        &members,
+    );
+
     let (size, members) = layout!(ResampleParams; width, height, canvas_width, half_width,
         half_height, half_canvas_width, half_canvas_height, _pad);
     check_layout(
@@ -155,6 +167,7 @@ fn uniform_structs_match_rust() {
     // Every struct fits the binding size the bind groups use.
     for s in [
         size_of::<ConvParams>(),
+        size_of::<WinogradParams>(),
         size_of::<PackParams>(),
         size_of::<ResampleParams>(),
     ] {

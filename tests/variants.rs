@@ -22,8 +22,9 @@ fn variants(device: &wgpu::Device) -> Vec<ConvAlgorithm> {
     let mut v = vec![ConvAlgorithm::Direct];
     if supports_tiled(device) {
         v.push(ConvAlgorithm::Tiled);
+        v.push(ConvAlgorithm::Winograd);
     } else {
-        report("device lacks subgroups ≥ 8: ConvAlgorithm::Tiled not tested");
+        report("device lacks subgroups ≥ 8: ConvAlgorithm::Tiled and Winograd not tested");
     }
     v
 }
@@ -100,6 +101,8 @@ fn every_variant_matches_cpu_whole_and_banded() {
             let banded_options = RefinerOptions {
                 bands: BandOptions {
                     max_band_rows: Some(3),
+                    // Several Winograd chunks per band (ignored by the other variants).
+                    max_winograd_tile_rows: Some(1),
                     ..Default::default()
                 },
                 ..options
@@ -119,10 +122,18 @@ fn every_variant_matches_cpu_whole_and_banded() {
                 "{conv:?} {w}×{h}: {ed:e} / {ei:e} > 1e-3"
             );
             assert!(eo <= 1e-4, "{conv:?} {w}×{h}: occlusion {eo:e} > 1e-4");
+            // Direct and Tiled compute each pixel the same way in any band (bit-identical so
+            // far). Winograd tiles start where a band's rows start, so bands change the
+            // rounding, not the arithmetic: held to the engine tolerance instead.
+            let (band_px, band_mask) = if conv == ConvAlgorithm::Winograd {
+                (1e-3, 1e-4)
+            } else {
+                (1e-4, 1e-4)
+            };
             assert!(
-                bd.max(bo).max(bi) <= 1e-4,
-                "{conv:?} {w}×{h}: banded differs by {:e}",
-                bd.max(bo).max(bi)
+                bd.max(bi) <= band_px && bo <= band_mask,
+                "{conv:?} {w}×{h}: banded differs by {:e} / occlusion {bo:e}",
+                bd.max(bi)
             );
         }
     }

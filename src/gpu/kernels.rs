@@ -18,12 +18,14 @@ pub mod source {
     pub const FUSE: &str = include_str!("../../shaders/fuse.wgsl");
     /// Register-tiled 3×3 convolutions with subgroup-shared weights.
     pub const CONV3X3_TILED: &str = include_str!("../../shaders/conv3x3_tiled.wgsl");
+    /// Winograd F(4×4, 3×3) convolutions: input transform, GEMM, output transform.
+    pub const CONV3X3_WINOGRAD: &str = include_str!("../../shaders/conv3x3_winograd.wgsl");
     /// Half-resolution mode: downsampling the packed frame, upsampling fusion.
     pub const RESAMPLE: &str = include_str!("../../shaders/resample.wgsl");
     /// FMA-throughput microbenchmark (src/bench.rs).
     pub const FMA_PEAK: &str = include_str!("../../shaders/fma_peak.wgsl");
     /// Every shader with its file name, for validation tests.
-    pub const ALL: [(&str, &str); 9] = [
+    pub const ALL: [(&str, &str); 10] = [
         ("conv3x3.wgsl", CONV3X3),
         ("deconv4x4.wgsl", DECONV4X4),
         ("reduce.wgsl", REDUCE),
@@ -31,6 +33,7 @@ pub mod source {
         ("position.wgsl", POSITION),
         ("fuse.wgsl", FUSE),
         ("conv3x3_tiled.wgsl", CONV3X3_TILED),
+        ("conv3x3_winograd.wgsl", CONV3X3_WINOGRAD),
         ("resample.wgsl", RESAMPLE),
         ("fma_peak.wgsl", FMA_PEAK),
     ];
@@ -71,6 +74,12 @@ pub enum Kernel {
     Conv3x3Tiled16,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
     Conv3x3Tiled16OpmInput,
+    /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
+    WinogradInput,
+    /// conv3x3_winograd.wgsl `winograd_gemm` (needs subgroups of at least 8 lanes).
+    WinogradGemm,
+    /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
+    WinogradOutput,
     /// resample.wgsl `downsample_frame` (half-resolution mode).
     DownsampleFrame,
     /// resample.wgsl `fuse_upsampled` (half-resolution mode).
@@ -382,6 +391,14 @@ impl Kernels {
                 Kernel::Conv3x3Tiled16OpmInput,
                 pipeline(device, &conv_tiled, &l.layer, "conv3x3_tiled16_opm_input"),
             ));
+            let winograd = module(device, "conv3x3_winograd", source::CONV3X3_WINOGRAD);
+            for (kernel, entry) in [
+                (Kernel::WinogradInput, "winograd_input"),
+                (Kernel::WinogradGemm, "winograd_gemm"),
+                (Kernel::WinogradOutput, "winograd_output"),
+            ] {
+                pipelines.push((kernel, pipeline(device, &winograd, &l.layer, entry)));
+            }
         }
         Self {
             layouts,

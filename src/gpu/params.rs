@@ -43,6 +43,45 @@ pub struct ConvParams {
     pub skip: u32,
 }
 
+/// Parameters of one chunk of a Winograd F(4×4, 3×3) layer (conv3x3_winograd.wgsl): the same
+/// tensors as [`ConvParams`] plus the chunk's tile grid.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct WinogradParams {
+    /// Input tensor width.
+    pub in_width: u32,
+    /// Input tensor full height (zero padding starts beyond it).
+    pub in_height: u32,
+    /// Canvas row held in row 0 of the input buffer (bands).
+    pub in_row0: u32,
+    /// Input channel groups of 4.
+    pub cin_groups: u32,
+    /// Output width.
+    pub out_width: u32,
+    /// Output rows of this chunk.
+    pub out_rows: u32,
+    /// First output row of this chunk.
+    pub out_row0: u32,
+    /// Output channel groups of 4.
+    pub cout_groups: u32,
+    /// Canvas row held in row 0 of the output buffer.
+    pub out_buf_row0: u32,
+    /// Non-zero applies LeakyReLU 0.1.
+    pub leaky: u32,
+    /// Offset of the transformed weights U in the weights buffer, in vec4.
+    pub weight_offset: u32,
+    /// Offset of the bias, in vec4.
+    pub bias_offset: u32,
+    /// Tiles per tile row (`⌈out_width / 4⌉`).
+    pub tiles_x: u32,
+    /// Tile slots per (ξ, group) in V and M: `tile_count` rounded up to the GEMM's 128.
+    pub tiles_padded: u32,
+    /// First canvas row past the rows the input buffer holds (reads beyond it are zero).
+    pub in_row_end: u32,
+    /// Tiles in this chunk.
+    pub tile_count: u32,
+}
+
 /// Parameters of the valid-pixel mean reduction (reduce.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]

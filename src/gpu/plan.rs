@@ -8,8 +8,10 @@ use bytemuck::Pod;
 
 use super::gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
 use super::kernels::{Kernel, Kernels, PARAMS_BINDING_SIZE};
+use super::packing::WINOGRAD_OUT_CHANNELS;
 use super::params::{
     ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
+    WinogradParams,
 };
 use super::resources::Resources;
 use super::weights::{DeviceWeights, LayerSlot};
@@ -19,6 +21,13 @@ use crate::{Error, Result};
 
 /// Pixels one workgroup of the mean reduction sums (256 invocations × 16).
 const PIXELS_PER_REDUCE_WORKGROUP: u32 = 4096;
+/// Output pixels per side of a Winograd tile (F(4×4, 3×3)).
+const WINOGRAD_TILE: usize = 4;
+/// Tiles one workgroup of the Winograd GEMM computes (64 invocations × 2).
+const WINOGRAD_GEMM_TILES: usize = 128;
+/// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too):
+/// small enough to stay cheap next to the bands, large enough that a chunk fills the device.
+const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
 /// Bytes per vec4 channel group of one pixel.
 const GROUP_BYTES: u64 = 16;
 /// Input sets (left view, disparity, depth) whose bind groups stay cached; hosts that rotate a
@@ -32,6 +41,9 @@ pub struct BandOptions {
     pub max_band_rows: Option<usize>,
     /// Upper bound on one band buffer in bytes; the device's binding limit applies regardless.
     pub max_band_bytes: Option<u64>,
+    /// Upper bound on the tile rows (4 output rows each) of one Winograd chunk (tests force
+    /// several chunks per band with it).
+    pub max_winograd_tile_rows: Option<usize>,
 }
 
 /// How the OPM's wide 3×3 convolutions are computed (the small DRM layers always run direct).
@@ -48,6 +60,10 @@ pub enum ConvAlgorithm {
     /// shared through subgroup broadcasts. Needs `Features::SUBGROUP` with subgroups of ≥ 8
     /// lanes.
     Tiled,
+    /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–5:
+    /// `cout` a multiple of 16), Winograd F(4×4, 3×3) in three passes; the other layers run
+    /// [`ConvAlgorithm::Tiled`]. A quarter of the multiplies; same device needs as `Tiled`.
+    Winograd,
 }
 
 /// What a plan is built for besides the frame size.
@@ -330,10 +346,11 @@ impl Plan {
         let conv_algorithm = match plan_options.conv {
             ConvAlgorithm::Auto if kernels.has_tiled() => ConvAlgorithm::Tiled,
             ConvAlgorithm::Auto => ConvAlgorithm::Direct,
-            ConvAlgorithm::Tiled if !kernels.has_tiled() => {
-                return Err(Error::InvalidInput(
-                    "ConvAlgorithm::Tiled needs a device with Features::SUBGROUP and subgroups of at least 8 lanes".into(),
-                ))
+            ConvAlgorithm::Tiled | ConvAlgorithm::Winograd if !kernels.has_tiled() => {
+                return Err(Error::InvalidInput(format!(
+                    "ConvAlgorithm::{:?} needs a device with Features::SUBGROUP and subgroups of at least 8 lanes",
+                    plan_options.conv
+                )))
             }
             other => other,
         };
@@ -419,6 +436,41 @@ impl Plan {
         let nf = net_frame.as_ref().unwrap_or(&frame);
         let band_a = b.storage("dgor.opm.band_a", band_buffer_rows * row_bytes)?;
         let band_b = b.storage("dgor.opm.band_b", band_buffer_rows * row_bytes)?;
+        // Winograd scratch: V and M of one chunk of tile rows, shared by every layer.
+        let winograd_layer = |li: usize, slot: &LayerSlot| {
+            conv_algorithm == ConvAlgorithm::Winograd
+                && li > 0
+                && li + 1 < opm_layers
+                && slot.winograd_weight_offset.is_some()
+        };
+        let tiles_x = nw.div_ceil(WINOGRAD_TILE);
+        let winograd_scratch = max_binding.min(WINOGRAD_SCRATCH_BYTES);
+        // Tile rows per chunk of each layer, and the scratch both passes need.
+        let mut chunk_tile_rows = vec![0usize; opm_layers];
+        let (mut v_bytes, mut m_bytes) = (0u64, 0u64);
+        for (li, slot) in weights.opm.iter().enumerate() {
+            if !winograd_layer(li, slot) {
+                continue;
+            }
+            let per_tile = 36 * GROUP_BYTES * slot.cin_groups.max(slot.cout_groups) as u64;
+            let fit =
+                (winograd_scratch / per_tile) as usize / WINOGRAD_GEMM_TILES * WINOGRAD_GEMM_TILES;
+            let rows = (fit / tiles_x)
+                .min(band_buffer_rows as usize / WINOGRAD_TILE + 1)
+                .min(options.max_winograd_tile_rows.unwrap_or(usize::MAX).max(1));
+            if rows == 0 {
+                return Err(too_large(format!(
+                    "one Winograd tile row needs {} bytes of scratch, the limit is {winograd_scratch}",
+                    per_tile * tiles_x as u64
+                )));
+            }
+            chunk_tile_rows[li] = rows;
+            let padded = (rows * tiles_x).next_multiple_of(WINOGRAD_GEMM_TILES) as u64;
+            v_bytes = v_bytes.max(36 * GROUP_BYTES * slot.cin_groups as u64 * padded);
+            m_bytes = m_bytes.max(36 * GROUP_BYTES * slot.cout_groups as u64 * padded);
+        }
+        let winograd_v = b.storage("dgor.opm.winograd_v", v_bytes)?;
+        let winograd_m = b.storage("dgor.opm.winograd_m", m_bytes)?;
         let (h2, w2, h4, w4) = (nh / 2, nw / 2, nh / 4, nw / 4);
         let drm = &weights.drm;
         let half = |g: u32| (h2 * w2) as u64 * g as u64 * GROUP_BYTES;
@@ -475,6 +527,31 @@ impl Plan {
             "dgor.bg.opm.b_to_a",
             &l.layer,
             vec![w, &band_b, &band_a, &position]
+        );
+        let g_win_in_a = add_group!(
+            "dgor.bg.opm.winograd_input_a",
+            &l.layer,
+            vec![w, &band_a, &winograd_v, &position]
+        );
+        let g_win_in_b = add_group!(
+            "dgor.bg.opm.winograd_input_b",
+            &l.layer,
+            vec![w, &band_b, &winograd_v, &position]
+        );
+        let g_win_gemm = add_group!(
+            "dgor.bg.opm.winograd_gemm",
+            &l.layer,
+            vec![w, &winograd_v, &winograd_m, &position]
+        );
+        let g_win_out_a = add_group!(
+            "dgor.bg.opm.winograd_output_a",
+            &l.layer,
+            vec![w, &winograd_m, &band_a, &position]
+        );
+        let g_win_out_b = add_group!(
+            "dgor.bg.opm.winograd_output_b",
+            &l.layer,
+            vec![w, &winograd_m, &band_b, &position]
         );
         let last_band = if halo % 2 == 1 { &band_a } else { &band_b };
         let g_head = add_group!(
@@ -602,14 +679,92 @@ impl Plan {
             let r0 = band * band_rows;
             let r1 = (r0 + band_rows).min(nh);
             let mut in_row0 = 0;
+            let mut in_row_end = nh;
             for (li, slot) in weights.opm.iter().enumerate() {
                 let ext = halo - li;
                 let lo = r0.saturating_sub(ext);
                 let hi = (r1 + ext).min(nh);
                 let is_head = li == opm_layers - 1;
+                if winograd_layer(li, slot) {
+                    let name = format!("opm.blocks.{li}");
+                    let (g_in, g_out) = if li % 2 == 1 {
+                        (g_win_in_a, g_win_out_b)
+                    } else {
+                        (g_win_in_b, g_win_out_a)
+                    };
+                    let rows_per_chunk = chunk_tile_rows[li] * WINOGRAD_TILE;
+                    let mut c0 = lo;
+                    while c0 < hi {
+                        let c1 = (c0 + rows_per_chunk).min(hi);
+                        let tile_count = tiles_x * (c1 - c0).div_ceil(WINOGRAD_TILE);
+                        let padded = tile_count.next_multiple_of(WINOGRAD_GEMM_TILES);
+                        let params = WinogradParams {
+                            in_width: nw as u32,
+                            in_height: nh as u32,
+                            in_row0: in_row0 as u32,
+                            cin_groups: slot.cin_groups,
+                            out_width: nw as u32,
+                            out_rows: (c1 - c0) as u32,
+                            out_row0: c0 as u32,
+                            cout_groups: slot.cout_groups,
+                            out_buf_row0: lo as u32,
+                            leaky: 1,
+                            weight_offset: slot.winograd_weight_offset.unwrap_or(0),
+                            bias_offset: slot.bias_offset,
+                            tiles_x: tiles_x as u32,
+                            tiles_padded: padded as u32,
+                            in_row_end: in_row_end as u32,
+                            tile_count: tile_count as u32,
+                        };
+                        let offset = b.slot(&params);
+                        let label = format!("{name} band {band} rows {c0}..{c1}");
+                        let blocks = slot.cout_groups * 4 / WINOGRAD_OUT_CHANNELS as u32;
+                        dispatches.push(Dispatch {
+                            label: format!("{label} input transform"),
+                            kernel: Kernel::WinogradInput,
+                            binding: Binding::Plan(g_in),
+                            params_offset: offset,
+                            workgroups: [
+                                div_ceil_u32(tile_count * slot.cin_groups as usize, 64),
+                                1,
+                                1,
+                            ],
+                            macs: 0,
+                        });
+                        dispatches.push(Dispatch {
+                            label: format!("{label} gemm"),
+                            kernel: Kernel::WinogradGemm,
+                            binding: Binding::Plan(g_win_gemm),
+                            params_offset: offset,
+                            workgroups: [blocks, 36, (padded / WINOGRAD_GEMM_TILES) as u32],
+                            // Counted as the direct convolution's (what the layer computes).
+                            macs: cin_macs(slot) * ((c1 - c0) * nw) as u64,
+                        });
+                        dispatches.push(Dispatch {
+                            label: format!("{label} output transform"),
+                            kernel: Kernel::WinogradOutput,
+                            binding: Binding::Plan(g_out),
+                            params_offset: offset,
+                            workgroups: [
+                                div_ceil_u32(tile_count * slot.cout_groups as usize, 64),
+                                1,
+                                1,
+                            ],
+                            macs: 0,
+                        });
+                        c0 = c1;
+                    }
+                    in_row0 = lo;
+                    in_row_end = hi;
+                    continue;
+                }
                 let tiled = match (conv_algorithm, slot.tiled_weight_offset) {
                     // Block 0's position groups must each lie in one table.
-                    (ConvAlgorithm::Tiled, Some(offset)) if li > 0 || n % 4 == 0 => Some(offset),
+                    (ConvAlgorithm::Tiled | ConvAlgorithm::Winograd, Some(offset))
+                        if li > 0 || n % 4 == 0 =>
+                    {
+                        Some(offset)
+                    }
                     _ => None,
                 };
                 let params = ConvParams {
@@ -672,6 +827,7 @@ impl Plan {
                     macs: cin_macs(slot) * ((hi - lo) * nw) as u64,
                 });
                 in_row0 = lo;
+                in_row_end = hi;
             }
         }
 
@@ -859,6 +1015,8 @@ impl Plan {
             position,
             band_a,
             band_b,
+            winograd_v,
+            winograd_m,
             conv1,
             pre,
             conv3,

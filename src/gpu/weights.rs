@@ -2,7 +2,7 @@
 
 use super::packing::{
     drm_input_lanes, groups, identity_lanes, opm_input_lanes, pack_bias, pack_weights,
-    pack_weights_tiled, TILED_OUT_CHANNELS,
+    pack_weights_tiled, pack_weights_winograd, TILED_OUT_CHANNELS, WINOGRAD_OUT_CHANNELS,
 };
 use super::resources::Resources;
 use crate::model::{LayerKind, ModelConfig};
@@ -21,6 +21,9 @@ pub struct LayerSlot {
     pub cout_groups: u32,
     /// First weight in the tiled kernel's layout, for 3×3 layers with `cout` a multiple of 8.
     pub tiled_weight_offset: Option<u32>,
+    /// First transformed weight for conv3x3_winograd.wgsl, for stride-1 3×3 layers with `cout`
+    /// a multiple of 16.
+    pub winograd_weight_offset: Option<u32>,
 }
 
 /// Uploaded weights.
@@ -52,7 +55,15 @@ impl DeviceWeights {
                 data.extend(pack_weights_tiled(layer, &lanes));
                 offset
             });
+            let winograd = matches!(layer.spec.kind, LayerKind::Conv3x3 { stride: 1 })
+                && layer.spec.cout % WINOGRAD_OUT_CHANNELS == 0;
+            let winograd_weight_offset = winograd.then(|| {
+                let offset = data.len() as u32;
+                data.extend(pack_weights_winograd(layer, &lanes));
+                offset
+            });
             LayerSlot {
+                winograd_weight_offset,
                 weight_offset,
                 bias_offset,
                 cin_groups,

@@ -1,0 +1,301 @@
+// Winograd F(4×4, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
+//
+//   winograd_input   V[ξ][g][t] = (Bᵀ d B)[ξ]    d = the 6×6 input patch of 4×4 output tile t
+//   winograd_gemm    M[ξ][og][t] = Σ_g U[ξ][og][g] · V[ξ][g][t]   (36 independent GEMMs)
+//   winograd_output  y = Aᵀ M A + bias, LeakyReLU, stored into the output band
+//
+// A 4×4 output tile costs 36 multiplies per (input, output) channel pair instead of 144, so the
+// GEMM does a quarter of the direct kernel's arithmetic. U = G g Gᵀ is computed on the host in
+// f64 (src/gpu/packing.rs `pack_weights_winograd`, which also checks the matrices below).
+//
+// Why three passes: on CPU adapters every storage load is a per-lane loop, so what matters is
+// FMAs per load. The GEMM lane holds 2 tiles × 16 output channels (32 accumulators) and reads
+// one vec4 of V per tile and group; the 64 weights of a (ξ, group, 16-channel block) arrive as
+// two vec4 loads per lane spread over 8 lanes by subgroupBroadcast (as in conv3x3_tiled.wgsl),
+// 128 FMAs per 2 V loads + 2 weight loads. Needs subgroups of at least 8 lanes; the GEMM has
+// no early return so the broadcasts see every lane.
+//
+// Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
+// vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,
+// ξ = 6·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
+// t % tiles_x; its output origin is (out_row0 + 4·(t / tiles_x), 4·(t % tiles_x)).
+// Weights (vec4): `[block][ξ][g][lane 0..7][k 0..1]`: lane l holds input channel 4g + l/2 and
+// output channels 16·block + 8·(l % 2) + 4k … +3.
+
+// Keep in sync with `WinogradParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+struct WinogradParams {
+    in_width: u32,
+    in_height: u32,
+    in_row0: u32,
+    cin_groups: u32,
+    out_width: u32,
+    out_rows: u32,
+    out_row0: u32,
+    cout_groups: u32,
+    out_buf_row0: u32,
+    leaky: u32,
+    weight_offset: u32,
+    bias_offset: u32,
+    tiles_x: u32,
+    tiles_padded: u32,
+    in_row_end: u32,
+    tile_count: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: WinogradParams;
+@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
+
+const LEAKY_SLOPE: f32 = 0.1;
+
+// Channel group `g` of input pixel (row, col); zero outside the tensor and outside the rows the
+// input band holds, so a tile reaching past the band reads zeros rather than stale data (one
+// non-finite value would spoil every output of its tile).
+fn pixel(row: i32, col: i32, g: u32) -> vec4<f32> {
+    let inside = row >= i32(params.in_row0) && row < i32(params.in_row_end) && col >= 0
+        && row < i32(params.in_height) && col < i32(params.in_width);
+    let r = select(0u, u32(row) - params.in_row0, inside);
+    let c = select(0u, u32(col), inside);
+    let v = input[(r * params.in_width + c) * params.cin_groups + g];
+    return select(vec4<f32>(0.0), v, inside);
+}
+
+struct Six {
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    v3: vec4<f32>,
+    v4: vec4<f32>,
+    v5: vec4<f32>,
+}
+
+// Bᵀ applied to one line of the patch: Bᵀ = [4 0 −5 0 1 0; 0 −4 −4 1 1 0; 0 4 −4 −1 1 0;
+// 0 −2 −1 2 1 0; 0 2 −1 −2 1 0; 0 4 0 −5 0 1].
+fn input_line(d0: vec4<f32>, d1: vec4<f32>, d2: vec4<f32>, d3: vec4<f32>, d4: vec4<f32>, d5: vec4<f32>) -> Six {
+    let a = d4 - 4.0 * d2;
+    let b = d3 - 4.0 * d1;
+    let c = d4 - d2;
+    let e = 2.0 * (d3 - d1);
+    return Six(
+        4.0 * d0 - 5.0 * d2 + d4,
+        a + b,
+        a - b,
+        c + e,
+        c - e,
+        4.0 * d1 - 5.0 * d3 + d5,
+    );
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
+    // Neighbouring invocations take neighbouring channel groups of one tile, so their loads and
+    // stores are contiguous.
+    let g = id.x % params.cin_groups;
+    let t = id.x / params.cin_groups;
+    if t >= params.tile_count {
+        return;
+    }
+    let y = i32(params.out_row0 + (t / params.tiles_x) * 4u) - 1;
+    let x = i32((t % params.tiles_x) * 4u) - 1;
+
+    let r0 = input_line(pixel(y + 0, x + 0, g), pixel(y + 0, x + 1, g), pixel(y + 0, x + 2, g), pixel(y + 0, x + 3, g), pixel(y + 0, x + 4, g), pixel(y + 0, x + 5, g));
+    let r1 = input_line(pixel(y + 1, x + 0, g), pixel(y + 1, x + 1, g), pixel(y + 1, x + 2, g), pixel(y + 1, x + 3, g), pixel(y + 1, x + 4, g), pixel(y + 1, x + 5, g));
+    let r2 = input_line(pixel(y + 2, x + 0, g), pixel(y + 2, x + 1, g), pixel(y + 2, x + 2, g), pixel(y + 2, x + 3, g), pixel(y + 2, x + 4, g), pixel(y + 2, x + 5, g));
+    let r3 = input_line(pixel(y + 3, x + 0, g), pixel(y + 3, x + 1, g), pixel(y + 3, x + 2, g), pixel(y + 3, x + 3, g), pixel(y + 3, x + 4, g), pixel(y + 3, x + 5, g));
+    let r4 = input_line(pixel(y + 4, x + 0, g), pixel(y + 4, x + 1, g), pixel(y + 4, x + 2, g), pixel(y + 4, x + 3, g), pixel(y + 4, x + 4, g), pixel(y + 4, x + 5, g));
+    let r5 = input_line(pixel(y + 5, x + 0, g), pixel(y + 5, x + 1, g), pixel(y + 5, x + 2, g), pixel(y + 5, x + 3, g), pixel(y + 5, x + 4, g), pixel(y + 5, x + 5, g));
+    let stride = params.cin_groups * params.tiles_padded;
+    let base = t * params.cin_groups + g;
+    let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0);
+    output[base + 0u * stride] = c0.v0;
+    output[base + 6u * stride] = c0.v1;
+    output[base + 12u * stride] = c0.v2;
+    output[base + 18u * stride] = c0.v3;
+    output[base + 24u * stride] = c0.v4;
+    output[base + 30u * stride] = c0.v5;
+    let c1 = input_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1);
+    output[base + 1u * stride] = c1.v0;
+    output[base + 7u * stride] = c1.v1;
+    output[base + 13u * stride] = c1.v2;
+    output[base + 19u * stride] = c1.v3;
+    output[base + 25u * stride] = c1.v4;
+    output[base + 31u * stride] = c1.v5;
+    let c2 = input_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2);
+    output[base + 2u * stride] = c2.v0;
+    output[base + 8u * stride] = c2.v1;
+    output[base + 14u * stride] = c2.v2;
+    output[base + 20u * stride] = c2.v3;
+    output[base + 26u * stride] = c2.v4;
+    output[base + 32u * stride] = c2.v5;
+    let c3 = input_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3);
+    output[base + 3u * stride] = c3.v0;
+    output[base + 9u * stride] = c3.v1;
+    output[base + 15u * stride] = c3.v2;
+    output[base + 21u * stride] = c3.v3;
+    output[base + 27u * stride] = c3.v4;
+    output[base + 33u * stride] = c3.v5;
+    let c4 = input_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4);
+    output[base + 4u * stride] = c4.v0;
+    output[base + 10u * stride] = c4.v1;
+    output[base + 16u * stride] = c4.v2;
+    output[base + 22u * stride] = c4.v3;
+    output[base + 28u * stride] = c4.v4;
+    output[base + 34u * stride] = c4.v5;
+    let c5 = input_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5);
+    output[base + 5u * stride] = c5.v0;
+    output[base + 11u * stride] = c5.v1;
+    output[base + 17u * stride] = c5.v2;
+    output[base + 23u * stride] = c5.v3;
+    output[base + 29u * stride] = c5.v4;
+    output[base + 35u * stride] = c5.v5;
+}
+
+// Sixteen output channels of one tile at one ξ.
+struct Block {
+    a: vec4<f32>,
+    b: vec4<f32>,
+    c: vec4<f32>,
+    d: vec4<f32>,
+}
+
+// Adds input channels x (one group) times the 16×4 weights lanes 0–7 hold in w0, w1.
+fn mac(acc: Block, x: vec4<f32>, w0: vec4<f32>, w1: vec4<f32>) -> Block {
+    var r = acc;
+    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 0u), subgroupBroadcast(w0.y, 0u), subgroupBroadcast(w0.z, 0u), subgroupBroadcast(w0.w, 0u)), vec4<f32>(x.x), r.a);
+    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 0u), subgroupBroadcast(w1.y, 0u), subgroupBroadcast(w1.z, 0u), subgroupBroadcast(w1.w, 0u)), vec4<f32>(x.x), r.b);
+    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 1u), subgroupBroadcast(w0.y, 1u), subgroupBroadcast(w0.z, 1u), subgroupBroadcast(w0.w, 1u)), vec4<f32>(x.x), r.c);
+    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 1u), subgroupBroadcast(w1.y, 1u), subgroupBroadcast(w1.z, 1u), subgroupBroadcast(w1.w, 1u)), vec4<f32>(x.x), r.d);
+    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 2u), subgroupBroadcast(w0.y, 2u), subgroupBroadcast(w0.z, 2u), subgroupBroadcast(w0.w, 2u)), vec4<f32>(x.y), r.a);
+    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 2u), subgroupBroadcast(w1.y, 2u), subgroupBroadcast(w1.z, 2u), subgroupBroadcast(w1.w, 2u)), vec4<f32>(x.y), r.b);
+    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 3u), subgroupBroadcast(w0.y, 3u), subgroupBroadcast(w0.z, 3u), subgroupBroadcast(w0.w, 3u)), vec4<f32>(x.y), r.c);
+    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 3u), subgroupBroadcast(w1.y, 3u), subgroupBroadcast(w1.z, 3u), subgroupBroadcast(w1.w, 3u)), vec4<f32>(x.y), r.d);
+    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 4u), subgroupBroadcast(w0.y, 4u), subgroupBroadcast(w0.z, 4u), subgroupBroadcast(w0.w, 4u)), vec4<f32>(x.z), r.a);
+    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 4u), subgroupBroadcast(w1.y, 4u), subgroupBroadcast(w1.z, 4u), subgroupBroadcast(w1.w, 4u)), vec4<f32>(x.z), r.b);
+    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 5u), subgroupBroadcast(w0.y, 5u), subgroupBroadcast(w0.z, 5u), subgroupBroadcast(w0.w, 5u)), vec4<f32>(x.z), r.c);
+    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 5u), subgroupBroadcast(w1.y, 5u), subgroupBroadcast(w1.z, 5u), subgroupBroadcast(w1.w, 5u)), vec4<f32>(x.z), r.d);
+    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 6u), subgroupBroadcast(w0.y, 6u), subgroupBroadcast(w0.z, 6u), subgroupBroadcast(w0.w, 6u)), vec4<f32>(x.w), r.a);
+    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 6u), subgroupBroadcast(w1.y, 6u), subgroupBroadcast(w1.z, 6u), subgroupBroadcast(w1.w, 6u)), vec4<f32>(x.w), r.b);
+    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 7u), subgroupBroadcast(w0.y, 7u), subgroupBroadcast(w0.z, 7u), subgroupBroadcast(w0.w, 7u)), vec4<f32>(x.w), r.c);
+    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 7u), subgroupBroadcast(w1.y, 7u), subgroupBroadcast(w1.z, 7u), subgroupBroadcast(w1.w, 7u)), vec4<f32>(x.w), r.d);
+    return r;
+}
+
+fn store_block(xi: u32, block: u32, t: u32, acc: Block) {
+    let base = (xi * params.tiles_padded + t) * params.cout_groups + block * 4u;
+    output[base] = acc.a;
+    output[base + 1u] = acc.b;
+    output[base + 2u] = acc.c;
+    output[base + 3u] = acc.d;
+}
+
+// workgroup (16-channel block, ξ, tile block of 128); invocation = tiles t and t + 64. The
+// channel blocks of one ξ and tile block run back to back, so their V stays in cache.
+@compute @workgroup_size(64, 1, 1)
+fn winograd_gemm(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    let t0 = wg.z * 128u + local;
+    let t1 = t0 + 64u;
+    let xi = wg.y;
+    let block = wg.x;
+    let groups = params.cin_groups;
+    let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    var s0 = zero;
+    var s1 = zero;
+    var w = params.weight_offset + ((block * 36u + xi) * groups) * 16u + (lane & 7u) * 2u;
+    // Each lane streams through its own tiles' groups.
+    var v0 = (xi * params.tiles_padded + t0) * groups;
+    var v1 = v0 + 64u * groups;
+    for (var g = 0u; g < groups; g++) {
+        let w0 = weights[w];
+        let w1 = weights[w + 1u];
+        let x0 = input[v0];
+        let x1 = input[v1];
+        s0 = mac(s0, x0, w0, w1);
+        s1 = mac(s1, x1, w0, w1);
+        w += 16u;
+        v0 += 1u;
+        v1 += 1u;
+    }
+    store_block(xi, block, t0, s0);
+    store_block(xi, block, t1, s1);
+}
+
+struct Four {
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    v3: vec4<f32>,
+}
+
+// Aᵀ applied to one line: Aᵀ = [1 1 1 1 1 0; 0 1 −1 2 −2 0; 0 1 1 4 4 0; 0 1 −1 8 −8 1].
+fn output_line(m0: vec4<f32>, m1: vec4<f32>, m2: vec4<f32>, m3: vec4<f32>, m4: vec4<f32>, m5: vec4<f32>) -> Four {
+    let p = m1 + m2;
+    let q = m1 - m2;
+    let r = m3 + m4;
+    let s = m3 - m4;
+    return Four(m0 + p + r, q + 2.0 * s, p + 4.0 * r, q + 8.0 * s + m5);
+}
+
+fn activate(v: vec4<f32>) -> vec4<f32> {
+    if params.leaky != 0u {
+        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
+    }
+    return v;
+}
+
+fn store_pixel(row: u32, col: u32, og: u32, v: vec4<f32>) {
+    if row < params.out_row0 + params.out_rows && col < params.out_width {
+        let i = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
+        output[i] = activate(v);
+    }
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
+    // Neighbouring invocations take neighbouring channel groups of one tile.
+    let og = id.x % params.cout_groups;
+    let t = id.x / params.cout_groups;
+    if t >= params.tile_count {
+        return;
+    }
+    let stride = params.cout_groups * params.tiles_padded;
+    let base = t * params.cout_groups + og;
+    let bias = weights[params.bias_offset + og];
+
+    let r0 = output_line(input[base + 0u * stride], input[base + 1u * stride], input[base + 2u * stride], input[base + 3u * stride], input[base + 4u * stride], input[base + 5u * stride]);
+    let r1 = output_line(input[base + 6u * stride], input[base + 7u * stride], input[base + 8u * stride], input[base + 9u * stride], input[base + 10u * stride], input[base + 11u * stride]);
+    let r2 = output_line(input[base + 12u * stride], input[base + 13u * stride], input[base + 14u * stride], input[base + 15u * stride], input[base + 16u * stride], input[base + 17u * stride]);
+    let r3 = output_line(input[base + 18u * stride], input[base + 19u * stride], input[base + 20u * stride], input[base + 21u * stride], input[base + 22u * stride], input[base + 23u * stride]);
+    let r4 = output_line(input[base + 24u * stride], input[base + 25u * stride], input[base + 26u * stride], input[base + 27u * stride], input[base + 28u * stride], input[base + 29u * stride]);
+    let r5 = output_line(input[base + 30u * stride], input[base + 31u * stride], input[base + 32u * stride], input[base + 33u * stride], input[base + 34u * stride], input[base + 35u * stride]);
+    let row = params.out_row0 + (t / params.tiles_x) * 4u;
+    let col = (t % params.tiles_x) * 4u;
+    let c0 = output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0);
+    let b0 = Four(c0.v0 + bias, c0.v1 + bias, c0.v2 + bias, c0.v3 + bias);
+    store_pixel(row + 0u, col + 0u, og, b0.v0);
+    store_pixel(row + 1u, col + 0u, og, b0.v1);
+    store_pixel(row + 2u, col + 0u, og, b0.v2);
+    store_pixel(row + 3u, col + 0u, og, b0.v3);
+    let c1 = output_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1);
+    let b1 = Four(c1.v0 + bias, c1.v1 + bias, c1.v2 + bias, c1.v3 + bias);
+    store_pixel(row + 0u, col + 1u, og, b1.v0);
+    store_pixel(row + 1u, col + 1u, og, b1.v1);
+    store_pixel(row + 2u, col + 1u, og, b1.v2);
+    store_pixel(row + 3u, col + 1u, og, b1.v3);
+    let c2 = output_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2);
+    let b2 = Four(c2.v0 + bias, c2.v1 + bias, c2.v2 + bias, c2.v3 + bias);
+    store_pixel(row + 0u, col + 2u, og, b2.v0);
+    store_pixel(row + 1u, col + 2u, og, b2.v1);
+    store_pixel(row + 2u, col + 2u, og, b2.v2);
+    store_pixel(row + 3u, col + 2u, og, b2.v3);
+    let c3 = output_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3);
+    let b3 = Four(c3.v0 + bias, c3.v1 + bias, c3.v2 + bias, c3.v3 + bias);
+    store_pixel(row + 0u, col + 3u, og, b3.v0);
+    store_pixel(row + 1u, col + 3u, og, b3.v1);
+    store_pixel(row + 2u, col + 3u, og, b3.v2);
+    store_pixel(row + 3u, col + 3u, og, b3.v3);
+}

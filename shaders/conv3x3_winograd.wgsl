@@ -70,27 +70,23 @@ struct Six {
     v5: vec4<f32>,
 }
 
-// Bᵀ applied to one line of the patch: Bᵀ = [4 0 −5 0 1 0; 0 −4 −4 1 1 0; 0 4 −4 −1 1 0;
-// 0 −2 −1 2 1 0; 0 2 −1 −2 1 0; 0 4 0 −5 0 1].
+// Bᵀ applied to one line of the patch. Points 0, 1, −1, 1/2, −2 and ∞: half the f32 rounding
+// error of the usual 0, ±1, ±2 (every coefficient is exact in binary). Bᵀ = [1 -3/2 -2 3/2 1 0; 0 -1 1/2 5/2 1 0; 0 1 -5/2 1/2 1 0; 0 -2 -1 2 1 0; 0 1/2 -1 -1/2 1 0; 0 1 -3/2 -2 3/2 1].
 fn input_line(d0: vec4<f32>, d1: vec4<f32>, d2: vec4<f32>, d3: vec4<f32>, d4: vec4<f32>, d5: vec4<f32>) -> Six {
-    let a = d4 - 4.0 * d2;
-    let b = d3 - 4.0 * d1;
-    let c = d4 - d2;
-    let e = 2.0 * (d3 - d1);
     return Six(
-        4.0 * d0 - 5.0 * d2 + d4,
-        a + b,
-        a - b,
-        c + e,
-        c - e,
-        4.0 * d1 - 5.0 * d3 + d5,
+        d0 - 1.5 * d1 - 2.0 * d2 + 1.5 * d3 + d4,
+        -d1 + 0.5 * d2 + 2.5 * d3 + d4,
+        d1 - 2.5 * d2 + 0.5 * d3 + d4,
+        -2.0 * d1 - d2 + 2.0 * d3 + d4,
+        0.5 * d1 - d2 - 0.5 * d3 + d4,
+        d1 - 1.5 * d2 - 2.0 * d3 + 1.5 * d4 + d5,
     );
 }
 
+// Neighbouring invocations take neighbouring channel groups of one tile, so their loads and
+// stores are contiguous.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
-    // Neighbouring invocations take neighbouring channel groups of one tile, so their loads and
-    // stores are contiguous.
     let g = id.x % params.cin_groups;
     let t = id.x / params.cin_groups;
     if t >= params.tile_count {
@@ -99,12 +95,54 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     let y = i32(params.out_row0 + (t / params.tiles_x) * 4u) - 1;
     let x = i32((t % params.tiles_x) * 4u) - 1;
 
-    let r0 = input_line(pixel(y + 0, x + 0, g), pixel(y + 0, x + 1, g), pixel(y + 0, x + 2, g), pixel(y + 0, x + 3, g), pixel(y + 0, x + 4, g), pixel(y + 0, x + 5, g));
-    let r1 = input_line(pixel(y + 1, x + 0, g), pixel(y + 1, x + 1, g), pixel(y + 1, x + 2, g), pixel(y + 1, x + 3, g), pixel(y + 1, x + 4, g), pixel(y + 1, x + 5, g));
-    let r2 = input_line(pixel(y + 2, x + 0, g), pixel(y + 2, x + 1, g), pixel(y + 2, x + 2, g), pixel(y + 2, x + 3, g), pixel(y + 2, x + 4, g), pixel(y + 2, x + 5, g));
-    let r3 = input_line(pixel(y + 3, x + 0, g), pixel(y + 3, x + 1, g), pixel(y + 3, x + 2, g), pixel(y + 3, x + 3, g), pixel(y + 3, x + 4, g), pixel(y + 3, x + 5, g));
-    let r4 = input_line(pixel(y + 4, x + 0, g), pixel(y + 4, x + 1, g), pixel(y + 4, x + 2, g), pixel(y + 4, x + 3, g), pixel(y + 4, x + 4, g), pixel(y + 4, x + 5, g));
-    let r5 = input_line(pixel(y + 5, x + 0, g), pixel(y + 5, x + 1, g), pixel(y + 5, x + 2, g), pixel(y + 5, x + 3, g), pixel(y + 5, x + 4, g), pixel(y + 5, x + 5, g));
+    let r0 = input_line(
+        pixel(y + 0, x + 0, g),
+        pixel(y + 0, x + 1, g),
+        pixel(y + 0, x + 2, g),
+        pixel(y + 0, x + 3, g),
+        pixel(y + 0, x + 4, g),
+        pixel(y + 0, x + 5, g),
+    );
+    let r1 = input_line(
+        pixel(y + 1, x + 0, g),
+        pixel(y + 1, x + 1, g),
+        pixel(y + 1, x + 2, g),
+        pixel(y + 1, x + 3, g),
+        pixel(y + 1, x + 4, g),
+        pixel(y + 1, x + 5, g),
+    );
+    let r2 = input_line(
+        pixel(y + 2, x + 0, g),
+        pixel(y + 2, x + 1, g),
+        pixel(y + 2, x + 2, g),
+        pixel(y + 2, x + 3, g),
+        pixel(y + 2, x + 4, g),
+        pixel(y + 2, x + 5, g),
+    );
+    let r3 = input_line(
+        pixel(y + 3, x + 0, g),
+        pixel(y + 3, x + 1, g),
+        pixel(y + 3, x + 2, g),
+        pixel(y + 3, x + 3, g),
+        pixel(y + 3, x + 4, g),
+        pixel(y + 3, x + 5, g),
+    );
+    let r4 = input_line(
+        pixel(y + 4, x + 0, g),
+        pixel(y + 4, x + 1, g),
+        pixel(y + 4, x + 2, g),
+        pixel(y + 4, x + 3, g),
+        pixel(y + 4, x + 4, g),
+        pixel(y + 4, x + 5, g),
+    );
+    let r5 = input_line(
+        pixel(y + 5, x + 0, g),
+        pixel(y + 5, x + 1, g),
+        pixel(y + 5, x + 2, g),
+        pixel(y + 5, x + 3, g),
+        pixel(y + 5, x + 4, g),
+        pixel(y + 5, x + 5, g),
+    );
     let stride = params.cin_groups * params.tiles_padded;
     let base = t * params.cin_groups + g;
     let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0);
@@ -224,6 +262,49 @@ fn winograd_gemm(
     store_block(xi, block, t1, s1);
 }
 
+// The same for 32-channel blocks (cout a multiple of 32): 64 accumulators, twice the FMAs per V
+// load. Weights `[block][ξ][g][lane][k 0..3]`, k = 0, 1 the first 16 channels as above, k = 2, 3
+// the next 16.
+@compute @workgroup_size(64, 1, 1)
+fn winograd_gemm32(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    let t0 = wg.z * 128u + local;
+    let t1 = t0 + 64u;
+    let xi = wg.y;
+    let block = wg.x;
+    let groups = params.cin_groups;
+    let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    var s0 = zero;
+    var s1 = zero;
+    var h0 = zero;
+    var h1 = zero;
+    var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
+    var v0 = (xi * params.tiles_padded + t0) * groups;
+    var v1 = v0 + 64u * groups;
+    for (var g = 0u; g < groups; g++) {
+        let w0 = weights[w];
+        let w1 = weights[w + 1u];
+        let w2 = weights[w + 2u];
+        let w3 = weights[w + 3u];
+        let x0 = input[v0];
+        let x1 = input[v1];
+        s0 = mac(s0, x0, w0, w1);
+        s1 = mac(s1, x1, w0, w1);
+        h0 = mac(h0, x0, w2, w3);
+        h1 = mac(h1, x1, w2, w3);
+        w += 32u;
+        v0 += 1u;
+        v1 += 1u;
+    }
+    store_block(xi, 2u * block, t0, s0);
+    store_block(xi, 2u * block, t1, s1);
+    store_block(xi, 2u * block + 1u, t0, h0);
+    store_block(xi, 2u * block + 1u, t1, h1);
+}
+
 struct Four {
     v0: vec4<f32>,
     v1: vec4<f32>,
@@ -231,13 +312,14 @@ struct Four {
     v3: vec4<f32>,
 }
 
-// Aᵀ applied to one line: Aᵀ = [1 1 1 1 1 0; 0 1 −1 2 −2 0; 0 1 1 4 4 0; 0 1 −1 8 −8 1].
+// Aᵀ applied to one line: Aᵀ = [1 1 1 1 1 0; 0 1 -1 1/2 -2 0; 0 1 1 1/4 4 0; 0 1 -1 1/8 -8 1].
 fn output_line(m0: vec4<f32>, m1: vec4<f32>, m2: vec4<f32>, m3: vec4<f32>, m4: vec4<f32>, m5: vec4<f32>) -> Four {
-    let p = m1 + m2;
-    let q = m1 - m2;
-    let r = m3 + m4;
-    let s = m3 - m4;
-    return Four(m0 + p + r, q + 2.0 * s, p + 4.0 * r, q + 8.0 * s + m5);
+    return Four(
+        m0 + m1 + m2 + m3 + m4,
+        m1 - m2 + 0.5 * m3 - 2.0 * m4,
+        m1 + m2 + 0.25 * m3 + 4.0 * m4,
+        m1 - m2 + 0.125 * m3 - 8.0 * m4 + m5,
+    );
 }
 
 fn activate(v: vec4<f32>) -> vec4<f32> {
@@ -266,12 +348,54 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     let base = t * params.cout_groups + og;
     let bias = weights[params.bias_offset + og];
 
-    let r0 = output_line(input[base + 0u * stride], input[base + 1u * stride], input[base + 2u * stride], input[base + 3u * stride], input[base + 4u * stride], input[base + 5u * stride]);
-    let r1 = output_line(input[base + 6u * stride], input[base + 7u * stride], input[base + 8u * stride], input[base + 9u * stride], input[base + 10u * stride], input[base + 11u * stride]);
-    let r2 = output_line(input[base + 12u * stride], input[base + 13u * stride], input[base + 14u * stride], input[base + 15u * stride], input[base + 16u * stride], input[base + 17u * stride]);
-    let r3 = output_line(input[base + 18u * stride], input[base + 19u * stride], input[base + 20u * stride], input[base + 21u * stride], input[base + 22u * stride], input[base + 23u * stride]);
-    let r4 = output_line(input[base + 24u * stride], input[base + 25u * stride], input[base + 26u * stride], input[base + 27u * stride], input[base + 28u * stride], input[base + 29u * stride]);
-    let r5 = output_line(input[base + 30u * stride], input[base + 31u * stride], input[base + 32u * stride], input[base + 33u * stride], input[base + 34u * stride], input[base + 35u * stride]);
+    let r0 = output_line(
+        input[base + 0u * stride],
+        input[base + 1u * stride],
+        input[base + 2u * stride],
+        input[base + 3u * stride],
+        input[base + 4u * stride],
+        input[base + 5u * stride],
+    );
+    let r1 = output_line(
+        input[base + 6u * stride],
+        input[base + 7u * stride],
+        input[base + 8u * stride],
+        input[base + 9u * stride],
+        input[base + 10u * stride],
+        input[base + 11u * stride],
+    );
+    let r2 = output_line(
+        input[base + 12u * stride],
+        input[base + 13u * stride],
+        input[base + 14u * stride],
+        input[base + 15u * stride],
+        input[base + 16u * stride],
+        input[base + 17u * stride],
+    );
+    let r3 = output_line(
+        input[base + 18u * stride],
+        input[base + 19u * stride],
+        input[base + 20u * stride],
+        input[base + 21u * stride],
+        input[base + 22u * stride],
+        input[base + 23u * stride],
+    );
+    let r4 = output_line(
+        input[base + 24u * stride],
+        input[base + 25u * stride],
+        input[base + 26u * stride],
+        input[base + 27u * stride],
+        input[base + 28u * stride],
+        input[base + 29u * stride],
+    );
+    let r5 = output_line(
+        input[base + 30u * stride],
+        input[base + 31u * stride],
+        input[base + 32u * stride],
+        input[base + 33u * stride],
+        input[base + 34u * stride],
+        input[base + 35u * stride],
+    );
     let row = params.out_row0 + (t / params.tiles_x) * 4u;
     let col = (t % params.tiles_x) * 4u;
     let c0 = output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0);

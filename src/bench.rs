@@ -417,11 +417,6 @@ fn sum_layers(dispatches: &[crate::gpu::plan::Dispatch], ms: &[f64]) -> Vec<Laye
             .next()
             .unwrap_or(&d.label)
             .to_string();
-        let name = if std::env::var("DGOR_BENCH_SPLIT").is_ok() {
-            format!("{name} {:?}", d.kernel)
-        } else {
-            name
-        };
         match layers.iter_mut().find(|l| l.name == name) {
             Some(l) => {
                 l.dispatches += 1;
@@ -431,9 +426,10 @@ fn sum_layers(dispatches: &[crate::gpu::plan::Dispatch], ms: &[f64]) -> Vec<Laye
             None => layers.push(LayerTime {
                 name,
                 kernel: match d.kernel {
-                    Kernel::WinogradInput | Kernel::WinogradGemm | Kernel::WinogradOutput => {
-                        "Winograd F(4×4,3×3)".to_string()
-                    }
+                    Kernel::WinogradInput
+                    | Kernel::WinogradGemm
+                    | Kernel::WinogradGemm32
+                    | Kernel::WinogradOutput => "Winograd F(4×4,3×3)".to_string(),
                     other => format!("{other:?}"),
                 },
                 dispatches: 1,
@@ -670,9 +666,10 @@ impl LayerRunner {
                 None => layers.push(PlannedLayer {
                     name: name.to_string(),
                     kernel: match d.kernel {
-                        Kernel::WinogradInput | Kernel::WinogradGemm | Kernel::WinogradOutput => {
-                            "Winograd F(4×4,3×3)".to_string()
-                        }
+                        Kernel::WinogradInput
+                        | Kernel::WinogradGemm
+                        | Kernel::WinogradGemm32
+                        | Kernel::WinogradOutput => "Winograd F(4×4,3×3)".to_string(),
                         other => format!("{other:?}"),
                     },
                     dispatches: vec![i],

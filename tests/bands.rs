@@ -1,16 +1,29 @@
 //! Row-band processing of the OPM equals whole-frame processing, and plans stay within the
 //! documented memory bound.
+//!
+//! The exactness checks run a per-pixel kernel (`Tiled`, or `Direct` without subgroups): a
+//! Winograd tile starts at its band's first row, so bands change its rounding; Winograd bands
+//! are held to the engine tolerance in tests/variants.rs.
 
 mod common;
 
 use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
-use dgor_gpu::{BandOptions, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::gpu::kernels::supports_tiled;
+use dgor_gpu::{
+    BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights,
+};
 
 fn refiner(bands: BandOptions, weights: &Weights) -> Option<Refiner> {
     let ctx = gpu()?;
+    let conv_algorithm = if supports_tiled(&ctx.device) {
+        ConvAlgorithm::Tiled
+    } else {
+        ConvAlgorithm::Direct
+    };
     let options = RefinerOptions {
         bands,
+        conv_algorithm,
         ..Default::default()
     };
     Some(Refiner::new(&ctx.device, &ctx.queue, weights, options).expect("refiner"))
@@ -79,9 +92,11 @@ fn band_size_follows_the_byte_limit() {
     assert_eq!((plan.band_rows, plan.band_count), (8, 5));
 }
 
-/// The bound stated in ARCHITECTURE.md: 2 band buffers + 144 bytes per canvas pixel + 64 KiB.
+/// The bound stated in ARCHITECTURE.md: 2 band buffers + the 2 Winograd scratch buffers +
+/// 144 bytes per canvas pixel + 64 KiB.
 fn memory_bound(band_limit: u64, canvas_pixels: u64) -> u64 {
-    2 * band_limit + 144 * canvas_pixels + 64 * 1024
+    let scratch = band_limit.min(dgor_gpu::gpu::plan::WINOGRAD_SCRATCH_BYTES);
+    2 * band_limit + 2 * scratch + 144 * canvas_pixels + 64 * 1024
 }
 
 #[test]

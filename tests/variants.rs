@@ -113,28 +113,29 @@ fn every_variant_matches_cpu_whole_and_banded() {
                 .unwrap();
             let (ed, eo, ei) = errors(&whole, &reference);
             let (bd, bo, bi) = errors(&banded, &whole);
+            let (rd, ro, ri) = errors(&banded, &reference);
             report(&format!(
-                "{conv:?} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs whole {:.2e}",
+                "{conv:?} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs cpu {:.2e} / {ro:.2e}, vs whole {:.2e}",
+                rd.max(ri),
                 bd.max(bo).max(bi)
             ));
-            assert!(
-                ed <= 1e-3 && ei <= 1e-3,
-                "{conv:?} {w}×{h}: {ed:e} / {ei:e} > 1e-3"
-            );
-            assert!(eo <= 1e-4, "{conv:?} {w}×{h}: occlusion {eo:e} > 1e-4");
+            for (what, d, o, i) in [("whole", ed, eo, ei), ("3-row bands", rd, ro, ri)] {
+                assert!(
+                    d <= 1e-3 && i <= 1e-3,
+                    "{conv:?} {w}×{h} {what}: {d:e} / {i:e} > 1e-3"
+                );
+                assert!(o <= 1e-4, "{conv:?} {w}×{h} {what}: occlusion {o:e} > 1e-4");
+            }
             // Direct and Tiled compute each pixel the same way in any band (bit-identical so
-            // far). Winograd tiles start where a band's rows start, so bands change the
-            // rounding, not the arithmetic: held to the engine tolerance instead.
-            let (band_px, band_mask) = if conv == ConvAlgorithm::Winograd {
-                (1e-3, 1e-4)
-            } else {
-                (1e-4, 1e-4)
-            };
-            assert!(
-                bd.max(bi) <= band_px && bo <= band_mask,
-                "{conv:?} {w}×{h}: banded differs by {:e} / occlusion {bo:e}",
-                bd.max(bi)
-            );
+            // far). Winograd tiles start where a band's rows start, so bands change its rounding,
+            // not its arithmetic: both runs are held to the reference above instead.
+            if conv != ConvAlgorithm::Winograd {
+                assert!(
+                    bd.max(bo).max(bi) <= 1e-4,
+                    "{conv:?} {w}×{h}: banded differs by {:e}",
+                    bd.max(bo).max(bi)
+                );
+            }
         }
     }
 }

@@ -78,6 +78,8 @@ pub enum Kernel {
     WinogradInput,
     /// conv3x3_winograd.wgsl `winograd_gemm` (needs subgroups of at least 8 lanes).
     WinogradGemm,
+    /// conv3x3_winograd.wgsl `winograd_gemm32` (32-channel blocks).
+    WinogradGemm32,
     /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
     WinogradOutput,
     /// resample.wgsl `downsample_frame` (half-resolution mode).
@@ -395,6 +397,7 @@ impl Kernels {
             for (kernel, entry) in [
                 (Kernel::WinogradInput, "winograd_input"),
                 (Kernel::WinogradGemm, "winograd_gemm"),
+                (Kernel::WinogradGemm32, "winograd_gemm32"),
                 (Kernel::WinogradOutput, "winograd_output"),
             ] {
                 pipelines.push((kernel, pipeline(device, &winograd, &l.layer, entry)));

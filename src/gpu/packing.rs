@@ -129,35 +129,38 @@ pub fn pack_weights_tiled(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]>
     out
 }
 
-/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl).
+/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl): `winograd_gemm`
+/// takes blocks of 16, `winograd_gemm32` blocks of 32.
 pub const WINOGRAD_OUT_CHANNELS: usize = 16;
 
-/// Winograd F(4×4, 3×3) points: the kernel transform G (6×3), rows of the 6×6 transformed tile.
+/// Winograd F(4×4, 3×3) at the points 0, 1, −1, 1/2, −2 and ∞ (measured in f32 with 128
+/// channels: half the rounding error of the usual 0, ±1, ±2, whose Bᵀ has a 5 and Aᵀ an 8 in
+/// every row). The kernel transform G (6×3); rows are the 6 points of the transformed tile.
 pub const WINOGRAD_G: [[f64; 3]; 6] = [
-    [1.0 / 4.0, 0.0, 0.0],
-    [-1.0 / 6.0, -1.0 / 6.0, -1.0 / 6.0],
-    [-1.0 / 6.0, 1.0 / 6.0, -1.0 / 6.0],
-    [1.0 / 24.0, 1.0 / 12.0, 1.0 / 6.0],
-    [1.0 / 24.0, -1.0 / 12.0, 1.0 / 6.0],
+    [1.0, 0.0, 0.0],
+    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    [-1.0 / 3.0, 1.0 / 3.0, -1.0 / 3.0],
+    [-16.0 / 15.0, -8.0 / 15.0, -4.0 / 15.0],
+    [1.0 / 15.0, -2.0 / 15.0, 4.0 / 15.0],
     [0.0, 0.0, 1.0],
 ];
 
 /// The input transform Bᵀ (6×6) conv3x3_winograd.wgsl `input_line` applies.
 pub const WINOGRAD_BT: [[f64; 6]; 6] = [
-    [4.0, 0.0, -5.0, 0.0, 1.0, 0.0],
-    [0.0, -4.0, -4.0, 1.0, 1.0, 0.0],
-    [0.0, 4.0, -4.0, -1.0, 1.0, 0.0],
+    [1.0, -1.5, -2.0, 1.5, 1.0, 0.0],
+    [0.0, -1.0, 0.5, 2.5, 1.0, 0.0],
+    [0.0, 1.0, -2.5, 0.5, 1.0, 0.0],
     [0.0, -2.0, -1.0, 2.0, 1.0, 0.0],
-    [0.0, 2.0, -1.0, -2.0, 1.0, 0.0],
-    [0.0, 4.0, 0.0, -5.0, 0.0, 1.0],
+    [0.0, 0.5, -1.0, -0.5, 1.0, 0.0],
+    [0.0, 1.0, -1.5, -2.0, 1.5, 1.0],
 ];
 
 /// The output transform Aᵀ (4×6) conv3x3_winograd.wgsl `output_line` applies.
 pub const WINOGRAD_AT: [[f64; 6]; 4] = [
     [1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
-    [0.0, 1.0, -1.0, 2.0, -2.0, 0.0],
-    [0.0, 1.0, 1.0, 4.0, 4.0, 0.0],
-    [0.0, 1.0, -1.0, 8.0, -8.0, 1.0],
+    [0.0, 1.0, -1.0, 0.5, -2.0, 0.0],
+    [0.0, 1.0, 1.0, 0.25, 4.0, 0.0],
+    [0.0, 1.0, -1.0, 0.125, -8.0, 1.0],
 ];
 
 /// `G·g·Gᵀ` of one 3×3 kernel `g[ky·3 + kx]`, as 36 values `ξ = 6a + b`, in f64.
@@ -178,15 +181,23 @@ pub fn winograd_kernel(g: &[f64; 9]) -> [f64; 36] {
     u
 }
 
-/// Transformed weights for conv3x3_winograd.wgsl:
-/// `[block][ξ][g][lane 0..7][k 0..1] → vec4(output channels 16·block + 8·(lane % 2) + 4k …)`
-/// of input lane `4g + lane / 2`. Only for stride-1 3×3 layers with `cout` a multiple of 16.
-pub fn pack_weights_winograd(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
+/// Transformed weights for conv3x3_winograd.wgsl in blocks of `block_channels` (16 or 32)
+/// output channels: `[block][ξ][g][lane 0..7][k] → vec4(output channels
+/// block_channels·block + 16·(k / 2) + 8·(lane % 2) + 4·(k % 2) …)` of input lane `4g + lane / 2`,
+/// k < block_channels / 8. Only for stride-1 3×3 layers with `cout` a multiple of the block.
+// `xi` indexes the innermost array of `u` inside the closure; an iterator would obscure the layout.
+#[allow(clippy::needless_range_loop)]
+pub fn pack_weights_winograd(
+    layer: &FoldedLayer,
+    lanes: &LaneMap,
+    block_channels: usize,
+) -> Vec<[f32; 4]> {
     let spec = &layer.spec;
     assert!(
         matches!(spec.kind, LayerKind::Conv3x3 { stride: 1 })
-            && spec.cout % WINOGRAD_OUT_CHANNELS == 0,
-        "Winograd packing needs a stride-1 3×3 layer with cout a multiple of {WINOGRAD_OUT_CHANNELS}"
+            && matches!(block_channels, 16 | 32)
+            && spec.cout % block_channels == 0,
+        "Winograd packing needs a stride-1 3×3 layer with cout a multiple of the 16 or 32 block"
     );
     let (cin, cout) = (spec.cin, spec.cout);
     let cin_groups = lanes.len() / 4;
@@ -208,15 +219,16 @@ pub fn pack_weights_winograd(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 
                 .collect()
         })
         .collect();
-    let blocks = cout / WINOGRAD_OUT_CHANNELS;
-    let mut out = Vec::with_capacity(blocks * 36 * cin_groups * 16);
+    let blocks = cout / block_channels;
+    let mut out = Vec::with_capacity(blocks * 36 * cin_groups * block_channels);
     for block in 0..blocks {
         for xi in 0..36 {
             for g in 0..cin_groups {
                 for lane in 0..8 {
                     let input = g * 4 + lane / 2;
-                    for k in 0..2 {
-                        let o0 = block * WINOGRAD_OUT_CHANNELS + 8 * (lane % 2) + 4 * k;
+                    for k in 0..block_channels / 8 {
+                        let o0 =
+                            block * block_channels + 16 * (k / 2) + 8 * (lane % 2) + 4 * (k % 2);
                         let v: [f32; 4] = std::array::from_fn(|i| u[o0 + i][input][xi] as f32);
                         out.push(v);
                     }

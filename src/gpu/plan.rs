@@ -8,7 +8,6 @@ use bytemuck::Pod;
 
 use super::gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
 use super::kernels::{Kernel, Kernels, PARAMS_BINDING_SIZE};
-use super::packing::WINOGRAD_OUT_CHANNELS;
 use super::params::{
     ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
     WinogradParams,
@@ -27,7 +26,7 @@ const WINOGRAD_TILE: usize = 4;
 const WINOGRAD_GEMM_TILES: usize = 128;
 /// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too):
 /// small enough to stay cheap next to the bands, large enough that a chunk fills the device.
-const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
+pub const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
 /// Bytes per vec4 channel group of one pixel.
 const GROUP_BYTES: u64 = 16;
 /// Input sets (left view, disparity, depth) whose bind groups stay cached; hosts that rotate a
@@ -49,9 +48,9 @@ pub struct BandOptions {
 /// How the OPM's wide 3×3 convolutions are computed (the small DRM layers always run direct).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ConvAlgorithm {
-    /// The fastest variant the device supports: [`ConvAlgorithm::Tiled`] where the device has
-    /// subgroups of at least 8 lanes (measured faster on lavapipe, docs/PERFORMANCE.md), else
-    /// [`ConvAlgorithm::Direct`].
+    /// The fastest variant the device supports: [`ConvAlgorithm::Winograd`] where the device
+    /// has subgroups of at least 8 lanes (measured fastest on lavapipe, docs/PERFORMANCE.md),
+    /// else [`ConvAlgorithm::Direct`].
     #[default]
     Auto,
     /// conv3x3.wgsl: 4 pixels × 4 output channels per invocation; the reference variant.
@@ -344,7 +343,7 @@ impl Plan {
         let options = plan_options.bands;
         let half_resolution = plan_options.half_resolution;
         let conv_algorithm = match plan_options.conv {
-            ConvAlgorithm::Auto if kernels.has_tiled() => ConvAlgorithm::Tiled,
+            ConvAlgorithm::Auto if kernels.has_tiled() => ConvAlgorithm::Winograd,
             ConvAlgorithm::Auto => ConvAlgorithm::Direct,
             ConvAlgorithm::Tiled | ConvAlgorithm::Winograd if !kernels.has_tiled() => {
                 return Err(Error::InvalidInput(format!(
@@ -437,6 +436,8 @@ impl Plan {
         let band_a = b.storage("dgor.opm.band_a", band_buffer_rows * row_bytes)?;
         let band_b = b.storage("dgor.opm.band_b", band_buffer_rows * row_bytes)?;
         // Winograd scratch: V and M of one chunk of tile rows, shared by every layer.
+        // Block 0 (13 input channels, it reads the frame and position tables where they lie)
+        // stays tiled: measured no faster as Winograd, whose GEMM has only 4 groups to sum.
         let winograd_layer = |li: usize, slot: &LayerSlot| {
             conv_algorithm == ConvAlgorithm::Winograd
                 && li > 0
@@ -718,7 +719,12 @@ impl Plan {
                         };
                         let offset = b.slot(&params);
                         let label = format!("{name} band {band} rows {c0}..{c1}");
-                        let blocks = slot.cout_groups * 4 / WINOGRAD_OUT_CHANNELS as u32;
+                        let blocks = slot.cout_groups * 4 / slot.winograd_block;
+                        let gemm = if slot.winograd_block == 32 {
+                            Kernel::WinogradGemm32
+                        } else {
+                            Kernel::WinogradGemm
+                        };
                         dispatches.push(Dispatch {
                             label: format!("{label} input transform"),
                             kernel: Kernel::WinogradInput,
@@ -733,7 +739,7 @@ impl Plan {
                         });
                         dispatches.push(Dispatch {
                             label: format!("{label} gemm"),
-                            kernel: Kernel::WinogradGemm,
+                            kernel: gemm,
                             binding: Binding::Plan(g_win_gemm),
                             params_offset: offset,
                             workgroups: [blocks, 36, (padded / WINOGRAD_GEMM_TILES) as u32],

@@ -1,26 +1,27 @@
 // Winograd F(4×4, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
 //
-//   winograd_input   V[ξ][g][t] = (Bᵀ d B)[ξ]    d = the 6×6 input patch of 4×4 output tile t
-//   winograd_gemm    M[ξ][og][t] = Σ_g U[ξ][og][g] · V[ξ][g][t]   (36 independent GEMMs)
-//   winograd_output  y = Aᵀ M A + bias, LeakyReLU, stored into the output band
+//   winograd_input    V[ξ][t][g] = (Bᵀ d B)[ξ]   d = the 6×6 input patch of 4×4 output tile t
+//   winograd_gemm(32) M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (36 independent GEMMs)
+//   winograd_output   y = Aᵀ M A + bias, LeakyReLU, stored into the output band
 //
 // A 4×4 output tile costs 36 multiplies per (input, output) channel pair instead of 144, so the
 // GEMM does a quarter of the direct kernel's arithmetic. U = G g Gᵀ is computed on the host in
-// f64 (src/gpu/packing.rs `pack_weights_winograd`, which also checks the matrices below).
+// f64 (src/gpu/packing.rs `pack_weights_winograd`, whose tests check the matrices below).
 //
-// Why three passes: on CPU adapters every storage load is a per-lane loop, so what matters is
-// FMAs per load. The GEMM lane holds 2 tiles × 16 output channels (32 accumulators) and reads
-// one vec4 of V per tile and group; the 64 weights of a (ξ, group, 16-channel block) arrive as
-// two vec4 loads per lane spread over 8 lanes by subgroupBroadcast (as in conv3x3_tiled.wgsl),
-// 128 FMAs per 2 V loads + 2 weight loads. Needs subgroups of at least 8 lanes; the GEMM has
-// no early return so the broadcasts see every lane.
+// Why three passes: on CPU adapters every storage access is a per-lane loop, so what matters is
+// FMAs per load. The GEMM has no 3×3 halo: an invocation of `winograd_gemm32` holds 4 tiles × 32
+// output channels and per input group reads one vec4 of V per tile and 4 vec4 of weights; the
+// 128 weights of a (ξ, group, 32-channel block) are spread over 8 lanes and handed to every lane
+// by subgroupBroadcast (as in conv3x3_tiled.wgsl). `winograd_gemm` (cout = 16) holds 2 tiles ×
+// 16 channels. Needs subgroups of at least 8 lanes; the GEMMs have no early return so the
+// broadcasts see every lane.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
 // vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,
 // ξ = 6·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
 // t % tiles_x; its output origin is (out_row0 + 4·(t / tiles_x), 4·(t % tiles_x)).
-// Weights (vec4): `[block][ξ][g][lane 0..7][k 0..1]`: lane l holds input channel 4g + l/2 and
-// output channels 16·block + 8·(l % 2) + 4k … +3.
+// Weights (vec4): `[block][ξ][g][lane 0..7][k]`: lane l holds input channel 4g + l/2 and output
+// channels B·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3, B = 16 (k < 2) or 32 (k < 4).
 
 // Keep in sync with `WinogradParams` in src/gpu/params.rs (checked by tests/shaders.rs).
 struct WinogradParams {
@@ -227,8 +228,8 @@ fn store_block(xi: u32, block: u32, t: u32, acc: Block) {
     output[base + 3u] = acc.d;
 }
 
-// workgroup (16-channel block, ξ, tile block of 128); invocation = tiles t and t + 64. The
-// channel blocks of one ξ and tile block run back to back, so their V stays in cache.
+// 16-channel blocks: workgroup (block, ξ, tile block of 128), invocation = tiles t and t + 64.
+// The channel blocks of one ξ and tile block are adjacent workgroups, so their V stays in cache.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_gemm(
     @builtin(workgroup_id) wg: vec3<u32>,
@@ -262,47 +263,60 @@ fn winograd_gemm(
     store_block(xi, block, t1, s1);
 }
 
-// The same for 32-channel blocks (cout a multiple of 32): 64 accumulators, twice the FMAs per V
-// load. Weights `[block][ξ][g][lane][k 0..3]`, k = 0, 1 the first 16 channels as above, k = 2, 3
-// the next 16.
+// 32-channel blocks (cout a multiple of 32): tiles t, t + 64, t + 128, t + 192 × 32 output
+// channels per invocation, 128 accumulators and 8 loads per 512 FMAs (measured ~18 % faster than
+// 2 tiles × 32 on lavapipe although the accumulators spill). Weights
+// `[block][ξ][g][lane][k 0..3]`: k = 0, 1 are the first 16 channels as above, k = 2, 3 the next.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_gemm32(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(local_invocation_index) local: u32,
     @builtin(subgroup_invocation_id) lane: u32,
 ) {
-    let t0 = wg.z * 128u + local;
-    let t1 = t0 + 64u;
+    let t0 = wg.z * 256u + local;
     let xi = wg.y;
     let block = wg.x;
     let groups = params.cin_groups;
     let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
     var s0 = zero;
     var s1 = zero;
+    var s2 = zero;
+    var s3 = zero;
     var h0 = zero;
     var h1 = zero;
+    var h2 = zero;
+    var h3 = zero;
     var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
-    var v0 = (xi * params.tiles_padded + t0) * groups;
-    var v1 = v0 + 64u * groups;
+    var v = (xi * params.tiles_padded + t0) * groups;
+    let step = 64u * groups;
     for (var g = 0u; g < groups; g++) {
         let w0 = weights[w];
         let w1 = weights[w + 1u];
         let w2 = weights[w + 2u];
         let w3 = weights[w + 3u];
-        let x0 = input[v0];
-        let x1 = input[v1];
+        let x0 = input[v];
+        let x1 = input[v + step];
+        let x2 = input[v + 2u * step];
+        let x3 = input[v + 3u * step];
         s0 = mac(s0, x0, w0, w1);
         s1 = mac(s1, x1, w0, w1);
+        s2 = mac(s2, x2, w0, w1);
+        s3 = mac(s3, x3, w0, w1);
         h0 = mac(h0, x0, w2, w3);
         h1 = mac(h1, x1, w2, w3);
+        h2 = mac(h2, x2, w2, w3);
+        h3 = mac(h3, x3, w2, w3);
         w += 32u;
-        v0 += 1u;
-        v1 += 1u;
+        v += 1u;
     }
     store_block(xi, 2u * block, t0, s0);
-    store_block(xi, 2u * block, t1, s1);
+    store_block(xi, 2u * block, t0 + 64u, s1);
+    store_block(xi, 2u * block, t0 + 128u, s2);
+    store_block(xi, 2u * block, t0 + 192u, s3);
     store_block(xi, 2u * block + 1u, t0, h0);
-    store_block(xi, 2u * block + 1u, t1, h1);
+    store_block(xi, 2u * block + 1u, t0 + 64u, h1);
+    store_block(xi, 2u * block + 1u, t0 + 128u, h2);
+    store_block(xi, 2u * block + 1u, t0 + 192u, h3);
 }
 
 struct Four {

@@ -33,6 +33,9 @@ pub struct BenchOptions {
     pub refiner: RefinerOptions,
     /// Also time each layer with timestamp queries (ignored without `TIMESTAMP_QUERY`).
     pub per_layer: bool,
+    /// Report each kernel of a layer on its own row (e.g. a Winograd layer's input transform,
+    /// GEMM and output transform) instead of one row per layer.
+    pub split_kernels: bool,
 }
 
 impl Default for BenchOptions {
@@ -44,6 +47,7 @@ impl Default for BenchOptions {
             warmup: 1,
             refiner: RefinerOptions::default(),
             per_layer: true,
+            split_kernels: false,
         }
     }
 }
@@ -382,11 +386,23 @@ pub fn run(
         // lavapipe writes timestamps without waiting for earlier dispatches, so on CPU
         // adapters each dispatch is submitted and waited for on its own instead.
         (true, true, _) | (true, false, false) => (
-            Some(per_layer_wall(device, queue, &mut refiner, &gpu_frame)?),
+            Some(per_layer_wall(
+                device,
+                queue,
+                &mut refiner,
+                &gpu_frame,
+                options.split_kernels,
+            )?),
             LayerTiming::WallClock,
         ),
         (true, false, true) => (
-            Some(per_layer(device, queue, &mut refiner, &gpu_frame)?),
+            Some(per_layer(
+                device,
+                queue,
+                &mut refiner,
+                &gpu_frame,
+                options.split_kernels,
+            )?),
             LayerTiming::Timestamps,
         ),
     };
@@ -408,7 +424,11 @@ pub fn run(
 }
 
 /// Sums per-dispatch times into per-layer rows (row bands share a layer's name).
-fn sum_layers(dispatches: &[crate::gpu::plan::Dispatch], ms: &[f64]) -> Vec<LayerTime> {
+fn sum_layers(
+    dispatches: &[crate::gpu::plan::Dispatch],
+    ms: &[f64],
+    split_kernels: bool,
+) -> Vec<LayerTime> {
     let mut layers: Vec<LayerTime> = Vec::new();
     for (d, &ms) in dispatches.iter().zip(ms) {
         let name = d
@@ -417,6 +437,11 @@ fn sum_layers(dispatches: &[crate::gpu::plan::Dispatch], ms: &[f64]) -> Vec<Laye
             .next()
             .unwrap_or(&d.label)
             .to_string();
+        let name = if split_kernels {
+            format!("{name} {:?}", d.kernel)
+        } else {
+            name
+        };
         match layers.iter_mut().find(|l| l.name == name) {
             Some(l) => {
                 l.dispatches += 1;
@@ -448,6 +473,7 @@ fn per_layer_wall(
     queue: &wgpu::Queue,
     refiner: &mut Refiner,
     frame: &GpuFrame<'_>,
+    split_kernels: bool,
 ) -> Result<Vec<LayerTime>> {
     let dispatches = refiner.plan().expect("planned").dispatches.clone();
     let mut ms = Vec::with_capacity(dispatches.len());
@@ -461,7 +487,7 @@ fn per_layer_wall(
         wait(device)?;
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    Ok(sum_layers(&dispatches, &ms))
+    Ok(sum_layers(&dispatches, &ms, split_kernels))
 }
 
 /// One frame with a compute pass and two timestamps per dispatch, summed per layer.
@@ -470,6 +496,7 @@ fn per_layer(
     queue: &wgpu::Queue,
     refiner: &mut Refiner,
     frame: &GpuFrame<'_>,
+    split_kernels: bool,
 ) -> Result<Vec<LayerTime>> {
     let dispatches = refiner.plan().expect("planned").dispatches.clone();
     let count = 2 * dispatches.len() as u32;
@@ -515,7 +542,7 @@ fn per_layer(
     let ms: Vec<f64> = (0..dispatches.len())
         .map(|i| ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * period_ns * 1e-6)
         .collect();
-    Ok(sum_layers(&dispatches, &ms))
+    Ok(sum_layers(&dispatches, &ms, split_kernels))
 }
 
 /// The adapter's f32 FMA throughput in GFLOP/s, from shaders/fma_peak.wgsl (best of a few runs

@@ -83,6 +83,9 @@ struct BenchArgs {
     /// Skip the per-layer timing.
     #[arg(long)]
     no_layers: bool,
+    /// One row per kernel of each layer (a Winograd layer's three passes apart).
+    #[arg(long)]
+    split_kernels: bool,
     /// A checkpoint instead of the embedded weights.
     #[arg(long, value_name = "FILE")]
     weights: Option<PathBuf>,
@@ -1159,6 +1162,7 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
             ..Default::default()
         },
         per_layer: !args.no_layers,
+        split_kernels: args.split_kernels,
         ..Default::default()
     };
     let peak = fma_peak_gflops(&context.device, &context.queue)?;

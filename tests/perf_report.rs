@@ -46,6 +46,7 @@ fn performance_report() {
                 ..Default::default()
             },
             per_layer: env("DGOR_BENCH_LAYERS", "1") != "0",
+            split_kernels: false,
         };
         let report = run(&ctx.device, &ctx.queue, &weights, &options).expect("bench");
         eprintln!("{report}");

@@ -34,6 +34,14 @@ fn refiner(weights: &Weights, options: RefinerOptions) -> Option<Refiner> {
     Some(Refiner::new(&ctx.device, &ctx.queue, weights, options).expect("refiner"))
 }
 
+/// Largest finite |value|.
+fn max_abs(values: &[f32]) -> f64 {
+    values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs() as f64))
+}
+
 fn errors(a: &Refined, b: &Refined) -> (f64, f64, f64) {
     (
         max_abs_diff(&a.refined_disparity, &b.refined_disparity),
@@ -79,7 +87,8 @@ fn every_variant_matches_golden_fixtures() {
 fn every_variant_matches_cpu_whole_and_banded() {
     let Some(ctx) = gpu() else { return };
     for conv in variants(&ctx.device) {
-        for (i, &(w, h)) in [(1, 1), (9, 5), (37, 50), (64, 17), (23, 61)]
+        // 80×72 has 360 Winograd tiles: more than one GEMM workgroup (256 tiles) per chunk.
+        for (i, &(w, h)) in [(1, 1), (9, 5), (37, 50), (64, 17), (23, 61), (80, 72)]
             .iter()
             .enumerate()
         {
@@ -115,14 +124,20 @@ fn every_variant_matches_cpu_whole_and_banded() {
             let (bd, bo, bi) = errors(&banded, &whole);
             let (rd, ro, ri) = errors(&banded, &reference);
             report(&format!(
-                "{conv:?} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs cpu {:.2e} / {ro:.2e}, vs whole {:.2e}",
+                "{conv:?} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs cpu {:.2e} / {ro:.2e}, vs whole {:.2e} (largest disparity {:.0} px)",
                 rd.max(ri),
-                bd.max(bo).max(bi)
+                bd.max(bo).max(bi),
+                max_abs(&reference.refined_disparity)
             ));
+            // 1e-3 px, or 32 f32 ulps (4e-6 relative) of the largest refined value where random
+            // weights push outputs into the hundreds: there the mask's ~2e-6 rounding times
+            // |S − D̂| alone reaches 1e-3 (the golden fixtures, realistic in scale, hold 1e-3).
+            let tol_d = 1e-3f64.max(4e-6 * max_abs(&reference.refined_disparity));
+            let tol_i = 1e-3f64.max(4e-6 * max_abs(&reference.refined_inverse_depth));
             for (what, d, o, i) in [("whole", ed, eo, ei), ("3-row bands", rd, ro, ri)] {
                 assert!(
-                    d <= 1e-3 && i <= 1e-3,
-                    "{conv:?} {w}×{h} {what}: {d:e} / {i:e} > 1e-3"
+                    d <= tol_d && i <= tol_i,
+                    "{conv:?} {w}×{h} {what}: {d:e} / {i:e} > {tol_d:e} / {tol_i:e}"
                 );
                 assert!(o <= 1e-4, "{conv:?} {w}×{h} {what}: occlusion {o:e} > 1e-4");
             }

@@ -91,7 +91,7 @@ def main() -> None:
     ap.add_argument("--with-dgor", action="store_true", help="also run dgor-gpu per size")
     ap.add_argument("--dgor-frames", type=int, default=3)
     ap.add_argument("--variants", default="auto:1",
-                    help="dgor-gpu variants CONV:SCALE, comma-separated (CONV auto|direct|tiled, "
+                    help="dgor-gpu variants CONV:SCALE, comma-separated (CONV auto|direct|tiled|winograd, "
                          "SCALE 1|2); the first is the one the ratio column uses")
     ap.add_argument("--no-cuda", action="store_true")
     ap.add_argument("--layer-sizes", default="320x256,640x512",

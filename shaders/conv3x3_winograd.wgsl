@@ -1,7 +1,7 @@
 // Winograd F(4×4, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
 //
 //   winograd_input    V[ξ][t][g] = (Bᵀ d B)[ξ]   d = the 6×6 input patch of 4×4 output tile t
-//   winograd_gemm(32) M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (36 independent GEMMs)
+//   winograd_gemm32   M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (36 independent GEMMs)
 //   winograd_output   y = Aᵀ M A + bias, LeakyReLU, stored into the output band
 //
 // A 4×4 output tile costs 36 multiplies per (input, output) channel pair instead of 144, so the
@@ -9,19 +9,18 @@
 // f64 (src/gpu/packing.rs `pack_weights_winograd`, whose tests check the matrices below).
 //
 // Why three passes: on CPU adapters every storage access is a per-lane loop, so what matters is
-// FMAs per load. The GEMM has no 3×3 halo: an invocation of `winograd_gemm32` holds 4 tiles × 32
-// output channels and per input group reads one vec4 of V per tile and 4 vec4 of weights; the
-// 128 weights of a (ξ, group, 32-channel block) are spread over 8 lanes and handed to every lane
-// by subgroupBroadcast (as in conv3x3_tiled.wgsl). `winograd_gemm` (cout = 16) holds 2 tiles ×
-// 16 channels. Needs subgroups of at least 8 lanes; the GEMMs have no early return so the
-// broadcasts see every lane.
+// FMAs per load. The GEMM has no 3×3 halo: an invocation holds 4 tiles × 32 output channels and
+// per input group reads one vec4 of V per tile and 4 vec4 of weights; the 128 weights of a
+// (ξ, group, 32-channel block) are spread over 8 lanes and handed to every lane by
+// subgroupBroadcast (as in conv3x3_tiled.wgsl). Needs subgroups of at least 8 lanes; the GEMM
+// has no early return so the broadcasts see every lane. Layers: cout a multiple of 32.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
 // vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,
 // ξ = 6·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
 // t % tiles_x; its output origin is (out_row0 + 4·(t / tiles_x), 4·(t % tiles_x)).
-// Weights (vec4): `[block][ξ][g][lane 0..7][k]`: lane l holds input channel 4g + l/2 and output
-// channels B·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3, B = 16 (k < 2) or 32 (k < 4).
+// Weights (vec4): `[block][ξ][g][lane 0..7][k 0..3]`: lane l holds input channel 4g + l/2 and
+// output channels 32·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3.
 
 // Keep in sync with `WinogradParams` in src/gpu/params.rs (checked by tests/shaders.rs).
 struct WinogradParams {
@@ -190,7 +189,7 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     output[base + 35u * stride] = c5.v5;
 }
 
-// Sixteen output channels of one tile at one ξ.
+// Sixteen output channels of one tile at one ξ (the GEMM holds two per tile).
 struct Block {
     a: vec4<f32>,
     b: vec4<f32>,
@@ -220,53 +219,19 @@ fn mac(acc: Block, x: vec4<f32>, w0: vec4<f32>, w1: vec4<f32>) -> Block {
     return r;
 }
 
-fn store_block(xi: u32, block: u32, t: u32, acc: Block) {
-    let base = (xi * params.tiles_padded + t) * params.cout_groups + block * 4u;
+// Stores 16 output channels (`block16`-th group of 16) of tile t at ξ.
+fn store_block(xi: u32, block16: u32, t: u32, acc: Block) {
+    let base = (xi * params.tiles_padded + t) * params.cout_groups + block16 * 4u;
     output[base] = acc.a;
     output[base + 1u] = acc.b;
     output[base + 2u] = acc.c;
     output[base + 3u] = acc.d;
 }
 
-// 16-channel blocks: workgroup (block, ξ, tile block of 128), invocation = tiles t and t + 64.
-// The channel blocks of one ξ and tile block are adjacent workgroups, so their V stays in cache.
-@compute @workgroup_size(64, 1, 1)
-fn winograd_gemm(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    let t0 = wg.z * 128u + local;
-    let t1 = t0 + 64u;
-    let xi = wg.y;
-    let block = wg.x;
-    let groups = params.cin_groups;
-    let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
-    var s0 = zero;
-    var s1 = zero;
-    var w = params.weight_offset + ((block * 36u + xi) * groups) * 16u + (lane & 7u) * 2u;
-    // Each lane streams through its own tiles' groups.
-    var v0 = (xi * params.tiles_padded + t0) * groups;
-    var v1 = v0 + 64u * groups;
-    for (var g = 0u; g < groups; g++) {
-        let w0 = weights[w];
-        let w1 = weights[w + 1u];
-        let x0 = input[v0];
-        let x1 = input[v1];
-        s0 = mac(s0, x0, w0, w1);
-        s1 = mac(s1, x1, w0, w1);
-        w += 16u;
-        v0 += 1u;
-        v1 += 1u;
-    }
-    store_block(xi, block, t0, s0);
-    store_block(xi, block, t1, s1);
-}
-
-// 32-channel blocks (cout a multiple of 32): tiles t, t + 64, t + 128, t + 192 × 32 output
-// channels per invocation, 128 accumulators and 8 loads per 512 FMAs (measured ~18 % faster than
-// 2 tiles × 32 on lavapipe although the accumulators spill). Weights
-// `[block][ξ][g][lane][k 0..3]`: k = 0, 1 are the first 16 channels as above, k = 2, 3 the next.
+// workgroup (32-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
+// t + 192 × 32 output channels: 128 accumulators and 8 loads per 512 FMAs (measured ~18 % faster
+// than 2 tiles × 32 on lavapipe although the accumulators spill). The channel blocks of one
+// (ξ, tile block) are adjacent workgroups, so their V stays in cache.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_gemm32(
     @builtin(workgroup_id) wg: vec3<u32>,

@@ -451,10 +451,9 @@ fn sum_layers(
             None => layers.push(LayerTime {
                 name,
                 kernel: match d.kernel {
-                    Kernel::WinogradInput
-                    | Kernel::WinogradGemm
-                    | Kernel::WinogradGemm32
-                    | Kernel::WinogradOutput => "Winograd F(4×4,3×3)".to_string(),
+                    Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
+                        "Winograd F(4×4,3×3)".to_string()
+                    }
                     other => format!("{other:?}"),
                 },
                 dispatches: 1,
@@ -693,10 +692,9 @@ impl LayerRunner {
                 None => layers.push(PlannedLayer {
                     name: name.to_string(),
                     kernel: match d.kernel {
-                        Kernel::WinogradInput
-                        | Kernel::WinogradGemm
-                        | Kernel::WinogradGemm32
-                        | Kernel::WinogradOutput => "Winograd F(4×4,3×3)".to_string(),
+                        Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
+                            "Winograd F(4×4,3×3)".to_string()
+                        }
                         other => format!("{other:?}"),
                     },
                     dispatches: vec![i],

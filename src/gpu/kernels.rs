@@ -76,9 +76,7 @@ pub enum Kernel {
     Conv3x3Tiled16OpmInput,
     /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
     WinogradInput,
-    /// conv3x3_winograd.wgsl `winograd_gemm` (needs subgroups of at least 8 lanes).
-    WinogradGemm,
-    /// conv3x3_winograd.wgsl `winograd_gemm32` (32-channel blocks).
+    /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
     WinogradGemm32,
     /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
     WinogradOutput,
@@ -396,7 +394,6 @@ impl Kernels {
             let winograd = module(device, "conv3x3_winograd", source::CONV3X3_WINOGRAD);
             for (kernel, entry) in [
                 (Kernel::WinogradInput, "winograd_input"),
-                (Kernel::WinogradGemm, "winograd_gemm"),
                 (Kernel::WinogradGemm32, "winograd_gemm32"),
                 (Kernel::WinogradOutput, "winograd_output"),
             ] {

@@ -129,9 +129,8 @@ pub fn pack_weights_tiled(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]>
     out
 }
 
-/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl): `winograd_gemm`
-/// takes blocks of 16, `winograd_gemm32` blocks of 32.
-pub const WINOGRAD_OUT_CHANNELS: usize = 16;
+/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl `winograd_gemm32`).
+pub const WINOGRAD_OUT_CHANNELS: usize = 32;
 
 /// Winograd F(4×4, 3×3) at the points 0, 1, −1, 1/2, −2 and ∞ (measured in f32 with 128
 /// channels: half the rounding error of the usual 0, ±1, ±2, whose Bᵀ has a 5 and Aᵀ an 8 in
@@ -181,23 +180,17 @@ pub fn winograd_kernel(g: &[f64; 9]) -> [f64; 36] {
     u
 }
 
-/// Transformed weights for conv3x3_winograd.wgsl in blocks of `block_channels` (16 or 32)
-/// output channels: `[block][ξ][g][lane 0..7][k] → vec4(output channels
-/// block_channels·block + 16·(k / 2) + 8·(lane % 2) + 4·(k % 2) …)` of input lane `4g + lane / 2`,
-/// k < block_channels / 8. Only for stride-1 3×3 layers with `cout` a multiple of the block.
+/// Transformed weights for conv3x3_winograd.wgsl: `[block][ξ][g][lane 0..7][k 0..3] →
+/// vec4(output channels 32·block + 16·(k / 2) + 8·(lane % 2) + 4·(k % 2) …)` of input lane
+/// `4g + lane / 2`. Only for stride-1 3×3 layers with `cout` a multiple of 32.
 // `xi` indexes the innermost array of `u` inside the closure; an iterator would obscure the layout.
 #[allow(clippy::needless_range_loop)]
-pub fn pack_weights_winograd(
-    layer: &FoldedLayer,
-    lanes: &LaneMap,
-    block_channels: usize,
-) -> Vec<[f32; 4]> {
+pub fn pack_weights_winograd(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
     let spec = &layer.spec;
+    let block_channels = WINOGRAD_OUT_CHANNELS;
     assert!(
-        matches!(spec.kind, LayerKind::Conv3x3 { stride: 1 })
-            && matches!(block_channels, 16 | 32)
-            && spec.cout % block_channels == 0,
-        "Winograd packing needs a stride-1 3×3 layer with cout a multiple of the 16 or 32 block"
+        matches!(spec.kind, LayerKind::Conv3x3 { stride: 1 }) && spec.cout % block_channels == 0,
+        "Winograd packing needs a stride-1 3×3 layer with cout a multiple of {WINOGRAD_OUT_CHANNELS}"
     );
     let (cin, cout) = (spec.cin, spec.cout);
     let cin_groups = lanes.len() / 4;

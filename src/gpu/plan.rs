@@ -8,6 +8,7 @@ use bytemuck::Pod;
 
 use super::gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
 use super::kernels::{Kernel, Kernels, PARAMS_BINDING_SIZE};
+use super::packing::WINOGRAD_OUT_CHANNELS;
 use super::params::{
     ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
     WinogradParams,
@@ -22,8 +23,7 @@ use crate::{Error, Result};
 const PIXELS_PER_REDUCE_WORKGROUP: u32 = 4096;
 /// Output pixels per side of a Winograd tile (F(4×4, 3×3)).
 const WINOGRAD_TILE: usize = 4;
-/// Tile slots are padded to what one workgroup of `winograd_gemm32` computes (64 × 4 tiles;
-/// `winograd_gemm` takes 64 × 2).
+/// Tiles one workgroup of `winograd_gemm32` computes (64 invocations × 4).
 const WINOGRAD_GEMM_TILES: usize = 256;
 /// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too):
 /// small enough to stay cheap next to the bands, large enough that a chunk fills the device.
@@ -720,12 +720,7 @@ impl Plan {
                         };
                         let offset = b.slot(&params);
                         let label = format!("{name} band {band} rows {c0}..{c1}");
-                        let blocks = slot.cout_groups * 4 / slot.winograd_block;
-                        let (gemm, gemm_tiles) = if slot.winograd_block == 32 {
-                            (Kernel::WinogradGemm32, 256)
-                        } else {
-                            (Kernel::WinogradGemm, 128)
-                        };
+                        let blocks = slot.cout_groups * 4 / WINOGRAD_OUT_CHANNELS as u32;
                         dispatches.push(Dispatch {
                             label: format!("{label} input transform"),
                             kernel: Kernel::WinogradInput,
@@ -740,10 +735,10 @@ impl Plan {
                         });
                         dispatches.push(Dispatch {
                             label: format!("{label} gemm"),
-                            kernel: gemm,
+                            kernel: Kernel::WinogradGemm32,
                             binding: Binding::Plan(g_win_gemm),
                             params_offset: offset,
-                            workgroups: [blocks, 36, (padded / gemm_tiles) as u32],
+                            workgroups: [blocks, 36, (padded / WINOGRAD_GEMM_TILES) as u32],
                             // Counted as the direct convolution's (what the layer computes).
                             macs: cin_macs(slot) * ((c1 - c0) * nw) as u64,
                         });

@@ -22,10 +22,8 @@ pub struct LayerSlot {
     /// First weight in the tiled kernel's layout, for 3×3 layers with `cout` a multiple of 8.
     pub tiled_weight_offset: Option<u32>,
     /// First transformed weight for conv3x3_winograd.wgsl, for stride-1 3×3 layers with `cout`
-    /// a multiple of 16.
+    /// a multiple of 32.
     pub winograd_weight_offset: Option<u32>,
-    /// Output channels per Winograd GEMM block: 32 where `cout` allows, else 16.
-    pub winograd_block: u32,
 }
 
 /// Uploaded weights.
@@ -59,14 +57,12 @@ impl DeviceWeights {
             });
             let winograd = matches!(layer.spec.kind, LayerKind::Conv3x3 { stride: 1 })
                 && layer.spec.cout % WINOGRAD_OUT_CHANNELS == 0;
-            let winograd_block = if layer.spec.cout % 32 == 0 { 32 } else { 16 };
             let winograd_weight_offset = winograd.then(|| {
                 let offset = data.len() as u32;
-                data.extend(pack_weights_winograd(layer, &lanes, winograd_block));
+                data.extend(pack_weights_winograd(layer, &lanes));
                 offset
             });
             LayerSlot {
-                winograd_block: winograd_block as u32,
                 winograd_weight_offset,
                 weight_offset,
                 bias_offset,

@@ -60,8 +60,8 @@ pub enum ConvAlgorithm {
     /// shared through subgroup broadcasts. Needs `Features::SUBGROUP` with subgroups of ≥ 8
     /// lanes.
     Tiled,
-    /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–5:
-    /// `cout` a multiple of 16), Winograd F(4×4, 3×3) in three passes; the other layers run
+    /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–4:
+    /// `cout` a multiple of 32), Winograd F(4×4, 3×3) in three passes; the other layers run
     /// [`ConvAlgorithm::Tiled`]. A quarter of the multiplies; same device needs as `Tiled`.
     Winograd,
 }

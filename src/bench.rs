@@ -423,6 +423,16 @@ pub fn run(
     })
 }
 
+/// How a layer's kernel is reported: the three passes of a Winograd layer under one name.
+fn kernel_label(kernel: Kernel) -> String {
+    match kernel {
+        Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
+            "Winograd F(4×4,3×3)".to_string()
+        }
+        other => format!("{other:?}"),
+    }
+}
+
 /// Sums per-dispatch times into per-layer rows (row bands share a layer's name).
 fn sum_layers(
     dispatches: &[crate::gpu::plan::Dispatch],
@@ -450,12 +460,7 @@ fn sum_layers(
             }
             None => layers.push(LayerTime {
                 name,
-                kernel: match d.kernel {
-                    Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
-                        "Winograd F(4×4,3×3)".to_string()
-                    }
-                    other => format!("{other:?}"),
-                },
+                kernel: kernel_label(d.kernel),
                 dispatches: 1,
                 ms,
                 macs: d.macs,
@@ -691,12 +696,7 @@ impl LayerRunner {
                 }
                 None => layers.push(PlannedLayer {
                     name: name.to_string(),
-                    kernel: match d.kernel {
-                        Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
-                            "Winograd F(4×4,3×3)".to_string()
-                        }
-                        other => format!("{other:?}"),
-                    },
+                    kernel: kernel_label(d.kernel),
                     dispatches: vec![i],
                     macs: d.macs,
                 }),

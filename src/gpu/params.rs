@@ -74,7 +74,7 @@ pub struct WinogradParams {
     pub bias_offset: u32,
     /// Tiles per tile row (`⌈out_width / 4⌉`).
     pub tiles_x: u32,
-    /// Tile slots per (ξ, group) in V and M: `tile_count` rounded up to the GEMM's 128.
+    /// Tile slots per (ξ, group) in V and M: `tile_count` rounded up to the 256 tiles of one GEMM workgroup.
     pub tiles_padded: u32,
     /// First canvas row past the rows the input buffer holds (reads beyond it are zero).
     pub in_row_end: u32,

@@ -436,14 +436,11 @@ impl Plan {
         let nf = net_frame.as_ref().unwrap_or(&frame);
         let band_a = b.storage("dgor.opm.band_a", band_buffer_rows * row_bytes)?;
         let band_b = b.storage("dgor.opm.band_b", band_buffer_rows * row_bytes)?;
-        // Winograd scratch: V and M of one chunk of tile rows, shared by every layer.
-        // Block 0 (13 input channels, it reads the frame and position tables where they lie)
-        // stays tiled: measured no faster as Winograd, whose GEMM has only 4 groups to sum.
-        let winograd_layer = |li: usize, slot: &LayerSlot| {
-            conv_algorithm == ConvAlgorithm::Winograd
-                && li > 0
-                && li + 1 < opm_layers
-                && slot.winograd_weight_offset.is_some()
+        // Winograd scratch: V and M of one chunk of tile rows, shared by every layer. Which
+        // layers can run as Winograd is decided where their weights are packed (gpu/weights.rs).
+        let winograd_offset = |slot: &LayerSlot| {
+            slot.winograd_weight_offset
+                .filter(|_| conv_algorithm == ConvAlgorithm::Winograd)
         };
         let tiles_x = nw.div_ceil(WINOGRAD_TILE);
         let winograd_scratch = max_binding.min(WINOGRAD_SCRATCH_BYTES);
@@ -451,7 +448,7 @@ impl Plan {
         let mut chunk_tile_rows = vec![0usize; opm_layers];
         let (mut v_bytes, mut m_bytes) = (0u64, 0u64);
         for (li, slot) in weights.opm.iter().enumerate() {
-            if !winograd_layer(li, slot) {
+            if winograd_offset(slot).is_none() {
                 continue;
             }
             let per_tile = 36 * GROUP_BYTES * slot.cin_groups.max(slot.cout_groups) as u64;
@@ -687,7 +684,7 @@ impl Plan {
                 let lo = r0.saturating_sub(ext);
                 let hi = (r1 + ext).min(nh);
                 let is_head = li == opm_layers - 1;
-                if winograd_layer(li, slot) {
+                if let Some(winograd_weights) = winograd_offset(slot) {
                     let name = format!("opm.blocks.{li}");
                     let (g_in, g_out) = if li % 2 == 1 {
                         (g_win_in_a, g_win_out_b)
@@ -711,7 +708,7 @@ impl Plan {
                             cout_groups: slot.cout_groups,
                             out_buf_row0: lo as u32,
                             leaky: 1,
-                            weight_offset: slot.winograd_weight_offset.unwrap_or(0),
+                            weight_offset: winograd_weights,
                             bias_offset: slot.bias_offset,
                             tiles_x: tiles_x as u32,
                             tiles_padded: padded as u32,

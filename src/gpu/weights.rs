@@ -21,8 +21,9 @@ pub struct LayerSlot {
     pub cout_groups: u32,
     /// First weight in the tiled kernel's layout, for 3×3 layers with `cout` a multiple of 8.
     pub tiled_weight_offset: Option<u32>,
-    /// First transformed weight for conv3x3_winograd.wgsl, for stride-1 3×3 layers with `cout`
-    /// a multiple of 32.
+    /// First transformed weight for conv3x3_winograd.wgsl, for the OPM's stride-1 3×3 layers
+    /// after block 0 with `cout` a multiple of 32 (blocks 1–4); `None` means the layer never
+    /// runs as Winograd.
     pub winograd_weight_offset: Option<u32>,
 }
 
@@ -42,47 +43,53 @@ impl DeviceWeights {
     /// Packs and uploads a checkpoint.
     pub fn upload(res: &Resources, weights: &Weights) -> Self {
         let mut data: Vec<[f32; 4]> = Vec::new();
-        let mut push = |layer: &FoldedLayer, lanes: Vec<Option<usize>>| {
-            let cin_groups = (lanes.len() / 4) as u32;
-            let weight_offset = data.len() as u32;
-            data.extend(pack_weights(layer, &lanes));
-            let bias_offset = data.len() as u32;
-            data.extend(pack_bias(layer));
-            let tiled = matches!(layer.spec.kind, LayerKind::Conv3x3 { .. })
-                && layer.spec.cout % TILED_OUT_CHANNELS == 0;
-            let tiled_weight_offset = tiled.then(|| {
-                let offset = data.len() as u32;
-                data.extend(pack_weights_tiled(layer, &lanes));
-                offset
-            });
-            let winograd = matches!(layer.spec.kind, LayerKind::Conv3x3 { stride: 1 })
-                && layer.spec.cout % WINOGRAD_OUT_CHANNELS == 0;
-            let winograd_weight_offset = winograd.then(|| {
-                let offset = data.len() as u32;
-                data.extend(pack_weights_winograd(layer, &lanes));
-                offset
-            });
-            LayerSlot {
-                winograd_weight_offset,
-                weight_offset,
-                bias_offset,
-                cin_groups,
-                cout_groups: groups(layer.spec.cout) as u32,
-                tiled_weight_offset,
-            }
-        };
+        // `winograd_candidate`: the layer reads an ordinary tensor (not the packed frame), so
+        // conv3x3_winograd.wgsl can run it.
+        let mut push =
+            |layer: &FoldedLayer, lanes: Vec<Option<usize>>, winograd_candidate: bool| {
+                let cin_groups = (lanes.len() / 4) as u32;
+                let weight_offset = data.len() as u32;
+                data.extend(pack_weights(layer, &lanes));
+                let bias_offset = data.len() as u32;
+                data.extend(pack_bias(layer));
+                let tiled = matches!(layer.spec.kind, LayerKind::Conv3x3 { .. })
+                    && layer.spec.cout % TILED_OUT_CHANNELS == 0;
+                let tiled_weight_offset = tiled.then(|| {
+                    let offset = data.len() as u32;
+                    data.extend(pack_weights_tiled(layer, &lanes));
+                    offset
+                });
+                let winograd = winograd_candidate
+                    && matches!(layer.spec.kind, LayerKind::Conv3x3 { stride: 1 })
+                    && layer.spec.cout % WINOGRAD_OUT_CHANNELS == 0;
+                let winograd_weight_offset = winograd.then(|| {
+                    let offset = data.len() as u32;
+                    data.extend(pack_weights_winograd(layer, &lanes));
+                    offset
+                });
+                LayerSlot {
+                    winograd_weight_offset,
+                    weight_offset,
+                    bias_offset,
+                    cin_groups,
+                    cout_groups: groups(layer.spec.cout) as u32,
+                    tiled_weight_offset,
+                }
+            };
         let n = weights.config.position_channels_per_axis;
         let opm = weights
             .opm
             .iter()
             .enumerate()
             .map(|(i, l)| {
-                let lanes = if i == 0 {
-                    opm_input_lanes(n)
+                // Block 0 reads the packed frame and the position tables where they lie, which
+                // only the direct and tiled kernels do (as Winograd, with 4 input groups to sum,
+                // it also measured no faster).
+                if i == 0 {
+                    push(l, opm_input_lanes(n), false)
                 } else {
-                    identity_lanes(l.spec.cin)
-                };
-                push(l, lanes)
+                    push(l, identity_lanes(l.spec.cin), true)
+                }
             })
             .collect();
         let drm = weights
@@ -90,12 +97,13 @@ impl DeviceWeights {
             .iter()
             .enumerate()
             .map(|(i, l)| {
+                // The DRM always runs the direct kernels.
                 let lanes = if i == 0 {
                     drm_input_lanes()
                 } else {
                     identity_lanes(l.spec.cin)
                 };
-                push(l, lanes)
+                push(l, lanes, false)
             })
             .collect();
         let buffer = res.buffer_init(

@@ -8,6 +8,15 @@ so OFDLoss ignores them while the supervised and mask terms still train.
 Preprocessing follows docs/MODEL.md §2 on the **full frame** (μS, μD and the position map are
 those of the whole frame, as at inference), and crops are cut from the normalised planes, so the
 network sees in training exactly what it sees at inference.
+
+Stereo input as users give it: a store may hold, beside the hole-filled coarse map, the map as
+the matcher left it (`coarse_holes`, 0 = no match). `make_batch(holes_fraction=p)` feeds that
+version for a fraction p of the crop pairs; its invalid pixels reach the network as s = 0
+exactly as the CLI passes a matcher's holes (MODEL.md §2 step 3).
+
+The stereo-weight target (`mask_target`): the paper's pseudo-label M_LRC ("lrc"), or, where
+ground truth exists, whether the stereo input is actually right ("gt"): 1 where
+|S − S_gt| ≤ 1 px, 0 from 2 px on, linear between, 0 on holes; M_LRC where there is no label.
 """
 
 from __future__ import annotations
@@ -38,6 +47,8 @@ class FrameStore:
     pairs: np.ndarray         # int64 [P,3]: (index k−1, index k, has_flow)
     occlusion: np.ndarray | None = None
     names: list = field(default_factory=list)
+    coarse_holes: np.ndarray | None = None   # float32 [N,H,W] px, 0 = no match
+    fb: np.ndarray | None = None             # float64 [N] focal px × baseline mm per frame
 
     def __post_init__(self):
         n, h, w = self.coarse.shape
@@ -46,11 +57,17 @@ class FrameStore:
         self.s = np.empty((n, h, w), np.float32)
         self.d = np.empty((n, h, w), np.float32)
         self.mu_s = np.empty(n, np.float64)
+        if self.coarse_holes is not None:
+            self.s_holes = np.empty((n, h, w), np.float32)
+            self.mu_s_holes = np.empty(n, np.float64)
         for i in range(n):
             self.x[i] = normalise_image(self.left[i] / 255.0, DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD)
             s, self.mu_s[i] = normalise_by_mean(self.coarse[i], "disparity")
             d, _ = normalise_by_mean(inverse_depth(self.mono[i], "depth"), "inverse depth")
             self.s[i], self.d[i] = s, d
+            if self.coarse_holes is not None:
+                self.s_holes[i], self.mu_s_holes[i] = normalise_by_mean(self.coarse_holes[i],
+                                                                        "disparity")
         self._pos = {}
 
     def __len__(self):
@@ -68,14 +85,19 @@ def load_synthetic(directory) -> FrameStore:
     """All sequences of a `synthdata` dataset directory as one store."""
     directory = Path(directory)
     meta = json.loads((directory / "dataset.json").read_text())
-    parts = {k: [] for k in ("left", "coarse", "mono", "gt_disparity", "gt_valid", "lrc",
-                             "flow_left", "flow_right", "occlusion")}
-    pairs, names, base = [], [], 0
+    keys = ["left", "coarse", "mono", "gt_disparity", "gt_valid", "lrc", "flow_left",
+            "flow_right", "occlusion"]
+    if meta.get("format") != "dgornet-synth-1":
+        keys.append("coarse_holes")
+    parts = {k: [] for k in keys}
+    pairs, names, fb, base = [], [], [], 0
     for seq in meta["sequences"]:
         with np.load(directory / seq["file"]) as z:
             for k in parts:
                 parts[k].append(z[k])
             f = z["coarse"].shape[0]
+        fb += [seq.get("focal_px", meta.get("focal_px", 0.0))
+               * seq.get("baseline_mm", meta.get("baseline_mm", 0.0))] * f
         pairs += [(base + k - 1, base + k, 1) for k in range(1, f)]
         names += [f"{seq['file']}:{k}" for k in range(f)]
         base += f
@@ -84,17 +106,38 @@ def load_synthetic(directory) -> FrameStore:
                       gt=cat["gt_disparity"], gt_valid=cat["gt_valid"], lrc=cat["lrc"],
                       flow_left=cat["flow_left"], flow_right=cat["flow_right"],
                       pairs=np.array(pairs, np.int64).reshape(-1, 3), occlusion=cat["occlusion"],
-                      names=names)
+                      names=names, coarse_holes=cat.get("coarse_holes"),
+                      fb=np.array(fb, np.float64))
+
+
+def stereo_weight_target(coarse: np.ndarray, gt: np.ndarray, gt_valid: np.ndarray,
+                         lrc: np.ndarray, kind: str = "gt") -> np.ndarray:
+    """The target for M (1 = trust the stereo input) on one crop, float32; see the module doc."""
+    has = coarse > 0
+    lrc = lrc & has
+    if kind == "lrc":
+        return lrc.astype(np.float32)
+    if kind != "gt":
+        raise ValueError(f"mask target must be 'gt' or 'lrc', got {kind!r}")
+    right = np.clip(2.0 - np.abs(coarse - gt), 0.0, 1.0)
+    return np.where(has, np.where(gt_valid, right, lrc), 0.0).astype(np.float32)
 
 
 def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, crop: tuple,
-               n_pos: int) -> dict[str, torch.Tensor]:
+               n_pos: int, holes_fraction: float = 0.0,
+               mask_target: str = "lrc") -> dict[str, torch.Tensor]:
     """A batch of `pairs` random crop pairs (same crop in frames k−1 and k).
 
     Returns network inputs `x, pos, d, s` and loss targets for 2·pairs crops laid out as
-    [k−1 crops | k crops] (see losses.semi_supervised_loss). `crop` = (h, w), multiples of 4.
-    Stores are drawn in proportion to their number of pairs.
+    [k−1 crops | k crops] (see losses.semi_supervised_loss). `crop` = (h, w), multiples of 4;
+    `None` takes whole frames (then every pair comes from the first store's size).
+    Stores are drawn in proportion to their number of pairs. A fraction `holes_fraction` of
+    the pairs gets the matcher's map with holes (stores that have one); `mask_target` picks
+    the target for M ("lrc" or "gt", see `stereo_weight_target`), returned as `lrc`.
     """
+    if crop is None:
+        stores = [s for s in stores if (s.h, s.w) == (stores[0].h, stores[0].w)]
+        crop = (stores[0].h, stores[0].w)
     ch, cw = crop
     weights = np.array([len(s.pairs) for s in stores], np.float64)
     which = rng.choice(len(stores), size=pairs, p=weights / weights.sum())
@@ -106,20 +149,23 @@ def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, c
         p = st.pairs[rng.integers(len(st.pairs))]
         y0 = int(rng.integers(0, st.h - ch + 1))
         x0 = int(rng.integers(0, st.w - cw + 1))
-        picks.append((st, p, y0, x0))
+        holes = st.coarse_holes is not None and rng.random() < holes_fraction
+        picks.append((st, p, y0, x0, holes))
     for half in (0, 1):
-        for st, p, y0, x0 in picks:
+        for st, p, y0, x0, holes in picks:
             i = int(p[half])
             sl = (slice(y0, y0 + ch), slice(x0, x0 + cw))
+            coarse = (st.coarse_holes if holes else st.coarse)[i][sl]
             rows["x"].append(st.x[i][(slice(None),) + sl])
             rows["pos"].append(st.position(n_pos)[(slice(None),) + sl])
             rows["d"].append(st.d[i][sl][None])
-            rows["s"].append(st.s[i][sl][None])
-            rows["mu_s"].append(np.float32(st.mu_s[i]))
+            rows["s"].append((st.s_holes if holes else st.s)[i][sl][None])
+            rows["mu_s"].append(np.float32((st.mu_s_holes if holes else st.mu_s)[i]))
             rows["gt"].append(st.gt[i][sl][None])
             rows["gt_valid"].append(st.gt_valid[i][sl][None])
-            rows["lrc"].append(st.lrc[i][sl][None])
-    for st, p, y0, x0 in picks:
+            rows["lrc"].append(stereo_weight_target(coarse, st.gt[i][sl], st.gt_valid[i][sl],
+                                                    st.lrc[i][sl], mask_target)[None])
+    for st, p, y0, x0, _ in picks:
         k0, k1, hf = (int(v) for v in p)
         # flow into frame k is stored at row k, on frame k−1's grid
         fl.append(st.flow_left[k1][y0:y0 + ch, x0:x0 + cw].transpose(2, 0, 1))

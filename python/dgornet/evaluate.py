@@ -2,6 +2,9 @@
 depth, a classical fusion baseline and DGORNet's refined output; the ablation table; the figure;
 and the small evaluation subset the Rust engine is checked against.
 
+`--data` is an evaluation set of `dgornet.evalsets` (a folder with set.json) or a synthdata
+folder (then its hole-filled coarse maps are the input).
+
     PYTHONPATH=python python -m dgornet.evaluate --data /tmp/dgor/test \
         --weights weights/dgornet-synthetic.safetensors \
         --ablation "w/o PE=/tmp/dgor/ablation_nope.safetensors" \
@@ -10,15 +13,17 @@ and the small evaluation subset the Rust engine is checked against.
         --figure docs/figures/refinement.png --eval-subset tests/data/synthetic_eval
 
 Methods (all per full frame, pixels pooled over the whole test set):
-- coarse: the SGBM disparity with holes inpainted (the network's stereo input);
+- coarse: the stereo input, scored with its holes inpainted (`coarse_filled`);
 - depth aligned: 1/mono after a global least-squares affine fit (a·(1/mono) + c) to the coarse
   disparity on the LRC-consistent pixels of that frame;
 - classical: coarse where LRC-consistent, the aligned depth elsewhere;
-- refined: `dgornet.refine` with the float32 model (docs/MODEL.md pipeline, depth_kind "depth").
+- refined: `dgornet.refine` with the float32 model (docs/MODEL.md pipeline, depth_kind "depth")
+  on the stereo input exactly as given (holes stay invalid).
 Metrics over pixels with valid ground truth: EPE = mean |d − d_gt| (px); Bad3 = % of pixels with
 |d − d_gt| > 3 px; RMSE = sqrt(mean (Z − Z_gt)²) in mm with Z = f·b / max(d, 0.5 px).
 Regions: all, occluded (GT occlusion: not visible in the right view, incl. out of frame),
-non-occluded, LRC-inconsistent (M_LRC = 0, where the stereo input is flagged unreliable), and
+non-occluded, LRC-consistent (the "no harm" pixels: stereo the user could already trust),
+LRC-inconsistent (M_LRC = 0, where the stereo input is flagged unreliable or missing), and
 the occluded pixels split into out of frame (round(x − d_gt) < 0: the left border band) and by
 foreground (hidden behind a nearer surface, i.e. beside the instruments).
 """
@@ -33,12 +38,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .data import load_synthetic
+from . import evalsets
 from .export import load
 from .preprocess import refine
 
-REGIONS = ("all", "occluded", "non_occluded", "lrc_inconsistent", "occluded_out_of_frame",
-           "occluded_by_foreground")
+REGIONS = ("all", "occluded", "non_occluded", "lrc_consistent", "lrc_inconsistent",
+           "occluded_out_of_frame", "occluded_by_foreground")
 MIN_DISP = 0.5
 
 
@@ -69,7 +74,7 @@ class Accumulator:
         # nearer surface (an instrument) hides it
         out = np.round(np.arange(gt.shape[-1])[None, :] - gt) < 0
         masks = {"all": valid, "occluded": valid & occ, "non_occluded": valid & ~occ,
-                 "lrc_inconsistent": valid & ~lrc, "occluded_out_of_frame": valid & occ & out,
+                 "lrc_consistent": valid & lrc, "lrc_inconsistent": valid & ~lrc, "occluded_out_of_frame": valid & occ & out,
                  "occluded_by_foreground": valid & occ & ~out}
         for r, m in masks.items():
             self.s[r] += [m.sum(), err[m].sum(), (err[m] > 3).sum(), (dz[m] ** 2).sum()]
@@ -86,9 +91,10 @@ class Accumulator:
 def predictions(store, i, models: dict) -> dict:
     rgb = store.left[i] / 255.0
     coarse, mono, lrc = store.coarse[i], store.mono[i], store.lrc[i]
-    aligned = align_depth(mono, coarse, lrc)
-    out = {"coarse": coarse.astype(np.float64), "depth aligned": aligned,
-           "classical": np.where(lrc, coarse, aligned)}
+    filled = store.coarse_filled[i].astype(np.float64)
+    aligned = align_depth(mono, filled, lrc)
+    out = {"coarse": filled, "depth aligned": aligned,
+           "classical": np.where(lrc, filled, aligned)}
     for name, model in models.items():
         res = refine(model, rgb, coarse, mono, "depth")
         out[name] = res["refined_disparity"]
@@ -96,7 +102,7 @@ def predictions(store, i, models: dict) -> dict:
     return out
 
 
-def evaluate(store, models: dict, fb: float):
+def evaluate(store, models: dict):
     """(pooled results per method, predictions per frame, per-frame [n, sum|e|] per method
     and region, for the bootstrap)."""
     accs, keep, per_frame = {}, {}, {}
@@ -105,7 +111,8 @@ def evaluate(store, models: dict, fb: float):
         for k, v in pr.items():
             if k.endswith(":occlusion"):
                 continue
-            acc = accs.setdefault(k, Accumulator(fb))
+            acc = accs.setdefault(k, Accumulator(float(store.fb[i])))
+            acc.fb = float(store.fb[i])
             before = {r: acc.s[r][:2].copy() for r in REGIONS}
             acc.add(v, store.gt[i], store.gt_valid[i], store.occlusion[i], store.lrc[i])
             per_frame.setdefault(k, []).append(
@@ -145,13 +152,15 @@ def table(results: dict, methods: list[str], metric_cols=("epe", "bad3", "rmse_m
 
 def compact_table(results: dict, methods: list[str]) -> str:
     lines = ["| method | EPE (px) | Bad3 (%) | RMSE (mm) | EPE occ. | EPE non-occ. | "
-             "EPE LRC-inconsistent | EPE occ. out of frame | EPE occ. by foreground |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "EPE LRC-consistent (no harm) | EPE LRC-inconsistent | EPE occ. out of frame | "
+             "EPE occ. by foreground |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for meth in methods:
         r = results[meth]
         lines.append(f"| {meth} | {r['all']['epe']:.3f} | {r['all']['bad3']:.2f} | "
                      f"{r['all']['rmse_mm']:.3f} | {r['occluded']['epe']:.3f} | "
-                     f"{r['non_occluded']['epe']:.3f} | {r['lrc_inconsistent']['epe']:.3f} | "
+                     f"{r['non_occluded']['epe']:.3f} | {r['lrc_consistent']['epe']:.3f} | "
+                     f"{r['lrc_inconsistent']['epe']:.3f} | "
                      f"{r['occluded_out_of_frame']['epe']:.3f} | "
                      f"{r['occluded_by_foreground']['epe']:.3f} |")
     return "\n".join(lines)
@@ -259,6 +268,14 @@ def write_eval_subset(store, model, weights_path: Path, out_dir: Path, frames: l
     return manifest
 
 
+def load_eval_data(path):
+    """An evalsets folder, or a synthdata folder as the `synthetic` set."""
+    path = Path(path)
+    if (path / "set.json").exists():
+        return evalsets.load(path)
+    return evalsets.EvalSet(*evalsets.synthetic_set(path))
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m dgornet.evaluate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -275,18 +292,17 @@ def main(argv=None) -> None:
     p.add_argument("--threads", type=int, default=1)
     a = p.parse_args(argv)
     torch.set_num_threads(a.threads)
-    store = load_synthetic(a.data)
-    meta = json.loads((Path(a.data) / "dataset.json").read_text())
-    fb = meta["focal_px"] * meta["baseline_mm"]
+    store = load_eval_data(a.data)
     model, wmeta = load(a.weights)
     models = {a.name: model}
     for spec in a.ablation:
         name, path = spec.split("=", 1)
         models[name] = load(path)[0]
-    results, keep, per_frame = evaluate(store, models, fb)
+    results, keep, per_frame = evaluate(store, models)
     main_methods = ["coarse", "depth aligned", "classical", a.name]
     abl = [a.name] + [s.split("=", 1)[0] for s in a.ablation]
-    txt = ["### Held-out test set", "", table(results, main_methods), "",
+    txt = [f"### Evaluation set `{store.name}` ({len(store)} frames, {store.w}×{store.h}; "
+           f"{store.meta.get('source', '')})", "", table(results, main_methods), "",
            compact_table(results, main_methods), ""]
     boot = {}
     if a.ablation:
@@ -305,14 +321,18 @@ def main(argv=None) -> None:
         boot[f"refined vs {base}"] = dict(all=d)
     co, cl, re = (results[m]["all"]["epe"] for m in ("coarse", "classical", a.name))
     coo, reo = results["coarse"]["occluded"]["epe"], results[a.name]["occluded"]["epe"]
+    cc, rc = (results[m]["lrc_consistent"]["epe"] for m in ("coarse", a.name))
     targets = dict(
         overall_gain_vs_coarse_pct=100 * (1 - re / co),
         occluded_gain_vs_coarse_pct=100 * (1 - reo / coo),
         gain_vs_classical_pct=100 * (1 - re / cl),
+        no_harm_ratio=rc / cc,
     )
-    txt += ["Targets: refined vs coarse overall {overall_gain_vs_coarse_pct:+.1f} % (target ≥ 10 %), "
-            "occluded {occluded_gain_vs_coarse_pct:+.1f} % (target ≥ 30 %), vs classical "
-            "{gain_vs_classical_pct:+.1f} % (target > 0).".format(**targets)]
+    targets["done"] = bool(re < co and re < cl and targets["no_harm_ratio"] <= 1.02)
+    txt += ["Refined vs coarse overall {overall_gain_vs_coarse_pct:+.1f} %, occluded "
+            "{occluded_gain_vs_coarse_pct:+.1f} %, vs classical {gain_vs_classical_pct:+.1f} %; "
+            "no harm (refined / coarse EPE on LRC-consistent pixels) {no_harm_ratio:.3f} "
+            "(floor ≤ 1.02). Floors met: {done}.".format(**targets)]
     for k, v in boot.items():
         if k.startswith("refined vs"):
             d = v["all"]

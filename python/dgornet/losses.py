@@ -14,6 +14,9 @@ unit-free.
   *inconsistent* class (1−M vs 1−M_LRC), the minority class the paper's prose calls the
   occlusion mask; on the majority class it would be ≈0 from the start and carry no signal.
   WBCE weights each class by N / (2·N_class) so both classes count equally.
+  With labelled data the target may instead be soft and ground-truth based
+  (`data.stereo_weight_target(kind="gt")`); `mask_balance=False` then uses plain BCE, since
+  class balancing would give the few wrong-stereo pixels half of the weight.
 - OFDLoss (eqs. 3-5), see `ofd_loss`.
 """
 
@@ -40,9 +43,12 @@ def dice_loss(stereo_weight: torch.Tensor, lrc: torch.Tensor, eps: float = 1.0) 
     return 1.0 - (2.0 * (a * b).sum() + eps) / (a.sum() + b.sum() + eps)
 
 
-def wbce_loss(mask_logit: torch.Tensor, lrc: torch.Tensor) -> torch.Tensor:
-    """Class-balanced binary cross-entropy of σ(logit) = M against M_LRC."""
+def wbce_loss(mask_logit: torch.Tensor, lrc: torch.Tensor, balanced: bool = True) -> torch.Tensor:
+    """Class-balanced binary cross-entropy of σ(logit) = M against M_LRC (a soft target in
+    [0, 1] works too); `balanced=False` is the plain mean BCE."""
     t = lrc.to(mask_logit.dtype)
+    if not balanced:
+        return F.binary_cross_entropy_with_logits(mask_logit, t)
     n = t.numel()
     n_pos = t.sum().clamp(1.0, n - 1.0)
     w = torch.where(t > 0.5, n / (2.0 * n_pos), n / (2.0 * (n - n_pos)))
@@ -113,7 +119,8 @@ def ofd_loss(disp_prev: torch.Tensor, disp_cur: torch.Tensor, flow_left: torch.T
     return loss
 
 
-def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True) -> tuple[torch.Tensor, dict]:
+def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True,
+                         mask_balance: bool = True) -> tuple[torch.Tensor, dict]:
     """The total loss for a training batch of frame pairs.
 
     `out`: DGORNet.forward_canvas outputs for a batch laid out as [k−1 frames | k frames]
@@ -128,7 +135,7 @@ def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True) -> tuple[
         "l1_disparity": masked_l1(s_hat, batch["gt"], batch["gt_valid"]),
         "l1_inverse_depth": masked_l1(d_hat, batch["gt"], batch["gt_valid"]),
         "dice": dice_loss(out["mask"], batch["lrc"]),
-        "wbce": wbce_loss(out["mask_logit"], batch["lrc"]),
+        "wbce": wbce_loss(out["mask_logit"], batch["lrc"], mask_balance),
     }
     nb = batch["flow_left"].shape[0]
     has = batch["has_flow"].view(-1, 1, 1, 1).to(s_hat.dtype).expand_as(s_hat[:nb])

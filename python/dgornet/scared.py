@@ -102,7 +102,7 @@ def load_keyframe(folder: Path, simulate_mono: bool = False, seed: int = 0) -> d
         raise ValueError(f"{folder}: ground truth {gt.shape} does not match the images {(h, w)}")
     valid = np.isfinite(gt) & (gt > 0)
     gt = np.where(valid, gt, 0).astype(np.float32)
-    coarse_s, _, lrc = stereo_inputs(left, right)
+    coarse_s, _, lrc, _ = stereo_inputs(left, right)
     if (folder / "coarse.tiff").exists():
         coarse = _read_float(folder / "coarse.tiff")
         ok = np.isfinite(coarse) & (coarse > 0)
@@ -148,11 +148,11 @@ def write_standin(root, keyframes: int = 2, seed: int = 0, width: int = 96, heig
     """Write a tiny SCARED-style stand-in (rendered with synthdata) under `root`."""
     import cv2
 
-    from .synthdata import camera, generate_sequence
+    from .synthdata import generate_sequence
 
     root = Path(root)
-    arrays, _ = generate_sequence(seed, keyframes, height, width, "test", 0.0)
-    f, b = camera(width)
+    arrays, info = generate_sequence(seed, keyframes, height, width, "test", 0.0)
+    f, b = info["focal_px"], info["baseline_mm"]
     out = []
     for k in range(keyframes):
         d = root / "dataset_1" / f"keyframe_{k + 1}"

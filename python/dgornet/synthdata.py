@@ -47,11 +47,15 @@ import numpy as np
 
 # Camera of the issue: f ~ 1035 px and baseline 4.4 mm at 1280x1024; scaled with the width.
 REF_WIDTH, REF_FOCAL, BASELINE_MM = 1280, 1035.0, 4.4
-NUM_DISPARITIES = 48          # SGBM search range (multiple of 16) covering ~38 px at 320 wide
-MARGIN = 56                   # extra columns on the right of the layer grid (> max disparity)
+NEAREST_MM = 23.0             # nothing is nearer (instrument entry 28 mm minus its radius)
+FOCAL_SCALE = (0.7, 1.6)      # per-sequence focal length, relative to camera(width)
+BASELINE_RANGE_MM = (3.0, 7.0)  # per-sequence stereo baseline
 
+# Photographs bundled with scikit-image (no download). The held-out split and the out-of-family
+# evaluation set (dgornet.evalsets) use photographs that training never sees.
 TRAIN_PHOTOS = ("astronaut", "brick", "coffee", "grass", "gravel", "immunohistochemistry",
-                "chelsea", "rocket", "moon")
+                "chelsea", "rocket", "moon", "page", "text", "horse", "microaneurysms",
+                "colorwheel", "checkerboard", "binary_blobs", "shepp_logan_phantom")
 TEST_PHOTOS = ("retina", "hubble_deep_field", "coins", "cell", "camera", "clock")
 
 # Arrays in each seq_XXXX.npz (leading axis = frame):
@@ -63,8 +67,10 @@ SEQ_KEYS = {
     "occlusion": "bool [F,H,W] left pixel not visible in the right view (incl. out of frame)",
     "gt_flow": "float32 [F,H,W,2] left flow (dx,dy) from frame k-1 to k on frame k-1's grid; "
                "row k holds the flow into frame k (row 0 is zero)",
-    "coarse": "float32 [F,H,W] SGBM left disparity, holes inpainted (all > 0)",
-    "coarse_right": "float32 [F,H,W] SGBM right disparity, holes inpainted",
+    "coarse": "float32 [F,H,W] matcher's left disparity, holes inpainted (all > 0)",
+    "coarse_holes": "float32 [F,H,W] the same as the matcher leaves it: 0 = no match (and, when "
+                    "the sequence's matcher punches LRC holes, 0 where the LRC check fails)",
+    "coarse_right": "float32 [F,H,W] matcher's right disparity, holes inpainted",
     "lrc": "bool [F,H,W] M_LRC, left-right consistent (|dL - dR(x-dL)| <= 1 px, both valid)",
     "mono": "float32 [F,H,W] simulated monocular depth (affine-invariant, arbitrary units)",
     "flow_left": "float32 [F,H,W,2] DIS flow left k-1 -> k on frame k-1's grid (row 0 zero)",
@@ -73,8 +79,14 @@ SEQ_KEYS = {
 
 
 def camera(width: int) -> tuple[float, float]:
-    """(focal px, baseline mm) for a frame `width` px wide."""
+    """The reference (focal px, baseline mm) for a frame `width` px wide; each sequence scales
+    the focal length by FOCAL_SCALE and draws its baseline from BASELINE_RANGE_MM."""
     return REF_FOCAL * width / REF_WIDTH, BASELINE_MM
+
+
+def search_range(max_disparity: float) -> int:
+    """A matcher search range (multiple of 16) that covers `max_disparity` px."""
+    return int(16 * math.ceil((max_disparity + 4.0) / 16.0))
 
 
 # ---------------------------------------------------------------------------------- textures
@@ -188,8 +200,17 @@ class Scene:
     """One sequence's scene parameters; `layers(t)` gives the layer maps at time t."""
 
     def __init__(self, rng: np.random.Generator, h: int, w: int, split: str):
-        self.h, self.w, self.wx = h, w, w + MARGIN
-        self.f, self.b = camera(w)
+        f_ref, _ = camera(w)
+        self.f = f_ref * rng.uniform(*FOCAL_SCALE)
+        self.b = rng.uniform(*BASELINE_RANGE_MM)
+        self.max_disparity = self.f * self.b / NEAREST_MM
+        # extra columns on the right of the layer grid, so the right camera's view exists
+        self.margin = int(math.ceil(self.max_disparity)) + 8
+        self.h, self.w, self.wx = h, w, w + self.margin
+        # headlight vignetting and camera effects (haze from smoke, defocus) for this sequence
+        self.vignette = rng.uniform(0.0, 0.5)
+        self.haze = rng.uniform(0.1, 0.4) if rng.random() < 0.15 else 0.0
+        self.defocus = rng.uniform(0.8, 2.0) if rng.random() < 0.15 else 0.0
         self.cx, self.cy = (w - 1) / 2, (h - 1) / 2
         self.tex, self.tex_desc = make_texture(rng, split)
         s = w / 320.0
@@ -213,7 +234,7 @@ class Scene:
         self.z_drift = rng.uniform(-1.0, 1.0)
         self.ks, self.shin = rng.uniform(0.3, 0.9), rng.uniform(15, 60)
         self.exposure = rng.uniform(0.8, 1.2)
-        self.instruments = [self._instrument(rng) for _ in range(int(rng.integers(1, 3)))]
+        self.instruments = [self._instrument(rng) for _ in range(int(rng.integers(1, 4)))]
 
     def _instrument(self, rng):
         side = rng.choice(["bottom", "left", "right", "top"], p=[0.4, 0.2, 0.3, 0.1])
@@ -228,7 +249,7 @@ class Scene:
             e = np.array([-10.0, rng.uniform(0.2, 0.9) * h])
             ang = rng.uniform(-0.5, 0.5)
         else:
-            e = np.array([w + MARGIN * 0.5, rng.uniform(0.2, 0.9) * h])
+            e = np.array([w + self.margin * 0.5, rng.uniform(0.2, 0.9) * h])
             ang = np.pi + rng.uniform(-0.5, 0.5)
         return dict(
             entry=e, ang=ang, length=rng.uniform(0.35, 0.75) * math.hypot(w, h),
@@ -451,6 +472,7 @@ def render_frame(scene: Scene, t: float, rng: np.random.Generator):
     attr = np.stack([l["attr"] for l in layers])
     a_l = np.take_along_axis(attr, front[None, ..., None], 0)[0]
     left = a_l[..., 0:3] + a_l[..., 3:4]
+    specular = a_l[..., 3]
     # right view
     a_r, zr = forward_warp_right(layers, f, b, w)
     holes = ~np.isfinite(zr)
@@ -460,21 +482,27 @@ def render_frame(scene: Scene, t: float, rng: np.random.Generator):
         a_r = a_r[np.arange(h)[:, None], idx]
         zr = zr[np.arange(h)[:, None], idx]
     right = a_r[..., 4:7] + a_r[..., 7:8]
-    zl, left, front = zl[:, :w], left[:, :w], front[:, :w]
+    zl, left, front, specular = zl[:, :w], left[:, :w], front[:, :w], specular[:, :w]
     disp = f * b / zl
     # occlusion: left pixel's match is out of frame or hidden behind something nearer
     ur = np.round(np.arange(w)[None, :] - disp).astype(np.int64)
     out = ur < 0
     zr_at = zr[np.arange(h)[:, None], np.clip(ur, 0, w - 1)]
     occ = out | (zr_at < zl * 0.985)
-    # camera: slight optical blur, exposure clip, sensor noise
+    # camera: vignetting, haze (smoke), optical blur, exposure clip, sensor noise
+    r2 = ((uu[:, :w] - scene.cx) ** 2 + (vv[:, :w] - scene.cy) ** 2) / (scene.cx ** 2 + scene.cy ** 2)
+    vignette = (1.0 - scene.vignette * r2)[..., None]
+    haze = scene.haze * (0.6 + 0.4 * smooth_random(rng, h, w, 3))[..., None] if scene.haze else 0.0
+    sigma = max(0.6, scene.defocus)
     imgs = []
     for im in (left, right):
-        im = cv2.GaussianBlur(im.astype(np.float32), (0, 0), 0.6).astype(np.float64)
+        im = im * vignette
+        im = im * (1 - haze) + haze * np.array([0.9, 0.85, 0.85])
+        im = cv2.GaussianBlur(im.astype(np.float32), (0, 0), sigma).astype(np.float64)
         im = im + rng.normal(0, 0.008, im.shape)
         imgs.append(np.clip(im, 0, 1))
     return dict(left=imgs[0], right=imgs[1], disparity=disp, depth=zl, occlusion=occ,
-                front=front, ins_info=ins_info, uu=uu[:, :w], vv=vv[:, :w])
+                front=front, ins_info=ins_info, uu=uu[:, :w], vv=vv[:, :w], specular=specular)
 
 
 def gt_flow(scene: Scene, fr: dict, t0: float, t1: float) -> np.ndarray:
@@ -494,14 +522,54 @@ def gt_flow(scene: Scene, fr: dict, t0: float, t1: float) -> np.ndarray:
 
 # ----------------------------------------------------------------------- simulated inputs
 
-def _sgbm():
+def matcher_config(rng: np.random.Generator, min_disparity: float, max_disparity: float) -> dict:
+    """A classical matcher configuration as users run them: SGBM (three modes, block sizes
+    3-9) or block matching, with or without left-right-consistency hole punching; its search
+    range covers [min_disparity, max_disparity] as a user would set it for the scene."""
+    kind = "bm" if rng.random() < 0.25 else "sgbm"
+    lo = int(16 * math.floor(0.8 * min_disparity / 16))
+    cfg = dict(kind=kind, min_disparity=lo,
+               num_disparities=min(search_range(max_disparity - lo), 256),
+               uniqueness=int(rng.integers(5, 16)), speckle_window=int(rng.choice([0, 50, 100])),
+               speckle_range=int(rng.integers(1, 3)), lrc_punch=bool(rng.random() < 0.5))
+    if kind == "sgbm":
+        cfg.update(block=int(rng.choice([3, 5, 7, 9])),
+                   mode=str(rng.choice(["sgbm", "3way", "hh4"])), p2_factor=int(rng.choice([16, 32, 64])))
+    else:
+        cfg.update(block=int(rng.choice([9, 11, 15, 21])))
+    return cfg
+
+
+def _matcher(cfg: dict):
     import cv2
 
-    bs = 5
-    return cv2.StereoSGBM_create(minDisparity=0, numDisparities=NUM_DISPARITIES, blockSize=bs,
-                                 P1=8 * 3 * bs * bs, P2=32 * 3 * bs * bs, disp12MaxDiff=-1,
-                                 uniquenessRatio=10, speckleWindowSize=60, speckleRange=2,
-                                 preFilterCap=31, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+    bs = cfg["block"]
+    if cfg["kind"] == "bm":
+        m = cv2.StereoBM_create(numDisparities=cfg["num_disparities"], blockSize=bs)
+        m.setMinDisparity(cfg.get("min_disparity", 0))
+        m.setUniquenessRatio(cfg["uniqueness"])
+        m.setSpeckleWindowSize(cfg["speckle_window"])
+        m.setSpeckleRange(cfg["speckle_range"])
+        m.setTextureThreshold(10)
+        return m
+    mode = {"sgbm": cv2.STEREO_SGBM_MODE_SGBM, "3way": cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+            "hh4": cv2.STEREO_SGBM_MODE_HH4}[cfg["mode"]]
+    return cv2.StereoSGBM_create(minDisparity=cfg.get("min_disparity", 0),
+                                 numDisparities=cfg["num_disparities"],
+                                 blockSize=bs, P1=8 * 3 * bs * bs,
+                                 P2=cfg["p2_factor"] * 3 * bs * bs, disp12MaxDiff=-1,
+                                 uniquenessRatio=cfg["uniqueness"],
+                                 speckleWindowSize=cfg["speckle_window"],
+                                 speckleRange=cfg["speckle_range"], preFilterCap=31, mode=mode)
+
+
+def _match(matcher, cfg: dict, a8: np.ndarray, b8: np.ndarray) -> np.ndarray:
+    import cv2
+
+    if cfg["kind"] == "bm":
+        a8 = cv2.cvtColor(a8, cv2.COLOR_RGB2GRAY)
+        b8 = cv2.cvtColor(b8, cv2.COLOR_RGB2GRAY)
+    return matcher.compute(a8, b8).astype(np.float32) / 16.0
 
 
 def fill_holes(disp: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -516,27 +584,36 @@ def fill_holes(disp: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return np.maximum(filled, 0.5).astype(np.float32)
 
 
-def stereo_inputs(left8: np.ndarray, right8: np.ndarray):
-    """(coarse_left, coarse_right, lrc): SGBM both ways, holes filled, and M_LRC."""
-    import cv2
+DEFAULT_MATCHER = dict(kind="sgbm", min_disparity=0, num_disparities=48, block=5, mode="3way", p2_factor=32,
+                       uniqueness=10, speckle_window=60, speckle_range=2, lrc_punch=False)
 
-    m = _sgbm()
-    dl = m.compute(left8, right8).astype(np.float32) / 16.0
+
+def stereo_inputs(left8: np.ndarray, right8: np.ndarray, cfg: dict | None = None):
+    """(coarse_left, coarse_right, lrc, holes): the matcher `cfg` both ways, holes filled,
+    M_LRC, and the left disparity as the matcher leaves it (0 = no match; with
+    `cfg["lrc_punch"]` also 0 where the left-right check fails)."""
+    cfg = cfg or DEFAULT_MATCHER
+    nd = cfg["num_disparities"] + cfg.get("min_disparity", 0)
+    m = _matcher(cfg)
+    dl = _match(m, cfg, left8, right8)
     # Right disparity: the same matcher on the mirrored pair. The mirrored images are padded
     # (edge replicate) by the search range first, so the matcher's blind band at the start of
     # the row falls outside the right image instead of on its right border.
-    pad = ((0, 0), (NUM_DISPARITIES, 0), (0, 0))
+    pad = ((0, 0), (nd, 0), (0, 0))
     rf = np.pad(np.ascontiguousarray(right8[:, ::-1]), pad, mode="edge")
     lf = np.pad(np.ascontiguousarray(left8[:, ::-1]), pad, mode="edge")
-    dr = m.compute(rf, lf).astype(np.float32)[:, NUM_DISPARITIES:][:, ::-1] / 16.0
-    vl, vr = dl > 0, dr > 0
+    dr = _match(m, cfg, rf, lf)[:, nd:][:, ::-1]
+    # the matcher marks "no match" as min_disparity − 1
+    lo = max(cfg.get("min_disparity", 0), 0.0)
+    vl, vr = (dl >= lo) & (dl > 0), (dr >= lo) & (dr > 0)
     h, w = dl.shape
     xr = np.round(np.arange(w)[None, :] - dl).astype(np.int64)
     inside = (xr >= 0) & (xr < w)
     dr_at = dr[np.arange(h)[:, None], np.clip(xr, 0, w - 1)]
     lrc = vl & inside & (dr_at > 0) & (np.abs(dl - dr_at) <= 1.0)
-    del cv2
-    return fill_holes(dl, vl), fill_holes(dr, vr), lrc
+    kept = lrc if cfg["lrc_punch"] else vl
+    holes = np.where(kept, dl, 0).astype(np.float32)
+    return fill_holes(dl, vl), fill_holes(dr, vr), lrc, holes
 
 
 class MonoSim:
@@ -551,18 +628,29 @@ class MonoSim:
         self.field2 = smooth_random(rng, h, w, 2)
         self.blur = rng.uniform(0.8, 3.0)
         self.noise = rng.uniform(0.003, 0.02)
-        self.inst_gain = rng.uniform(0.4, 1.0)   # instruments' relief compressed toward tissue
+        self.inst_gain = rng.uniform(0.0, 1.0)   # instruments' relief compressed toward tissue
+        self.spec_bump = rng.uniform(0.0, 0.15)  # highlights read as bumps toward the camera
+        self.drift = rng.uniform(0.0, 0.08)      # frame-to-frame drift of scale and shift
+        self.log_scale = 0.0
+        self.shift = 0.0
 
-    def __call__(self, rng, t, depth, tissue_depth, front):
+    def __call__(self, rng, t, depth, tissue_depth, front, specular=None):
         import cv2
 
         z = np.where(front > 0, tissue_depth - self.inst_gain * (tissue_depth - depth), depth)
+        if specular is not None and self.spec_bump > 0:
+            bump = cv2.GaussianBlur(np.clip(specular, 0, 1).astype(np.float32), (0, 0), 2.0)
+            z = z * (1 - self.spec_bump * np.clip(bump * 3, 0, 1))
         wob = self.field * math.cos(0.05 * t) + self.field2 * math.sin(0.05 * t)
         z = z * (1 + self.amp * wob)
         zn = (z / 80.0) ** self.gamma * 80.0
         zn = cv2.GaussianBlur(zn.astype(np.float32), (0, 0), self.blur).astype(np.float64)
         zn = zn * (1 + self.noise * rng.standard_normal(zn.shape))
-        mono = self.alpha * (zn + self.beta_rel * float(np.mean(zn)))
+        # a monocular network's scale and shift are not stable over a video
+        self.log_scale += self.drift * rng.standard_normal()
+        self.shift += 0.5 * self.drift * rng.standard_normal()
+        mono = self.alpha * math.exp(self.log_scale) * (
+            zn + (self.beta_rel + self.shift) * float(np.mean(zn)))
         floor = 1e-3 * self.alpha * float(np.mean(zn))
         return np.maximum(mono, floor).astype(np.float32)
 
@@ -593,6 +681,7 @@ def generate_sequence(seed: int, frames: int, h: int, w: int, split: str,
     rng = np.random.default_rng(seed)
     scene = Scene(rng, h, w, split)
     mono_sim = MonoSim(rng, h, w)
+    matcher = None
     dt = rng.uniform(0.6, 1.4)
     out = {k: [] for k in SEQ_KEYS}
     prev = None
@@ -600,11 +689,16 @@ def generate_sequence(seed: int, frames: int, h: int, w: int, split: str,
         t = k * dt
         fr = render_frame(scene, t, rng)
         l8, r8 = to8(fr["left"]), to8(fr["right"])
-        coarse, coarse_r, lrc = stereo_inputs(l8, r8)
+        if matcher is None:  # set up for the scene's depth range, as a user would
+            d = fr["disparity"]
+            matcher = matcher_config(rng, float(d.min()), min(1.25 * float(d.max()) + 8,
+                                                               scene.max_disparity))
+        coarse, coarse_r, lrc, holes = stereo_inputs(l8, r8, matcher)
         # tissue depth behind instruments, for the monocular simulation
         uu, vv = fr["uu"], fr["vv"]
         mx, my = scene.material(uu, vv, t)
-        mono = mono_sim(rng, t, fr["depth"], scene.tissue_depth(uu, vv, mx, my, t), fr["front"])
+        mono = mono_sim(rng, t, fr["depth"], scene.tissue_depth(uu, vv, mx, my, t), fr["front"],
+                        fr["specular"])
         valid = np.ones((h, w), bool)
         if split == "train" and rng.random() < sparse_fraction:
             valid = sparse_mask(rng, h, w)
@@ -622,6 +716,7 @@ def generate_sequence(seed: int, frames: int, h: int, w: int, split: str,
         out["occlusion"].append(fr["occlusion"])
         out["gt_flow"].append(fl)
         out["coarse"].append(coarse)
+        out["coarse_holes"].append(holes)
         out["coarse_right"].append(coarse_r)
         out["lrc"].append(lrc)
         out["mono"].append(mono)
@@ -630,9 +725,12 @@ def generate_sequence(seed: int, frames: int, h: int, w: int, split: str,
         prev = (fr, t, l8, r8)
     arrays = {k: np.stack(v) for k, v in out.items()}
     info = dict(seed=seed, texture=scene.tex_desc, instruments=len(scene.instruments),
+                focal_px=scene.f, baseline_mm=scene.b, matcher=matcher,
+                vignette=scene.vignette, haze=scene.haze, defocus=scene.defocus,
                 mono=dict(alpha=mono_sim.alpha, beta_rel=mono_sim.beta_rel,
                           gamma=mono_sim.gamma, amp=mono_sim.amp, blur=mono_sim.blur,
-                          noise=mono_sim.noise, inst_gain=mono_sim.inst_gain))
+                          noise=mono_sim.noise, inst_gain=mono_sim.inst_gain,
+                          spec_bump=mono_sim.spec_bump, drift=mono_sim.drift))
     return arrays, info
 
 
@@ -646,9 +744,9 @@ def write_dataset(out: str | os.PathLike, seed: int, sequences: int, frames: int
     cv2.setNumThreads(1)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    f, b = camera(width)
-    meta = dict(format="dgornet-synth-1", split=split, width=width, height=height,
-                focal_px=f, baseline_mm=b, seed=seed, frames=frames,
+    meta = dict(format="dgornet-synth-2", split=split, width=width, height=height,
+                camera="per sequence (focal_px, baseline_mm in each sequence's entry)",
+                seed=seed, frames=frames,
                 sparse_fraction=sparse_fraction if split == "train" else 0.0,
                 keys=SEQ_KEYS, sequences=[])
     for i in range(sequences):

@@ -14,7 +14,19 @@ Two deliberate departures for the small CPU budget, both flags:
   learn where and how to deviate (`--plain-init` turns this off).
 
 A batch is `--batch-pairs` pairs of consecutive frames cropped at the same place (2× that many
-crops); every crop gets the supervised and mask terms, the pairs give OFDLoss.
+crops); every crop gets the supervised and mask terms, the pairs give OFDLoss. `--crop full`
+trains on whole frames (the first `--data` store's size), so the position map sees its range.
+
+Inputs as users give them: `--holes-fraction` feeds the matcher's map with holes (s = 0) for
+that share of the pairs. `--mask-target gt` supervises M with whether the stereo input is right
+where ground truth exists (M_LRC elsewhere); `--no-mask-balance` drops WBCE's class balancing.
+`--opm-bias` sets the initial OPM logit bias (M = σ(bias) before training).
+
+Long runs: `--bf16` runs forward and backward under `torch.autocast(dtype=bfloat16)` (the loss
+and the optimiser stay float32; the exported checkpoint is float32). `--checkpoint PATH` saves
+model, optimiser, step and random state every `--checkpoint-every` steps (atomically);
+`--resume` continues from it bit for bit in the batches drawn. `--init W.safetensors` starts from
+exported weights (fine-tuning).
 """
 
 from __future__ import annotations
@@ -36,12 +48,12 @@ from .losses import WEIGHTS, semi_supervised_loss
 from .model import DGORNet
 
 
-def init_model(n_pos: int, seed: int, plain: bool = False) -> DGORNet:
+def init_model(n_pos: int, seed: int, plain: bool = False, opm_bias: float = 2.0) -> DGORNet:
     torch.manual_seed(seed)
     model = DGORNet(n_pos)
     if not plain:
         with torch.no_grad():
-            model.opm.head.bias.fill_(2.0)
+            model.opm.head.bias.fill_(opm_bias)
             model.drm.head.weight.mul_(0.1)
             model.drm.head.bias.copy_(torch.tensor([1.0, 0.0]))
     return model
@@ -54,27 +66,57 @@ def lr_at(step: int, steps: int, lr: float, warmup: int) -> float:
     return 0.5 * lr * (1 + math.cos(math.pi * p))
 
 
+def save_checkpoint(path, model, opt, step: int, rng: np.random.Generator, log: list) -> None:
+    """Everything needed to resume after `step` steps, written atomically."""
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(dict(model=model.state_dict(), opt=opt.state_dict(), step=step,
+                    rng=rng.bit_generator.state, torch_rng=torch.get_rng_state(), log=log,
+                    n_pos=model.position_channels_per_axis), tmp)
+    os.replace(tmp, path)
+
+
 def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 96),
           lr: float = 1e-3, warmup: int = 20, weight_decay: float = 1e-4, use_ofd: bool = True,
           n_pos: int = 4, seed: int = 0, log_path=None, plain_init: bool = False,
           log_every: int = 10, model: DGORNet | None = None,
-          device: str = "cpu") -> tuple[DGORNet, list[dict]]:
+          device: str = "cpu", holes_fraction: float = 0.0, mask_target: str = "lrc",
+          mask_balance: bool = True, opm_bias: float = 2.0, bf16: bool = False,
+          checkpoint=None, checkpoint_every: int = 50, resume: bool = False,
+          stop_at: int | None = None) -> tuple[DGORNet, list[dict]]:
     """Run `steps` optimiser steps; returns the model (eval mode, on the CPU) and the per-step
     log. The batches are drawn on the CPU with numpy (deterministic by `seed`) and moved to
-    `device`."""
-    model = model if model is not None else init_model(n_pos, seed, plain_init)
+    `device`. With `checkpoint` and `resume`, a run continues where its checkpoint ended;
+    `stop_at` ends this call after that many steps of the schedule (a time-boxed part of a run,
+    checkpointed there)."""
+    model = model if model is not None else init_model(n_pos, seed, plain_init, opm_bias)
     model.to(device).train()
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
     rng = np.random.default_rng(seed)
-    log, t0 = [], time.time()
+    log, start = [], 0
+    if resume and checkpoint and Path(checkpoint).exists():
+        ck = torch.load(checkpoint, map_location=device, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["opt"])
+        rng.bit_generator.state = ck["rng"]
+        torch.set_rng_state(ck["torch_rng"])
+        start, log = ck["step"], ck["log"]
+        print(f"resumed from {checkpoint} at step {start}", flush=True)
+    t0 = time.time() - (log[-1]["elapsed_s"] if log else 0.0)
     fh = open(log_path, "a") if log_path else None
+    autocast = torch.autocast(device_type=torch.device(device).type, dtype=torch.bfloat16,
+                              enabled=bf16)
     try:
-        for step in range(steps):
+        end = steps if stop_at is None else min(stop_at, steps)
+        for step in range(start, end):
             for g in opt.param_groups:
                 g["lr"] = lr_at(step, steps, lr, warmup)
-            b = {k: v.to(device) for k, v in make_batch(stores, rng, batch_pairs, crop, n_pos).items()}
-            out = model.forward_canvas(b["x"], b["pos"], b["d"], b["s"])
-            total, terms = semi_supervised_loss(out, b, use_ofd)
+            b = {k: v.to(device) for k, v in make_batch(stores, rng, batch_pairs, crop, n_pos,
+                                                        holes_fraction, mask_target).items()}
+            with autocast:
+                out = model.forward_canvas(b["x"], b["pos"], b["d"], b["s"])
+            out = {k: v.float() for k, v in out.items()}
+            total, terms = semi_supervised_loss(out, b, use_ofd, mask_balance)
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()
@@ -84,6 +126,8 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
             if fh and (step % log_every == 0 or step == steps - 1):
                 fh.write(json.dumps(rec) + "\n")
                 fh.flush()
+            if checkpoint and ((step + 1) % checkpoint_every == 0 or step + 1 == end):
+                save_checkpoint(checkpoint, model, opt, step + 1, rng, log)
     finally:
         if fh:
             fh.close()
@@ -121,7 +165,8 @@ def main(argv=None) -> None:
                    help="simulate monocular depth for keyframes without mono.tiff")
     p.add_argument("--steps", type=int, default=500)
     p.add_argument("--batch-pairs", type=int, default=4)
-    p.add_argument("--crop", type=int, nargs=2, default=(96, 96), metavar=("H", "W"))
+    p.add_argument("--crop", nargs="+", default=["96", "96"], metavar="H W | full",
+                   help="crop size (multiples of 4), or `full` for whole frames")
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--warmup", type=int, default=20)
     p.add_argument("--weight-decay", type=float, default=1e-4)
@@ -131,6 +176,18 @@ def main(argv=None) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--device", default="cpu", help="torch device, e.g. cuda")
+    p.add_argument("--holes-fraction", type=float, default=0.0,
+                   help="share of pairs fed the matcher's map with holes (s = 0)")
+    p.add_argument("--mask-target", choices=("lrc", "gt"), default="lrc")
+    p.add_argument("--no-mask-balance", action="store_true", help="plain BCE for the mask")
+    p.add_argument("--opm-bias", type=float, default=2.0, help="initial OPM head logit bias")
+    p.add_argument("--bf16", action="store_true", help="bfloat16 autocast for forward/backward")
+    p.add_argument("--init", default=None, help="start from these exported weights")
+    p.add_argument("--checkpoint", default=None, help="resumable training state (torch.save)")
+    p.add_argument("--checkpoint-every", type=int, default=50)
+    p.add_argument("--resume", action="store_true", help="continue from --checkpoint")
+    p.add_argument("--stop-at", type=int, default=None,
+                   help="stop (checkpointed) after this many steps of the schedule")
     p.add_argument("--out", required=True)
     p.add_argument("--log", default=None, help="JSON-lines training log")
     p.add_argument("--description", default=None)
@@ -149,13 +206,30 @@ def main(argv=None) -> None:
     if not stores:
         p.error("give at least one --data or --scared")
     n_pos = 0 if a.no_position_map else 4
-    if a.log:
+    if a.crop == ["full"]:
+        crop = None
+    elif len(a.crop) == 2 and all(c.isdigit() and int(c) % 4 == 0 and int(c) > 0 for c in a.crop):
+        crop = (int(a.crop[0]), int(a.crop[1]))
+    else:
+        p.error(f"--crop takes H W (positive multiples of 4) or `full`, got {' '.join(a.crop)}")
+    resuming = a.resume and a.checkpoint and Path(a.checkpoint).exists()
+    if a.log and not resuming:
         Path(a.log).write_text("")
+    init = None
+    if a.init:
+        from .export import load
+        init, _ = load(a.init)
+        if init.position_channels_per_axis != n_pos:
+            p.error(f"--init {a.init} has N = {init.position_channels_per_axis}, this run {n_pos}")
     t0 = time.time()
-    model, log = train(stores, a.steps, a.batch_pairs, tuple(a.crop), a.lr, a.warmup,
+    model, log = train(stores, a.steps, a.batch_pairs, crop, a.lr, a.warmup,
                        a.weight_decay, not a.no_ofd, n_pos, a.seed, a.log, a.plain_init,
-                       device=a.device, log_every=1)
-    wall = time.time() - t0
+                       device=a.device, log_every=1, model=init,
+                       holes_fraction=a.holes_fraction, mask_target=a.mask_target,
+                       mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
+                       checkpoint=a.checkpoint, checkpoint_every=a.checkpoint_every,
+                       resume=a.resume, stop_at=a.stop_at)
+    wall = log[-1]["elapsed_s"] if log else time.time() - t0
     final = summarise(log)
     data_desc = "; ".join(
         [f"synthetic {d} ({json.loads((Path(d) / 'dataset.json').read_text())['sequences'].__len__()} seq)"
@@ -168,6 +242,9 @@ def main(argv=None) -> None:
     except Exception:
         pass
     cfg = dict(steps=a.steps, batch_pairs=a.batch_pairs, crop=list(a.crop), lr=a.lr,
+               holes_fraction=a.holes_fraction, mask_target=a.mask_target,
+               mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
+               init=a.init,
                warmup=a.warmup, weight_decay=a.weight_decay, ofd=not a.no_ofd,
                position_channels_per_axis=n_pos, seed=a.seed, device=a.device,
                wall_s=round(wall, 1))

@@ -8,25 +8,34 @@ from dgornet import synthdata as sd
 
 @pytest.fixture(scope="module")
 def seq():
-    return sd.generate_sequence(5, 2, 64, 96, "train", 0.0)
+    # seed 6: no defocus or haze, so a wrong disparity shows in the warp error
+    return sd.generate_sequence(6, 2, 64, 96, "train", 0.0)
 
 
 def test_deterministic_by_seed(seq):
-    again, info = sd.generate_sequence(5, 2, 64, 96, "train", 0.0)
+    again, info = sd.generate_sequence(6, 2, 64, 96, "train", 0.0)
     for k, v in seq[0].items():
         assert np.array_equal(v, again[k]), k
-    other, _ = sd.generate_sequence(6, 2, 64, 96, "train", 0.0)
+    other, _ = sd.generate_sequence(7, 2, 64, 96, "train", 0.0)
     assert not np.array_equal(seq[0]["left"], other["left"])
 
 
 def test_arrays_and_ranges(seq):
     a, info = seq
     assert set(a) == set(sd.SEQ_KEYS)
-    f, b = sd.camera(96)
+    f, b = info["focal_px"], info["baseline_mm"]
+    f_ref, _ = sd.camera(96)
+    assert sd.FOCAL_SCALE[0] <= f / f_ref <= sd.FOCAL_SCALE[1]
+    assert sd.BASELINE_RANGE_MM[0] <= b <= sd.BASELINE_RANGE_MM[1]
     g = a["gt_disparity"][a["gt_valid"]]
     assert g.min() >= f * b / 150.0 - 1e-3              # tissue no farther than 150 mm
-    assert g.max() <= f * b / 25.0                       # nothing nearer than ~28 mm
+    assert g.max() <= f * b / sd.NEAREST_MM              # nothing nearer than NEAREST_MM
     assert (a["coarse"] > 0).all() and (a["mono"] > 0).all()
+    # the matcher's own output: holes are 0, kept pixels equal the filled map
+    holes = a["coarse_holes"]
+    assert (holes >= 0).all() and (holes == 0).any()
+    kept = holes > 0
+    assert np.array_equal(holes[kept], a["coarse"][kept])
     assert a["occlusion"][:, :, 0].all()                 # left border sees out of the right view
     assert np.abs(a["flow_left"][0]).max() == 0          # no flow into the first frame
 

@@ -97,3 +97,47 @@ def test_accumulator_metrics():
     assert r["occluded"]["epe"] == pytest.approx(2.5)
     dz = np.array([0, 100 / 14 - 10, 0, 100 / 25 - 5])
     assert r["all"]["rmse_mm"] == pytest.approx(np.sqrt(np.mean(dz ** 2)))
+
+
+def test_stereo_weight_target():
+    from dgornet.data import stereo_weight_target
+
+    coarse = np.array([[10.0, 10.0, 10.0, 0.0, 10.0]], np.float32)
+    gt = np.array([[10.5, 11.5, 13.0, 10.0, 20.0]], np.float32)
+    valid = np.array([[True, True, True, True, False]])
+    lrc = np.array([[False, True, True, True, True]])
+    t = stereo_weight_target(coarse, gt, valid, lrc, "gt")
+    # right within 1 px -> 1, 1.5 px -> 0.5, 3 px -> 0, hole -> 0, no label -> M_LRC
+    assert t.tolist() == [[1.0, 0.5, 0.0, 0.0, 1.0]]
+    assert stereo_weight_target(coarse, gt, valid, lrc, "lrc").tolist() == [[0, 1, 1, 0, 1]]
+    with pytest.raises(ValueError):
+        stereo_weight_target(coarse, gt, valid, lrc, "oracle")
+
+
+def test_holes_batches_feed_zero_where_the_matcher_gave_up(tiny):
+    st = load_synthetic(tiny)
+    assert st.coarse_holes is not None and (st.coarse_holes == 0).any()
+    b = make_batch([st], np.random.default_rng(1), 1, (48, 64), 4, holes_fraction=1.0,
+                   mask_target="gt")
+    holes = st.coarse_holes[0] == 0
+    s = b["s"][0, 0].numpy()
+    assert (s[holes] == 0).all() and (s[~holes] > 0).all()
+    assert np.isclose(float(b["mu_s"][0]), st.coarse_holes[0][~holes].mean(), rtol=1e-5)
+    assert (b["lrc"][0, 0].numpy()[holes] == 0).all()   # never trust a hole
+    b0 = make_batch([st], np.random.default_rng(1), 1, (48, 64), 4, holes_fraction=0.0)
+    assert (b0["s"][0, 0].numpy() > 0).all()             # the hole-filled map
+
+
+def test_resume_continues_bit_for_bit(tiny, tmp_path):
+    """A run stopped at step 2 and resumed from its checkpoint ends where an uninterrupted run
+    ends."""
+    st = load_synthetic(tiny)
+    kw = dict(steps=4, batch_pairs=1, crop=(32, 32), lr=1e-3, warmup=1, seed=3,
+              holes_fraction=0.5, mask_target="gt", mask_balance=False)
+    whole, _ = train([st], **kw)
+    ck = tmp_path / "ck.pt"
+    train([st], checkpoint=ck, checkpoint_every=10, stop_at=2, **kw)
+    resumed, log = train([st], checkpoint=ck, resume=True, **kw)
+    assert [r["step"] for r in log] == [0, 1, 2, 3]
+    for (k, a), b in zip(whole.state_dict().items(), resumed.state_dict().values()):
+        assert torch.equal(a, b), k

@@ -12,7 +12,9 @@ network sees in training exactly what it sees at inference.
 Stereo input as users give it: a store may hold, beside the hole-filled coarse map, the map as
 the matcher left it (`coarse_holes`, 0 = no match). `make_batch(holes_fraction=p)` feeds that
 version for a fraction p of the crop pairs; its invalid pixels reach the network as s = 0
-exactly as the CLI passes a matcher's holes (MODEL.md §2 step 3).
+exactly as the CLI passes a matcher's holes (MODEL.md §2 step 3). `network_fraction=q` feeds,
+for a share q of the pairs on densely labelled frames, a simulated dense stereo-network map
+instead (`synthdata.dense_network_coarse`, hole-filled or with LRC-style holes at random).
 
 The stereo-weight target (`mask_target`): the paper's pseudo-label M_LRC ("lrc"), or, where
 ground truth exists, whether the stereo input is actually right ("gt"): 1 where
@@ -73,6 +75,23 @@ class FrameStore:
     def __len__(self):
         return self.coarse.shape[0]
 
+    def network_coarse(self, i: int, holes: bool) -> tuple[np.ndarray, np.ndarray, float]:
+        """(coarse px, s, μS) of frame i's simulated stereo-network map (cached, seeded by i)."""
+        from .synthdata import dense_network_coarse
+
+        cache = self.__dict__.setdefault("_net", {})
+        if i not in cache:
+            filled, with_holes = dense_network_coarse(np.random.default_rng([7, i]), self.gt[i],
+                                                      self.occlusion[i])
+            cache[i] = {}
+            for key, c in ((False, filled), (True, with_holes)):
+                s, mu = normalise_by_mean(c, "disparity")
+                cache[i][key] = (c, s.astype(np.float32), mu)
+        return cache[i][holes]
+
+    def dense_label(self, i: int) -> bool:
+        return self.occlusion is not None and bool(self.gt_valid[i].all())
+
     def position(self, n: int) -> np.ndarray:
         """The full frame's position map (canvas per §2), cropped back to H×W."""
         if n not in self._pos:
@@ -125,7 +144,7 @@ def stereo_weight_target(coarse: np.ndarray, gt: np.ndarray, gt_valid: np.ndarra
 
 def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, crop: tuple,
                n_pos: int, holes_fraction: float = 0.0,
-               mask_target: str = "lrc") -> dict[str, torch.Tensor]:
+               mask_target: str = "lrc", network_fraction: float = 0.0) -> dict[str, torch.Tensor]:
     """A batch of `pairs` random crop pairs (same crop in frames k−1 and k).
 
     Returns network inputs `x, pos, d, s` and loss targets for 2·pairs crops laid out as
@@ -150,22 +169,30 @@ def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, c
         y0 = int(rng.integers(0, st.h - ch + 1))
         x0 = int(rng.integers(0, st.w - cw + 1))
         holes = st.coarse_holes is not None and rng.random() < holes_fraction
-        picks.append((st, p, y0, x0, holes))
+        network = (rng.random() < network_fraction and st.dense_label(int(p[0]))
+                   and st.dense_label(int(p[1])))
+        picks.append((st, p, y0, x0, holes, network))
     for half in (0, 1):
-        for st, p, y0, x0, holes in picks:
+        for st, p, y0, x0, holes, network in picks:
             i = int(p[half])
             sl = (slice(y0, y0 + ch), slice(x0, x0 + cw))
-            coarse = (st.coarse_holes if holes else st.coarse)[i][sl]
+            if network:
+                coarse_full, s_full, mu = st.network_coarse(i, holes)
+            else:
+                coarse_full = (st.coarse_holes if holes else st.coarse)[i]
+                s_full = (st.s_holes if holes else st.s)[i]
+                mu = (st.mu_s_holes if holes else st.mu_s)[i]
+            coarse = coarse_full[sl]
             rows["x"].append(st.x[i][(slice(None),) + sl])
             rows["pos"].append(st.position(n_pos)[(slice(None),) + sl])
             rows["d"].append(st.d[i][sl][None])
-            rows["s"].append((st.s_holes if holes else st.s)[i][sl][None])
-            rows["mu_s"].append(np.float32((st.mu_s_holes if holes else st.mu_s)[i]))
+            rows["s"].append(s_full[sl][None])
+            rows["mu_s"].append(np.float32(mu))
             rows["gt"].append(st.gt[i][sl][None])
             rows["gt_valid"].append(st.gt_valid[i][sl][None])
             rows["lrc"].append(stereo_weight_target(coarse, st.gt[i][sl], st.gt_valid[i][sl],
                                                     st.lrc[i][sl], mask_target)[None])
-    for st, p, y0, x0, _ in picks:
+    for st, p, y0, x0, _, _ in picks:
         k0, k1, hf = (int(v) for v in p)
         # flow into frame k is stored at row k, on frame k−1's grid
         fl.append(st.flow_left[k1][y0:y0 + ch, x0:x0 + cw].transpose(2, 0, 1))

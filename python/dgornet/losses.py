@@ -120,7 +120,8 @@ def ofd_loss(disp_prev: torch.Tensor, disp_cur: torch.Tensor, flow_left: torch.T
 
 
 def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True,
-                         mask_balance: bool = True) -> tuple[torch.Tensor, dict]:
+                         mask_balance: bool = True,
+                         mask_weight: float | None = None) -> tuple[torch.Tensor, dict]:
     """The total loss for a training batch of frame pairs.
 
     `out`: DGORNet.forward_canvas outputs for a batch laid out as [k−1 frames | k frames]
@@ -141,5 +142,8 @@ def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True,
     has = batch["has_flow"].view(-1, 1, 1, 1).to(s_hat.dtype).expand_as(s_hat[:nb])
     terms["ofd"] = ofd_loss(s_hat[:nb], s_hat[nb:], batch["flow_left"], batch["flow_right"],
                             batch["offset"], valid=has)
-    total = sum(WEIGHTS[k] * v for k, v in terms.items() if k != "ofd" or use_ofd)
+    weights = dict(WEIGHTS)
+    if mask_weight is not None:  # the BCE term's weight (the paper's is 0.25)
+        weights["wbce"] = mask_weight
+    total = sum(weights[k] * v for k, v in terms.items() if k != "ofd" or use_ofd)
     return total, {k: float(v.detach()) for k, v in terms.items()}

@@ -655,6 +655,39 @@ class MonoSim:
         return np.maximum(mono, floor).astype(np.float32)
 
 
+def dense_network_coarse(rng: np.random.Generator, gt: np.ndarray, occlusion: np.ndarray):
+    """(filled, holes): a coarse map as a dense stereo *network* leaves it, simulated from the
+    ground truth: sub-pixel noise and a smooth bias, the nearer surface fattened by a few px
+    across depth edges and smeared into part of the occluded band, a few outlier blobs; the
+    holes version drops what a left-right check would (the rest of the occluded band, the
+    left border, the outliers) to 0."""
+    import cv2
+
+    h, w = gt.shape
+    sigma = rng.uniform(0.1, 0.6)
+    coarse = gt + sigma * rng.standard_normal((h, w)) + rng.uniform(0, 1.0) * smooth_random(
+        rng, h, w, int(rng.integers(3, 8)))
+    # fattening: the max disparity over a short row window bleeds across edges
+    k = int(rng.integers(1, 4)) * 2 + 1
+    near = cv2.dilate(gt.astype(np.float32), np.ones((1, k), np.uint8))
+    edge = (near - gt) > 2.0
+    coarse = np.where(edge, near + sigma * rng.standard_normal((h, w)), coarse)
+    kf = int(rng.integers(5, 26))
+    fat = cv2.dilate(gt.astype(np.float32), np.ones((1, kf), np.uint8))
+    smear = smooth_random(rng, h, w, 8) > rng.uniform(-0.6, 0.4)
+    occ_fat = occlusion & smear
+    coarse = np.where(occ_fat, fat, coarse)
+    # the rest of the occluded band: interpolated background-ish guesses
+    coarse = np.where(occlusion & ~smear, gt + rng.uniform(-0.3, 0.3) * gt * smooth_random(rng, h, w, 6), coarse)
+    blobs = smooth_random(rng, h, w, int(rng.integers(8, 16))) > rng.uniform(0.9, 1.2)
+    coarse = np.where(blobs, coarse + rng.choice([-1, 1]) * rng.uniform(4, 15), coarse)
+    coarse = np.maximum(coarse, 0.5).astype(np.float32)
+    out_of_frame = np.arange(w)[None, :] < gt
+    give_up = (occlusion & ~smear) | out_of_frame | blobs | (
+        occlusion & (rng.random((h, w)) < rng.uniform(0, 0.5)))
+    return coarse, np.where(give_up, 0, coarse).astype(np.float32)
+
+
 def sparse_mask(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
     """SCARED-like sparse ground-truth coverage: blobs covering 3-30 % of the frame."""
     field = smooth_random(rng, h, w, int(rng.integers(6, 14)))

@@ -83,7 +83,8 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
           device: str = "cpu", holes_fraction: float = 0.0, mask_target: str = "lrc",
           mask_balance: bool = True, opm_bias: float = 2.0, bf16: bool = False,
           checkpoint=None, checkpoint_every: int = 50, resume: bool = False,
-          stop_at: int | None = None) -> tuple[DGORNet, list[dict]]:
+          stop_at: int | None = None, network_fraction: float = 0.0,
+          mask_weight: float | None = None) -> tuple[DGORNet, list[dict]]:
     """Run `steps` optimiser steps; returns the model (eval mode, on the CPU) and the per-step
     log. The batches are drawn on the CPU with numpy (deterministic by `seed`) and moved to
     `device`. With `checkpoint` and `resume`, a run continues where its checkpoint ended;
@@ -112,11 +113,12 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
             for g in opt.param_groups:
                 g["lr"] = lr_at(step, steps, lr, warmup)
             b = {k: v.to(device) for k, v in make_batch(stores, rng, batch_pairs, crop, n_pos,
-                                                        holes_fraction, mask_target).items()}
+                                                        holes_fraction, mask_target,
+                                                        network_fraction).items()}
             with autocast:
                 out = model.forward_canvas(b["x"], b["pos"], b["d"], b["s"])
             out = {k: v.float() for k, v in out.items()}
-            total, terms = semi_supervised_loss(out, b, use_ofd, mask_balance)
+            total, terms = semi_supervised_loss(out, b, use_ofd, mask_balance, mask_weight)
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()
@@ -178,7 +180,11 @@ def main(argv=None) -> None:
     p.add_argument("--device", default="cpu", help="torch device, e.g. cuda")
     p.add_argument("--holes-fraction", type=float, default=0.0,
                    help="share of pairs fed the matcher's map with holes (s = 0)")
+    p.add_argument("--network-fraction", type=float, default=0.0,
+                   help="share of pairs fed a simulated dense stereo-network map instead")
     p.add_argument("--mask-target", choices=("lrc", "gt"), default="lrc")
+    p.add_argument("--mask-weight", type=float, default=None,
+                   help="weight of the mask BCE term (default 0.25, the paper's)")
     p.add_argument("--no-mask-balance", action="store_true", help="plain BCE for the mask")
     p.add_argument("--opm-bias", type=float, default=2.0, help="initial OPM head logit bias")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast for forward/backward")
@@ -228,7 +234,8 @@ def main(argv=None) -> None:
                        holes_fraction=a.holes_fraction, mask_target=a.mask_target,
                        mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
                        checkpoint=a.checkpoint, checkpoint_every=a.checkpoint_every,
-                       resume=a.resume, stop_at=a.stop_at)
+                       resume=a.resume, stop_at=a.stop_at,
+                       network_fraction=a.network_fraction, mask_weight=a.mask_weight)
     wall = log[-1]["elapsed_s"] if log else time.time() - t0
     final = summarise(log)
     data_desc = "; ".join(
@@ -243,6 +250,7 @@ def main(argv=None) -> None:
         pass
     cfg = dict(steps=a.steps, batch_pairs=a.batch_pairs, crop=list(a.crop), lr=a.lr,
                holes_fraction=a.holes_fraction, mask_target=a.mask_target,
+               network_fraction=a.network_fraction, mask_weight=a.mask_weight,
                mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
                init=a.init,
                warmup=a.warmup, weight_decay=a.weight_decay, ofd=not a.no_ofd,

@@ -141,3 +141,28 @@ def test_resume_continues_bit_for_bit(tiny, tmp_path):
     assert [r["step"] for r in log] == [0, 1, 2, 3]
     for (k, a), b in zip(whole.state_dict().items(), resumed.state_dict().values()):
         assert torch.equal(a, b), k
+
+
+def test_network_batches_use_the_simulated_dense_map(tiny):
+    st = load_synthetic(tiny)
+    dense = [i for i in range(len(st)) if st.dense_label(i)]
+    assert dense, "the tiny set has densely labelled frames"
+    b = make_batch([st], np.random.default_rng(2), 1, (48, 64), 4, holes_fraction=0.0,
+                   mask_target="gt", network_fraction=1.0)
+    coarse, s, mu = st.network_coarse(0, False)
+    assert np.allclose(b["s"][0, 0].numpy(), s) and np.isclose(float(b["mu_s"][0]), mu)
+    # sub-pixel right away from occlusions, so the target trusts most of it
+    visible = ~st.occlusion[0]
+    assert np.median(np.abs(coarse - st.gt[0])[visible]) < 1.0
+    assert float(b["lrc"][0, 0].mean()) > 0.5
+
+
+def test_dense_network_coarse_holes_drop_the_left_border():
+    gt = np.full((32, 48), 12.0, np.float32)
+    occ = np.zeros((32, 48), bool)
+    occ[:, :12] = True
+    filled, holes = synthdata.dense_network_coarse(np.random.default_rng(0), gt, occ)
+    assert (filled > 0).all()
+    assert (holes[:, :12] == 0).all()                    # x < disparity: no match possible
+    kept = holes > 0
+    assert np.array_equal(holes[kept], filled[kept])

@@ -43,12 +43,15 @@ def dice_loss(stereo_weight: torch.Tensor, lrc: torch.Tensor, eps: float = 1.0) 
     return 1.0 - (2.0 * (a * b).sum() + eps) / (a.sum() + b.sum() + eps)
 
 
-def wbce_loss(mask_logit: torch.Tensor, lrc: torch.Tensor, balanced: bool = True) -> torch.Tensor:
+def wbce_loss(mask_logit: torch.Tensor, lrc: torch.Tensor, balanced: bool = True,
+              pos_weight: float = 1.0) -> torch.Tensor:
     """Class-balanced binary cross-entropy of σ(logit) = M against M_LRC (a soft target in
-    [0, 1] works too); `balanced=False` is the plain mean BCE."""
+    [0, 1] works too); `balanced=False` is the plain mean BCE, its "trust" term weighted by
+    `pos_weight`."""
     t = lrc.to(mask_logit.dtype)
     if not balanced:
-        return F.binary_cross_entropy_with_logits(mask_logit, t)
+        pw = torch.tensor(pos_weight, dtype=mask_logit.dtype, device=mask_logit.device)
+        return F.binary_cross_entropy_with_logits(mask_logit, t, pos_weight=pw)
     n = t.numel()
     n_pos = t.sum().clamp(1.0, n - 1.0)
     w = torch.where(t > 0.5, n / (2.0 * n_pos), n / (2.0 * (n - n_pos)))
@@ -120,8 +123,9 @@ def ofd_loss(disp_prev: torch.Tensor, disp_cur: torch.Tensor, flow_left: torch.T
 
 
 def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True,
-                         mask_balance: bool = True,
-                         mask_weight: float | None = None) -> tuple[torch.Tensor, dict]:
+                         mask_balance: bool = True, mask_weight: float | None = None,
+                         mask_from_bce_only: bool = False,
+                         mask_pos_weight: float = 1.0) -> tuple[torch.Tensor, dict]:
     """The total loss for a training batch of frame pairs.
 
     `out`: DGORNet.forward_canvas outputs for a batch laid out as [k−1 frames | k frames]
@@ -132,11 +136,16 @@ def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True,
     mu = batch["mu_s"].view(-1, 1, 1, 1)
     s_hat = mu * out["refined_disparity_normalized"]
     d_hat = mu * out["refined_inverse_depth_normalized"]
+    if mask_from_bce_only:
+        # M learns only "is the stereo right" from the mask terms; the disparity terms train
+        # the DRM through (1 − M)·D̂ but cannot buy a lower L1 by averaging good stereo with D̂
+        m = out["mask"].detach()
+        s_hat = mu * (m * batch["s"] + (1 - m) * out["refined_inverse_depth_normalized"])
     terms = {
         "l1_disparity": masked_l1(s_hat, batch["gt"], batch["gt_valid"]),
         "l1_inverse_depth": masked_l1(d_hat, batch["gt"], batch["gt_valid"]),
         "dice": dice_loss(out["mask"], batch["lrc"]),
-        "wbce": wbce_loss(out["mask_logit"], batch["lrc"], mask_balance),
+        "wbce": wbce_loss(out["mask_logit"], batch["lrc"], mask_balance, mask_pos_weight),
     }
     nb = batch["flow_left"].shape[0]
     has = batch["has_flow"].view(-1, 1, 1, 1).to(s_hat.dtype).expand_as(s_hat[:nb])

@@ -84,7 +84,8 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
           mask_balance: bool = True, opm_bias: float = 2.0, bf16: bool = False,
           checkpoint=None, checkpoint_every: int = 50, resume: bool = False,
           stop_at: int | None = None, network_fraction: float = 0.0,
-          mask_weight: float | None = None) -> tuple[DGORNet, list[dict]]:
+          mask_weight: float | None = None, mask_from_bce_only: bool = False,
+          mask_pos_weight: float = 1.0) -> tuple[DGORNet, list[dict]]:
     """Run `steps` optimiser steps; returns the model (eval mode, on the CPU) and the per-step
     log. The batches are drawn on the CPU with numpy (deterministic by `seed`) and moved to
     `device`. With `checkpoint` and `resume`, a run continues where its checkpoint ended;
@@ -118,7 +119,8 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
             with autocast:
                 out = model.forward_canvas(b["x"], b["pos"], b["d"], b["s"])
             out = {k: v.float() for k, v in out.items()}
-            total, terms = semi_supervised_loss(out, b, use_ofd, mask_balance, mask_weight)
+            total, terms = semi_supervised_loss(out, b, use_ofd, mask_balance, mask_weight,
+                                                mask_from_bce_only, mask_pos_weight)
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()
@@ -185,6 +187,11 @@ def main(argv=None) -> None:
     p.add_argument("--mask-target", choices=("lrc", "gt"), default="lrc")
     p.add_argument("--mask-weight", type=float, default=None,
                    help="weight of the mask BCE term (default 0.25, the paper's)")
+    p.add_argument("--mask-from-bce-only", action="store_true",
+                   help="M gets no gradient from the disparity terms (a stereo-correctness "
+                        "classifier, for no harm where the stereo is right)")
+    p.add_argument("--mask-pos-weight", type=float, default=1.0,
+                   help="weight of the 'trust the stereo' class in the plain BCE")
     p.add_argument("--no-mask-balance", action="store_true", help="plain BCE for the mask")
     p.add_argument("--opm-bias", type=float, default=2.0, help="initial OPM head logit bias")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast for forward/backward")
@@ -235,7 +242,9 @@ def main(argv=None) -> None:
                        mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
                        checkpoint=a.checkpoint, checkpoint_every=a.checkpoint_every,
                        resume=a.resume, stop_at=a.stop_at,
-                       network_fraction=a.network_fraction, mask_weight=a.mask_weight)
+                       network_fraction=a.network_fraction, mask_weight=a.mask_weight,
+                       mask_from_bce_only=a.mask_from_bce_only,
+                       mask_pos_weight=a.mask_pos_weight)
     wall = log[-1]["elapsed_s"] if log else time.time() - t0
     final = summarise(log)
     data_desc = "; ".join(
@@ -251,6 +260,7 @@ def main(argv=None) -> None:
     cfg = dict(steps=a.steps, batch_pairs=a.batch_pairs, crop=list(a.crop), lr=a.lr,
                holes_fraction=a.holes_fraction, mask_target=a.mask_target,
                network_fraction=a.network_fraction, mask_weight=a.mask_weight,
+               mask_from_bce_only=a.mask_from_bce_only, mask_pos_weight=a.mask_pos_weight,
                mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
                init=a.init,
                warmup=a.warmup, weight_decay=a.weight_decay, ofd=not a.no_ofd,

@@ -82,3 +82,46 @@ def test_masked_l1_ignores_invalid():
     valid = torch.tensor([[True, True, False]])
     assert float(masked_l1(pred, gt, valid)) == 0.5
     assert float(masked_l1(pred, gt, torch.zeros_like(valid))) == 0.0
+
+
+def _fusion_batch():
+    torch.manual_seed(0)
+    b, h, w = 2, 4, 5
+    logit = torch.randn(2 * b, 1, h, w, requires_grad=True)
+    inv = torch.rand(2 * b, 1, h, w, requires_grad=True)
+    s = torch.rand(2 * b, 1, h, w)
+    m = torch.sigmoid(logit)
+    out = {"mask_logit": logit, "mask": m, "refined_inverse_depth_normalized": inv,
+           "refined_disparity_normalized": m * s + (1 - m) * inv}
+    batch = {"mu_s": torch.full((2 * b,), 10.0), "gt": 10 * torch.rand(2 * b, 1, h, w),
+             "gt_valid": torch.ones(2 * b, 1, h, w, dtype=torch.bool), "s": s,
+             "lrc": torch.rand(2 * b, 1, h, w), "flow_left": torch.zeros(b, 2, h, w),
+             "flow_right": torch.zeros(b, 2, h, w), "offset": torch.zeros(b, 2),
+             "has_flow": torch.ones(b)}
+    return logit, inv, out, batch
+
+
+def test_mask_from_bce_only_keeps_disparity_gradients_off_the_mask():
+    """With the BCE weight at 0, M's gradient is exactly Dice's when the disparity terms are
+    kept off it, and differs otherwise; the DRM's output is trained either way."""
+    from dgornet.losses import semi_supervised_loss
+
+    logit, inv, out, batch = _fusion_batch()
+    g_dice = torch.autograd.grad(0.25 * dice_loss(out["mask"], batch["lrc"]), logit)[0]
+    for only in (True, False):
+        logit, inv, out, batch = _fusion_batch()
+        total, _ = semi_supervised_loss(out, batch, mask_from_bce_only=only, mask_weight=0.0)
+        g_logit, g_inv = torch.autograd.grad(total, [logit, inv])
+        assert g_inv.abs().sum() > 0
+        same = torch.allclose(g_logit, g_dice, atol=1e-7)
+        assert same == only, (only, (g_logit - g_dice).abs().max())
+
+
+def test_wbce_pos_weight_weights_the_trust_class():
+    logit = torch.zeros(1, 1, 2, 2)
+    ones, zeros = torch.ones(1, 1, 2, 2), torch.zeros(1, 1, 2, 2)
+    base = float(wbce_loss(logit, ones, balanced=False))
+    assert math.isclose(float(wbce_loss(logit, ones, balanced=False, pos_weight=2.0)), 2 * base,
+                        rel_tol=1e-6)
+    assert math.isclose(float(wbce_loss(logit, zeros, balanced=False, pos_weight=2.0)), base,
+                        rel_tol=1e-6)

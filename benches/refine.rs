@@ -30,12 +30,9 @@ fn context() -> Option<GpuContext> {
 }
 
 fn options() -> RefinerOptions {
-    let conv_algorithm = match std::env::var("DGOR_CONV").as_deref() {
-        Ok("direct") => ConvAlgorithm::Direct,
-        Ok("tiled") => ConvAlgorithm::Tiled,
-        Ok("winograd") => ConvAlgorithm::Winograd,
-        _ => ConvAlgorithm::Auto,
-    };
+    let conv_algorithm: ConvAlgorithm = std::env::var("DGOR_CONV")
+        .map(|v| v.parse().expect("DGOR_CONV"))
+        .unwrap_or_default();
     let scale = std::env::var("DGOR_SCALE")
         .ok()
         .and_then(|v| v.parse().ok())

@@ -12,11 +12,26 @@ use std::borrow::Cow;
 use std::fmt;
 use std::time::Instant;
 
-use crate::gpu::kernels::{source, Kernel};
-use crate::gpu::params::FmaParams;
+use bytemuck::{Pod, Zeroable};
+
+use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::ConvAlgorithm;
 use crate::gpu::{GpuFrame, GpuMap};
 use crate::{DepthKind, Error, Frame, Refiner, RefinerOptions, Result, Weights};
+
+/// The FMA-throughput microbenchmark, the denominator of "fraction of peak" (profiling only; not
+/// one of the engine's kernels).
+pub const FMA_PEAK_SOURCE: &str = include_str!("../shaders/fma_peak.wgsl");
+
+/// Parameters of the FMA-peak microbenchmark (fma_peak.wgsl; keep in sync, tests/shaders.rs checks).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct FmaParams {
+    /// Loop iterations per invocation (128 flops each).
+    pub iterations: u32,
+    /// Padding to 16 bytes.
+    pub _pad: [u32; 3],
+}
 
 /// What to measure.
 #[derive(Clone, Debug)]
@@ -558,7 +573,7 @@ pub fn fma_peak_gflops(device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64
     let (workgroups, iterations): (u32, u32) = if cpu { (256, 4096) } else { (65535, 8192) };
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("dgor.shader.fma_peak"),
-        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source::FMA_PEAK)),
+        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(FMA_PEAK_SOURCE)),
     });
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("dgor.pipeline.fma_peak"),

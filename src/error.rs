@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong in dgor-gpu, from a bad checkpoint to a lost device.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A file could not be read.
     #[error("{}: {source}", path.display())]
@@ -74,6 +75,10 @@ pub enum Error {
         /// Which map.
         what: &'static str,
     },
+    /// The device cannot run this frame or option: a limit (binding size, texture size,
+    /// workgroups per dimension) is too small, or a required feature (subgroups) is missing.
+    #[error("the device cannot run this: {0}")]
+    DeviceLimit(String),
     /// No suitable GPU adapter was found.
     #[error("no usable Vulkan adapter: {0}")]
     NoAdapter(String),

@@ -4,12 +4,29 @@ use crate::{Error, Result};
 
 /// How the monocular map is expressed (docs/MODEL.md §1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum DepthKind {
     /// Depth up to unknown scale and shift, as LeReS writes it; the network uses `1/depth`.
     #[default]
     Depth,
     /// Already inverse depth (disparity-like: larger is nearer).
+    #[cfg_attr(feature = "cli", value(name = "inverse"))]
     InverseDepth,
+}
+
+impl std::str::FromStr for DepthKind {
+    type Err = Error;
+
+    /// `depth` or `inverse` (the command line's spelling).
+    fn from_str(text: &str) -> Result<Self> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "depth" => Ok(Self::Depth),
+            "inverse" | "inverse-depth" => Ok(Self::InverseDepth),
+            other => Err(Error::InvalidInput(format!(
+                "depth kind {other:?}: expected depth or inverse"
+            ))),
+        }
+    }
 }
 
 /// One frame: the left image, the coarse disparity and the monocular depth, all `height×width`.

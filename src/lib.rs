@@ -85,12 +85,14 @@
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "profiling")]
 pub mod bench;
 pub mod cpu;
 pub mod default_weights;
 pub mod error;
 pub mod frame;
 pub mod gpu;
+#[cfg(feature = "cli")]
 pub mod io;
 pub mod metrics;
 pub mod model;
@@ -103,3 +105,5 @@ pub use frame::{DepthKind, Frame, Refined};
 pub use gpu::{BandOptions, ConvAlgorithm, Refiner, RefinerOptions};
 pub use model::ModelConfig;
 pub use weights::Weights;
+/// The wgpu this crate is built against, so hosts can match its version.
+pub use wgpu;

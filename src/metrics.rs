@@ -14,6 +14,7 @@ pub const BAD_THRESHOLD_PX: f64 = 3.0;
 
 /// Stereo calibration, to turn disparity into metric depth: `depth = focal · baseline / d`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "cli", derive(serde::Serialize))]
 pub struct Calibration {
     /// Focal length in pixels.
     pub focal_px: f64,
@@ -30,6 +31,7 @@ impl Calibration {
 
 /// The metrics of one prediction over one pixel set.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "cli", derive(serde::Serialize))]
 pub struct Metrics {
     /// Pixels with valid ground truth (inside the mask).
     pub evaluated: usize,

@@ -214,13 +214,38 @@ fn parse_metadata(
     Ok(config)
 }
 
+/// A JSON array of numbers such as `[0.485, 0.456, 0.406]`; `None` for anything else. (The
+/// metadata holds nothing more, so the engine needs no JSON parser.)
+fn parse_number_array(text: &str) -> Option<Vec<f64>> {
+    let inner = text.trim().strip_prefix('[')?.strip_suffix(']')?;
+    if inner.trim().is_empty() {
+        return Some(Vec::new());
+    }
+    inner
+        .split(',')
+        .map(|item| parse_json_number(item.trim()))
+        .collect()
+}
+
+/// A JSON number (`-?digits[.digits][e±digits]`); Rust's parser alone would also take `inf`.
+fn parse_json_number(text: &str) -> Option<f64> {
+    let starts_well = text.starts_with('-') || text.starts_with(|c: char| c.is_ascii_digit());
+    let allowed = text
+        .chars()
+        .all(|c| c.is_ascii_digit() || matches!(c, '-' | '+' | '.' | 'e' | 'E'));
+    if !(starts_well && allowed) {
+        return None;
+    }
+    text.parse().ok()
+}
+
 fn parse_triplet(key: &str, value: &str, positive: bool) -> Result<[f32; 3]> {
     let bad = |reason: &str| Error::Metadata {
         key: key.into(),
         reason: format!("{reason} (got {value:?})"),
     };
-    let parsed: Vec<f64> =
-        serde_json::from_str(value).map_err(|_| bad("expected a JSON array of 3 numbers"))?;
+    let parsed =
+        parse_number_array(value).ok_or_else(|| bad("expected a JSON array of 3 numbers"))?;
     let [a, b, c] = parsed[..] else {
         return Err(bad("expected a JSON array of 3 numbers"));
     };

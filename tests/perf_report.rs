@@ -21,12 +21,7 @@ fn env(name: &str, default: &str) -> String {
 fn performance_report() {
     let ctx = create_device(&AdapterSelection::Auto).expect("a GPU adapter");
     let weights = Weights::random(ModelConfig::default(), 1);
-    let conv_algorithm = match env("DGOR_CONV", "auto").as_str() {
-        "direct" => ConvAlgorithm::Direct,
-        "tiled" => ConvAlgorithm::Tiled,
-        "winograd" => ConvAlgorithm::Winograd,
-        _ => ConvAlgorithm::Auto,
-    };
+    let conv_algorithm: ConvAlgorithm = env("DGOR_CONV", "auto").parse().expect("DGOR_CONV");
     let scale: u32 = env("DGOR_SCALE", "1").parse().expect("DGOR_SCALE");
     let frames: usize = env("DGOR_BENCH_FRAMES", "3")
         .parse()

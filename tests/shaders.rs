@@ -4,7 +4,7 @@ use std::mem::{offset_of, size_of};
 
 use dgor_gpu::gpu::kernels::source;
 use dgor_gpu::gpu::params::{
-    ConvParams, FmaParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
+    ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
     WinogradParams,
 };
 
@@ -126,16 +126,6 @@ fn uniform_structs_match_rust() {
         &members,
     );
 
-    let (size, members) = layout!(FmaParams; iterations, _pad);
-    let members = expand_pad(members, "_pad");
-    check_layout(
-        "fma_peak.wgsl",
-        source::FMA_PEAK,
-        "FmaParams",
-        size,
-        &members,
-    );
-
     let (size, members) = layout!(ReduceParams; pixel_count, depth_is_inverse,
         pixels_per_workgroup, partial_count, width, _pad);
     let members = expand_pad(members, "_pad");
@@ -173,4 +163,19 @@ fn uniform_structs_match_rust() {
     ] {
         assert!(s as u64 <= dgor_gpu::gpu::kernels::PARAMS_BINDING_SIZE);
     }
+}
+
+#[cfg(feature = "profiling")]
+#[test]
+fn the_fma_peak_kernel_validates_and_matches_its_params() {
+    use dgor_gpu::bench::{FmaParams, FMA_PEAK_SOURCE};
+    let (size, members) = layout!(FmaParams; iterations, _pad);
+    let members = expand_pad(members, "_pad");
+    check_layout(
+        "fma_peak.wgsl",
+        FMA_PEAK_SOURCE,
+        "FmaParams",
+        size,
+        &members,
+    );
 }

@@ -63,7 +63,7 @@ fn type_rank(t: wgpu::DeviceType) -> u8 {
 pub fn pick_adapter(adapters: &[wgpu::Adapter], selection: &AdapterSelection) -> Result<usize> {
     if adapters.is_empty() {
         return Err(Error::NoAdapter(
-            "no Vulkan adapter found; install a Vulkan driver, e.g. `apt-get install mesa-vulkan-drivers libvulkan1` for the CPU driver lavapipe".into(),
+            "no Vulkan adapter found; install a Vulkan driver".into(),
         ));
     }
     let selection = match selection {

@@ -22,10 +22,9 @@ pub mod source {
     pub const CONV3X3_WINOGRAD: &str = include_str!("../../shaders/conv3x3_winograd.wgsl");
     /// Half-resolution mode: downsampling the packed frame, upsampling fusion.
     pub const RESAMPLE: &str = include_str!("../../shaders/resample.wgsl");
-    /// FMA-throughput microbenchmark (src/bench.rs).
-    pub const FMA_PEAK: &str = include_str!("../../shaders/fma_peak.wgsl");
-    /// Every shader with its file name, for validation tests.
-    pub const ALL: [(&str, &str); 10] = [
+    /// Every shader of the engine with its file name, for validation tests (the profiling
+    /// side's FMA-peak kernel is `bench::FMA_PEAK_SOURCE`).
+    pub const ALL: [(&str, &str); 9] = [
         ("conv3x3.wgsl", CONV3X3),
         ("deconv4x4.wgsl", DECONV4X4),
         ("reduce.wgsl", REDUCE),
@@ -35,7 +34,6 @@ pub mod source {
         ("conv3x3_tiled.wgsl", CONV3X3_TILED),
         ("conv3x3_winograd.wgsl", CONV3X3_WINOGRAD),
         ("resample.wgsl", RESAMPLE),
-        ("fma_peak.wgsl", FMA_PEAK),
     ];
 }
 

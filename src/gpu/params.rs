@@ -171,13 +171,3 @@ pub struct ResampleParams {
     /// Padding to 16-byte multiples.
     pub _pad: u32,
 }
-
-/// Parameters of the FMA-peak microbenchmark (fma_peak.wgsl).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
-pub struct FmaParams {
-    /// Loop iterations per invocation (128 flops each).
-    pub iterations: u32,
-    /// Padding to 16 bytes.
-    pub _pad: [u32; 3],
-}

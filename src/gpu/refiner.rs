@@ -175,6 +175,7 @@ impl Refiner {
         Ok(&plan.outputs)
     }
 
+    #[cfg(feature = "profiling")]
     /// [`Refiner::encode`] with one compute pass per dispatch and timestamps around each
     /// (`Plan::encode_timed`); src/bench.rs reads them for per-layer GFLOP/s.
     pub(crate) fn encode_timed(
@@ -191,6 +192,7 @@ impl Refiner {
         })
     }
 
+    #[cfg(feature = "profiling")]
     /// [`Refiner::encode`] of dispatches `range` only (`Plan::encode_range`), for src/bench.rs.
     pub(crate) fn encode_range(
         &mut self,

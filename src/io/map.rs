@@ -121,10 +121,26 @@ pub fn read_mask(path: &Path, limits: &Limits) -> Result<(usize, usize, Vec<bool
     decode_mask(&bytes, limits).map_err(format_error(path))
 }
 
+/// Reads a mask whose set pixels are the non-zero ones (PNG: any colour channel non-zero; OpenEXR
+/// and PFM: any value other than 0 and NaN), e.g. a stereo matcher's left-right-consistency mask.
+pub fn read_nonzero_mask(path: &Path, limits: &Limits) -> Result<(usize, usize, Vec<bool>)> {
+    let bytes = read_bytes(path)?;
+    decode_mask_where(&bytes, limits, |v| v != 0.0 && !v.is_nan()).map_err(format_error(path))
+}
+
 /// Decodes a mask as [`read_mask`] does.
 pub fn decode_mask(
     bytes: &[u8],
     limits: &Limits,
+) -> std::result::Result<(usize, usize, Vec<bool>), String> {
+    decode_mask_where(bytes, limits, |v| v.is_finite() && v > 0.0)
+}
+
+/// Decodes a mask: PNG pixels with any non-zero channel are set, map values where `set` holds.
+fn decode_mask_where(
+    bytes: &[u8],
+    limits: &Limits,
+    set: impl Fn(f32) -> bool,
 ) -> std::result::Result<(usize, usize, Vec<bool>), String> {
     if MapFormat::sniff(bytes) == Some(MapFormat::Png) {
         let image = decode_image(bytes, limits, &[ImageFormat::Png])?;
@@ -141,11 +157,7 @@ pub fn decode_mask(
         limits: *limits,
     };
     let map = decode_map(bytes, &options)?;
-    let inside = map
-        .values
-        .iter()
-        .map(|v| v.is_finite() && *v > 0.0)
-        .collect();
+    let inside = map.values.iter().map(|&v| set(v)).collect();
     Ok((map.width, map.height, inside))
 }
 

@@ -21,7 +21,7 @@ use std::path::Path;
 use crate::{Error, Result};
 
 pub use left::{decode_left, read_left, RgbImage};
-pub use map::{decode_map, read_map, read_mask, Map, MapFormat, MapOptions};
+pub use map::{decode_map, read_map, read_mask, read_nonzero_mask, Map, MapFormat, MapOptions};
 pub use output::{stage, write_atomic, OutputFormat, PendingWrite};
 pub use preview::{encode_preview, PreviewInputs};
 

@@ -48,6 +48,7 @@ pub struct BandOptions {
 
 /// How the OPM's wide 3×3 convolutions are computed (the small DRM layers always run direct).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ConvAlgorithm {
     /// The fastest variant the device supports: [`ConvAlgorithm::Winograd`] where the device
     /// has subgroups of at least 8 lanes (measured fastest on lavapipe, docs/PERFORMANCE.md),
@@ -64,6 +65,23 @@ pub enum ConvAlgorithm {
     /// `cout` a multiple of 32), Winograd F(4×4, 3×3) in three passes; the other layers run
     /// [`ConvAlgorithm::Tiled`]. A quarter of the multiplies; same device needs as `Tiled`.
     Winograd,
+}
+
+impl std::str::FromStr for ConvAlgorithm {
+    type Err = Error;
+
+    /// `auto`, `direct`, `tiled` or `winograd` (the command line's spelling).
+    fn from_str(text: &str) -> Result<Self> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "auto" => Ok(Self::Auto),
+            "direct" => Ok(Self::Direct),
+            "tiled" => Ok(Self::Tiled),
+            "winograd" => Ok(Self::Winograd),
+            other => Err(Error::InvalidInput(format!(
+                "convolution variant {other:?}: expected auto, direct, tiled or winograd"
+            ))),
+        }
+    }
 }
 
 /// What a plan is built for besides the frame size.
@@ -190,7 +208,7 @@ impl Builder<'_> {
     ) -> Result<wgpu::Buffer> {
         let size = size.max(16).next_multiple_of(16);
         if usage.contains(wgpu::BufferUsages::STORAGE) && size > self.max_binding {
-            return Err(Error::InvalidInput(format!(
+            return Err(Error::DeviceLimit(format!(
                 "frame too large for this adapter: `{label}` needs a {size}-byte storage binding, the adapter allows {}",
                 self.max_binding
             )));
@@ -347,7 +365,7 @@ impl Plan {
             ConvAlgorithm::Auto if kernels.has_tiled() => ConvAlgorithm::Winograd,
             ConvAlgorithm::Auto => ConvAlgorithm::Direct,
             ConvAlgorithm::Tiled | ConvAlgorithm::Winograd if !kernels.has_tiled() => {
-                return Err(Error::InvalidInput(format!(
+                return Err(Error::DeviceLimit(format!(
                     "ConvAlgorithm::{:?} needs a device with Features::SUBGROUP and subgroups of at least 8 lanes",
                     plan_options.conv
                 )))
@@ -378,7 +396,7 @@ impl Plan {
             owned: Vec::new(),
         };
         let too_large =
-            |what: String| Error::InvalidInput(format!("frame {width}×{height} too large: {what}"));
+            |what: String| Error::DeviceLimit(format!("frame {width}×{height} too large: {what}"));
         let max_wg = limits.max_compute_workgroups_per_dimension as usize;
 
         // Bands: the widest OPM activation decides how many rows fit one binding.
@@ -1138,6 +1156,7 @@ impl Plan {
         self.record(res, kernels, encoder, frame, None, 0..self.dispatches.len())
     }
 
+    #[cfg(feature = "profiling")]
     /// Records only dispatches `range` (in one compute pass). Replaying every dispatch in order,
     /// each range in its own submission, computes the same frame; src/bench.rs times layers
     /// this way on adapters whose timestamps do not wait for the work (lavapipe).
@@ -1152,6 +1171,7 @@ impl Plan {
         self.record(res, kernels, encoder, frame, None, range)
     }
 
+    #[cfg(feature = "profiling")]
     /// Like [`Plan::encode`], but one compute pass per dispatch, with timestamps `2i` and
     /// `2i + 1` of `queries` written at the start and end of dispatch `i` (for src/bench.rs;
     /// needs `Features::TIMESTAMP_QUERY` and `2 · dispatches.len()` queries).

@@ -1,0 +1,194 @@
+//! The command line's arguments, parsed once, up front; bad values fail before any work.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+#[cfg(feature = "profiling")]
+use dgor_gpu::ConvAlgorithm;
+use dgor_gpu::DepthKind;
+
+#[derive(Parser)]
+#[command(
+    name = "dgor-gpu",
+    version,
+    about = "DGORNet occlusion-aware disparity refinement on the GPU (wgpu/Vulkan)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Refine one frame (LEFT DISP DEPTH) or a sequence (--left-dir, --disp-dir, --depth-dir,
+    /// --out-dir).
+    Refine(Box<RefineArgs>),
+    /// List the Vulkan adapters, their limits, and which one would be picked.
+    Devices(DevicesArgs),
+    /// Score a disparity against ground truth: EPE, Bad3 and, with calibration, depth RMSE.
+    Eval(EvalArgs),
+    /// Time the refinement: ms per frame, CPU encode time, GFLOP/s per layer.
+    #[cfg(feature = "profiling")]
+    Bench(BenchArgs),
+}
+
+#[cfg(feature = "profiling")]
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Frame size.
+    #[arg(long, value_name = "WxH", default_value = "640x512")]
+    pub size: String,
+    /// Timed frames (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub frames: usize,
+    /// Convolution kernels.
+    #[arg(long, value_enum, default_value_t = ConvAlgorithm::Auto)]
+    pub conv: ConvAlgorithm,
+    /// 2 runs the network at half resolution (an approximation; ARCHITECTURE.md).
+    #[arg(long, default_value_t = 1)]
+    pub scale: u32,
+    /// Skip the per-layer timing.
+    #[arg(long)]
+    pub no_layers: bool,
+    /// One row per kernel of each layer (a Winograd layer's three passes apart).
+    #[arg(long)]
+    pub split_kernels: bool,
+    /// A checkpoint instead of the embedded weights.
+    #[arg(long, value_name = "FILE")]
+    pub weights: Option<PathBuf>,
+    /// Adapter to use (name substring or index).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Outputs are written to a temporary file in the destination folder and \
+renamed into place when complete: a failed run leaves no partial file and an existing file \
+untouched; a successful run replaces it. Writing over an input is refused.\n\n\
+Exit codes: 0 success, 2 usage or input error, 1 device error."
+)]
+pub struct RefineArgs {
+    /// Left image: PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA.
+    #[arg(
+        value_name = "LEFT",
+        required_unless_present = "left_dir",
+        requires_all = ["disp", "depth"]
+    )]
+    pub left: Option<PathBuf>,
+    /// Coarse disparity in pixels: OpenEXR, PFM, or 16-bit PNG with --png-scale.
+    #[arg(value_name = "DISP")]
+    pub disp: Option<PathBuf>,
+    /// Monocular depth (or inverse depth, see --depth-kind): OpenEXR, PFM or 16-bit PNG.
+    #[arg(value_name = "DEPTH")]
+    pub depth: Option<PathBuf>,
+    /// Refined disparity: .exr (float32, channel Y) or .pfm [default: <DISP stem>.refined.exr
+    /// beside DISP].
+    #[arg(short = 'o', long = "output", value_name = "OUT")]
+    pub output: Option<PathBuf>,
+    /// Also write the occlusion probability (1 − M): .exr, .pfm or 8-bit .png.
+    #[arg(long, value_name = "OUT")]
+    pub occlusion: Option<PathBuf>,
+    /// Also write the refined inverse depth (in disparity units): .exr or .pfm.
+    #[arg(long = "inverse-depth", value_name = "OUT")]
+    pub inverse_depth: Option<PathBuf>,
+    /// Also write a preview PNG: left | coarse | refined | occlusion.
+    #[arg(long, value_name = "OUT.png")]
+    pub preview: Option<PathBuf>,
+    /// Also write a coloured point cloud (binary PLY) of the refined disparity; needs
+    /// --focal and --baseline, or --q-matrix.
+    #[arg(long, value_name = "OUT.ply")]
+    pub ply: Option<PathBuf>,
+    /// Point cloud: focal length in pixels.
+    #[arg(
+        long,
+        value_name = "F",
+        requires = "baseline",
+        conflicts_with = "q_matrix"
+    )]
+    pub focal: Option<f64>,
+    /// Point cloud: stereo baseline (its unit, e.g. mm, is the cloud's unit).
+    #[arg(long, value_name = "B", requires = "focal")]
+    pub baseline: Option<f64>,
+    /// Point cloud: principal point column [default: the image centre].
+    #[arg(long, value_name = "CX", requires = "focal")]
+    pub cx: Option<f64>,
+    /// Point cloud: principal point row [default: the image centre].
+    #[arg(long, value_name = "CY", requires = "focal")]
+    pub cy: Option<f64>,
+    /// Point cloud: a file with OpenCV's 4×4 Q matrix (16 numbers, row-major).
+    #[arg(long, value_name = "FILE")]
+    pub q_matrix: Option<PathBuf>,
+    /// A DGORNet checkpoint (safetensors) instead of the embedded weights.
+    #[arg(long, value_name = "FILE")]
+    pub weights: Option<PathBuf>,
+    /// Adapter to use: a name substring or an index from `dgor-gpu devices` [default: the
+    /// DGOR_ADAPTER variable, else the best by type].
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// What DEPTH holds.
+    #[arg(long, value_enum, default_value_t = DepthKind::Depth)]
+    pub depth_kind: DepthKind,
+    /// PNG maps store value × S (KITTI disparity: 256); needed for a PNG DISP.
+    #[arg(long, value_name = "S")]
+    pub png_scale: Option<f32>,
+    /// Sequence mode: folder of left images, paired with the other folders by file stem.
+    #[arg(
+        long,
+        value_name = "DIR",
+        requires_all = ["disp_dir", "depth_dir", "out_dir"],
+        conflicts_with_all = ["left", "output", "occlusion", "inverse_depth", "preview", "ply"]
+    )]
+    pub left_dir: Option<PathBuf>,
+    /// Sequence mode: folder of coarse disparities.
+    #[arg(long, value_name = "DIR", requires = "left_dir")]
+    pub disp_dir: Option<PathBuf>,
+    /// Sequence mode: folder of monocular depths.
+    #[arg(long, value_name = "DIR", requires = "left_dir")]
+    pub depth_dir: Option<PathBuf>,
+    /// Sequence mode: where `<stem>.refined.exr` files go (created if missing).
+    #[arg(long, value_name = "DIR", requires = "left_dir")]
+    pub out_dir: Option<PathBuf>,
+    /// Sequence mode: skip frames whose output already exists.
+    #[arg(long = "continue", requires = "left_dir")]
+    pub resume: bool,
+}
+
+#[derive(Args)]
+pub struct DevicesArgs {
+    /// Show which adapter this selection (name substring or index) would pick.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// The disparity to score (e.g. the refined one): OpenEXR, PFM or 16-bit PNG.
+    #[arg(long, value_name = "P")]
+    pub pred: PathBuf,
+    /// Ground-truth disparity; NaN, infinite and ≤ 0 pixels are not evaluated.
+    #[arg(long, value_name = "G")]
+    pub gt: PathBuf,
+    /// Also report the metrics inside this mask (pixels > 0), e.g. the occluded pixels.
+    #[arg(long, value_name = "M")]
+    pub mask: Option<PathBuf>,
+    /// A stereo left-right-consistency mask (PNG, OpenEXR or PFM; non-zero = consistent): also
+    /// report the metrics over the consistent and over the inconsistent pixels.
+    #[arg(long, value_name = "FILE")]
+    pub lrc_mask: Option<PathBuf>,
+    /// Also score this coarse disparity, side by side.
+    #[arg(long, value_name = "C")]
+    pub coarse: Option<PathBuf>,
+    /// Focal length in pixels, for depth RMSE (depth = focal · baseline / disparity).
+    #[arg(long, value_name = "F", requires = "baseline")]
+    pub focal: Option<f64>,
+    /// Baseline in millimetres, for depth RMSE.
+    #[arg(long, value_name = "B", requires = "focal")]
+    pub baseline: Option<f64>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// PNG maps store value × S (KITTI: 256); needed for PNG inputs.
+    #[arg(long, value_name = "S")]
+    pub png_scale: Option<f32>,
+}

@@ -16,6 +16,8 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::ConvAlgorithm;
+use crate::gpu::plan::{Dispatch, Step};
+use crate::gpu::readback::read;
 use crate::gpu::{GpuFrame, GpuMap};
 use crate::{DepthKind, Error, Frame, Refiner, RefinerOptions, Result, Weights};
 
@@ -448,41 +450,35 @@ fn kernel_label(kernel: Kernel) -> String {
     }
 }
 
-/// Sums per-dispatch times into per-layer rows (row bands share a layer's name).
-fn sum_layers(
-    dispatches: &[crate::gpu::plan::Dispatch],
-    ms: &[f64],
-    split_kernels: bool,
-) -> Vec<LayerTime> {
-    let mut layers: Vec<LayerTime> = Vec::new();
+/// Sums per-dispatch times into per-layer rows: dispatches of one [`Step`] (its row bands and
+/// chunks) share a row, and with `split_kernels` so must their kernels.
+fn sum_layers(dispatches: &[Dispatch], ms: &[f64], split_kernels: bool) -> Vec<LayerTime> {
+    let mut rows: Vec<((Step, Option<Kernel>), LayerTime)> = Vec::new();
     for (d, &ms) in dispatches.iter().zip(ms) {
-        let name = d
-            .label
-            .split(" band ")
-            .next()
-            .unwrap_or(&d.label)
-            .to_string();
-        let name = if split_kernels {
-            format!("{name} {:?}", d.kernel)
-        } else {
-            name
-        };
-        match layers.iter_mut().find(|l| l.name == name) {
-            Some(l) => {
+        let key = (d.step, split_kernels.then_some(d.kernel));
+        match rows.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, l)) => {
                 l.dispatches += 1;
                 l.ms += ms;
                 l.macs += d.macs;
             }
-            None => layers.push(LayerTime {
-                name,
-                kernel: kernel_label(d.kernel),
-                dispatches: 1,
-                ms,
-                macs: d.macs,
-            }),
+            None => {
+                let name = match key.1 {
+                    Some(kernel) => format!("{} {kernel:?}", d.step.name()),
+                    None => d.step.name(),
+                };
+                let row = LayerTime {
+                    name,
+                    kernel: kernel_label(d.kernel),
+                    dispatches: 1,
+                    ms,
+                    macs: d.macs,
+                };
+                rows.push((key, row));
+            }
         }
     }
-    layers
+    rows.into_iter().map(|(_, row)| row).collect()
 }
 
 /// One frame with every dispatch submitted and waited for alone (wall clock, includes a
@@ -544,19 +540,8 @@ fn per_layer(
     encoder.resolve_query_set(&queries, 0..count, &resolved, 0);
     encoder.copy_buffer_to_buffer(&resolved, 0, &staging, 0, bytes);
     queue.submit([encoder.finish()]);
-    staging.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-    wait(device)?;
-    let ticks: Vec<u64> = {
-        let view = staging
-            .slice(..)
-            .get_mapped_range()
-            .map_err(|e| Error::Gpu {
-                context: "reading timestamps".into(),
-                message: e.to_string(),
-            })?;
-        bytemuck::cast_slice(&view).to_vec()
-    };
-    staging.unmap();
+    // Waits for the frame and fails on a failed map, as the CPU path's readback does.
+    let ticks: Vec<u64> = read(device, &staging, count as usize)?;
     let period_ns = queue.get_timestamp_period() as f64;
     let ms: Vec<f64> = (0..dispatches.len())
         .map(|i| ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * period_ns * 1e-6)
@@ -640,7 +625,7 @@ pub fn fma_peak_gflops(device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64
 /// One layer of a plan, for timing it alone.
 #[derive(Clone, Debug)]
 pub struct PlannedLayer {
-    /// The layer's name (dispatch label without its band).
+    /// The layer's name ([`Step::name`] of its dispatches).
     pub name: String,
     /// The kernel.
     pub kernel: String,
@@ -694,30 +679,26 @@ impl LayerRunner {
 
     /// The plan's layers in dispatch order of their first band.
     pub fn layers(&self) -> Vec<PlannedLayer> {
-        let mut layers: Vec<PlannedLayer> = Vec::new();
-        for (i, d) in self
-            .refiner
-            .plan()
-            .expect("planned")
-            .dispatches
-            .iter()
-            .enumerate()
-        {
-            let name = d.label.split(" band ").next().unwrap_or(&d.label);
-            match layers.iter_mut().find(|l| l.name == name) {
-                Some(l) => {
+        let mut layers: Vec<(Step, PlannedLayer)> = Vec::new();
+        let plan = self.refiner.plan().expect("planned");
+        for (i, d) in plan.dispatches.iter().enumerate() {
+            match layers.iter_mut().find(|(step, _)| *step == d.step) {
+                Some((_, l)) => {
                     l.dispatches.push(i);
                     l.macs += d.macs;
                 }
-                None => layers.push(PlannedLayer {
-                    name: name.to_string(),
-                    kernel: kernel_label(d.kernel),
-                    dispatches: vec![i],
-                    macs: d.macs,
-                }),
+                None => layers.push((
+                    d.step,
+                    PlannedLayer {
+                        name: d.step.name(),
+                        kernel: kernel_label(d.kernel),
+                        dispatches: vec![i],
+                        macs: d.macs,
+                    },
+                )),
             }
         }
-        layers
+        layers.into_iter().map(|(_, layer)| layer).collect()
     }
 
     /// Encodes `dispatches` (each in its own compute pass), submits and waits; returns the

@@ -9,7 +9,7 @@ use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
 use dgor_gpu::gpu::readback::read_f32;
 use dgor_gpu::gpu::{GpuFrame, GpuMap, RefinedTextures};
-use dgor_gpu::{DepthKind, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{DepthKind, Error, ModelConfig, Refiner, RefinerOptions, Weights};
 use wgpu::util::DeviceExt;
 
 /// What a host would hold: its own textures and buffers with the frame on them.
@@ -339,4 +339,28 @@ fn rgba8_left_texture_matches_cpu_path_within_engine_tolerance() {
         e_disp <= 1e-3 && e_occ <= 1e-4,
         "disparity {e_disp:e}, occlusion {e_occ:e}"
     );
+}
+
+/// A frame over the adapter's limits is refused with a device error before anything of its
+/// size is created — never a panic in wgpu's default error handler — and sets no stats; the
+/// Refiner then refines an ordinary frame as before.
+#[test]
+fn a_frame_over_the_device_limits_is_an_error_not_a_panic() {
+    let Some(ctx) = gpu() else { return };
+    let weights = Weights::random(ModelConfig::default(), 5);
+    let mut refiner =
+        Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap();
+    let side = ctx.device.limits().max_texture_dimension_2d as usize;
+    let too_wide = RandomFrame::new(side + 1, 2, 7);
+    let err = refiner
+        .refine(&too_wide.frame(DepthKind::Depth))
+        .expect_err("a frame wider than the texture limit is refused");
+    assert!(
+        matches!(&err, Error::DeviceLimit(m) if m.contains("pixels per side")),
+        "expected a device-limit error, got: {err}"
+    );
+    assert!(refiner.last_stats().is_none(), "a failed frame set stats");
+    let small = RandomFrame::new(13, 9, 1);
+    refiner.refine(&small.frame(DepthKind::Depth)).unwrap();
+    assert!(refiner.last_stats().is_some(), "a refined frame sets stats");
 }

@@ -119,3 +119,30 @@ pub struct RefinedTextures {
     /// Views of the three, in the same order, for binding.
     pub views: [wgpu::TextureView; 3],
 }
+
+impl RefinedTextures {
+    /// The three result textures with their default views.
+    pub(crate) fn new(
+        refined_disparity: wgpu::Texture,
+        occlusion: wgpu::Texture,
+        refined_inverse_depth: wgpu::Texture,
+    ) -> Self {
+        let view = |t: &wgpu::Texture| t.create_view(&wgpu::TextureViewDescriptor::default());
+        Self {
+            views: [
+                view(&refined_disparity),
+                view(&occlusion),
+                view(&refined_inverse_depth),
+            ],
+            refined_disparity,
+            occlusion,
+            refined_inverse_depth,
+        }
+    }
+
+    /// The views in binding order: disparity, occlusion, inverse depth.
+    pub(crate) fn views(&self) -> [&wgpu::TextureView; 3] {
+        let [disparity, occlusion, inverse_depth] = &self.views;
+        [disparity, occlusion, inverse_depth]
+    }
+}

@@ -2,9 +2,19 @@
 
 use crate::{Error, Result};
 
-/// Waits for the queue, maps `staging` and returns its contents as f32.
+/// Waits for the queue, maps `staging` and returns its first `len` values as f32.
 pub fn read_f32(device: &wgpu::Device, staging: &wgpu::Buffer, len: usize) -> Result<Vec<f32>> {
-    let bytes = (len * 4) as u64;
+    read(device, staging, len)
+}
+
+/// Waits for the queue, maps `staging` and returns its first `len` values of type `T`; every
+/// failure (a lost device, a failed map) is an [`Error::Gpu`].
+pub fn read<T: bytemuck::Pod>(
+    device: &wgpu::Device,
+    staging: &wgpu::Buffer,
+    len: usize,
+) -> Result<Vec<T>> {
+    let bytes = (len * std::mem::size_of::<T>()) as u64;
     let slice = staging.slice(..bytes);
     let (sender, receiver) = std::sync::mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -30,7 +40,9 @@ pub fn read_f32(device: &wgpu::Device, staging: &wgpu::Buffer, len: usize) -> Re
             context: "reading the staging buffer".into(),
             message: e.to_string(),
         })?;
-        bytemuck::cast_slice::<u8, f32>(&view).to_vec()
+        let mut values = vec![T::zeroed(); len];
+        bytemuck::cast_slice_mut::<T, u8>(&mut values).copy_from_slice(&view);
+        values
     };
     staging.unmap();
     Ok(values)

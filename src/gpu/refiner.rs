@@ -2,7 +2,7 @@
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::Kernels;
-use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanOptions};
+use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanContext, PlanOptions};
 use super::resources::Resources;
 use super::upload::CpuUpload;
 use super::weights::DeviceWeights;
@@ -124,7 +124,8 @@ impl Refiner {
         self.resources.created()
     }
 
-    /// μS, μD and the invalid-pixel counts of the last frame refined through [`Refiner::refine`].
+    /// μS, μD and the invalid-pixel counts of the last frame [`Refiner::refine`] refined
+    /// successfully (a failed frame leaves the previous value).
     pub fn last_stats(&self) -> Option<FrameStats> {
         self.last_stats
     }
@@ -138,17 +139,15 @@ impl Refiner {
         if !fits {
             // Drop the old plan first so its memory is free for the new one.
             self.plan = None;
-            let (res, queue, kernels, weights, bands) = (
-                &self.resources,
-                &self.queue,
-                &self.kernels,
-                &self.weights,
-                self.options.plan_options()?,
-            );
-            let plan = scoped(res.device(), "planning the frame", || {
-                Plan::new(
-                    res, queue, kernels, weights, width, height, depth_kind, bands,
-                )
+            let options = self.options.plan_options()?;
+            let ctx = PlanContext {
+                res: &self.resources,
+                queue: &self.queue,
+                kernels: &self.kernels,
+                weights: &self.weights,
+            };
+            let plan = scoped(ctx.res.device(), "planning the frame", || {
+                Plan::new(&ctx, (width, height), depth_kind, options)
             })?;
             self.plan = Some(plan);
         }
@@ -213,24 +212,36 @@ impl Refiner {
         frame.validate()?;
         // Checked on the host so an all-invalid map is an error, not NaN output.
         let stats = frame_stats(frame)?;
+        // Planning checks the frame against the device's limits before anything of its size is
+        // created, so an oversized frame is an error here rather than a device panic below.
+        self.prepare(frame.width, frame.height, frame.depth_kind)?;
         if !self
             .upload
             .as_ref()
             .is_some_and(|u| u.fits(frame.width, frame.height))
         {
             self.upload = None;
-            self.upload = Some(CpuUpload::new(&self.resources, frame.width, frame.height));
+            let res = &self.resources;
+            let upload = scoped(res.device(), "creating the upload resources", || {
+                Ok(CpuUpload::new(res, frame.width, frame.height))
+            })?;
+            self.upload = Some(upload);
         }
         let mut upload = self.upload.take().expect("just ensured");
         let result = self.refine_uploaded(&mut upload, frame);
         self.upload = Some(upload);
-        self.last_stats = Some(stats);
+        if result.is_ok() {
+            self.last_stats = Some(stats);
+        }
         result
     }
 
     fn refine_uploaded(&mut self, upload: &mut CpuUpload, frame: &Frame<'_>) -> Result<Refined> {
         let device = self.resources.device().clone();
-        upload.write(&self.queue, frame);
+        scoped(&device, "uploading a frame", || {
+            upload.write(&self.queue, frame);
+            Ok(())
+        })?;
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("dgor.frame"),
         });

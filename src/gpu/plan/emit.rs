@@ -1,0 +1,522 @@
+//! The dispatch list of a plan, stage by stage: frame inputs (means, packing, downsampling), the
+//! OPM in row bands, the DRM on the whole canvas, fusion. Each dispatch names its bind group by
+//! [`GroupId`] and its parameters by their slot in the [`ParamsArena`].
+
+use super::buffers::ParamsArena;
+use super::groups::{Band, GroupId};
+use super::layout::{BandLayout, GEMM_TILES, WINOGRAD_TILE};
+use super::{Binding, ConvAlgorithm, Dispatch, Step};
+use crate::frame::DepthKind;
+use crate::gpu::kernels::Kernel;
+use crate::gpu::packing::WINOGRAD_OUT_CHANNELS;
+use crate::gpu::params::{
+    ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
+    WinogradParams,
+};
+use crate::gpu::weights::{DeviceWeights, LayerSlot};
+use std::ops::Range;
+
+/// Pixels one workgroup of the mean reduction sums (256 invocations × 16).
+pub(super) const PIXELS_PER_REDUCE_WORKGROUP: u32 = 4096;
+
+fn div_ceil_u32(a: usize, b: usize) -> u32 {
+    a.div_ceil(b) as u32
+}
+
+/// Workgroups of a conv3x3 dispatch: 4 px × 4 channels per invocation, 8×8 invocations.
+fn conv_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
+    [
+        div_ceil_u32(out_width.div_ceil(4), 8),
+        div_ceil_u32(rows, 8),
+        cout_groups,
+    ]
+}
+
+/// Workgroups of a conv3x3_tiled dispatch: 2×2 px × 8 channels per invocation, 8×8 invocations.
+fn tiled_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
+    [
+        div_ceil_u32(out_width.div_ceil(2), 8),
+        div_ceil_u32(rows.div_ceil(2), 8),
+        cout_groups / 2,
+    ]
+}
+
+/// Multiply-accumulates per output pixel of a layer with `taps` kernel taps.
+fn macs_per_pixel(slot: &LayerSlot, taps: u64) -> u64 {
+    slot.cin_groups as u64 * 4 * slot.cout_groups as u64 * 4 * taps
+}
+
+/// Where the uniform parameters of the half-resolution kernels sit (downsampling and the
+/// upsampling fusion share them).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct ResampleSlot(u32);
+
+/// Appends a plan's dispatches and their parameters.
+pub(super) struct Emitter<'a> {
+    pub params: ParamsArena,
+    pub dispatches: Vec<Dispatch>,
+    layout: &'a BandLayout,
+    weights: &'a DeviceWeights,
+    conv: ConvAlgorithm,
+}
+
+impl<'a> Emitter<'a> {
+    pub fn new(
+        params: ParamsArena,
+        layout: &'a BandLayout,
+        weights: &'a DeviceWeights,
+        conv: ConvAlgorithm,
+    ) -> Self {
+        Self {
+            params,
+            dispatches: Vec::new(),
+            layout,
+            weights,
+            conv,
+        }
+    }
+
+    fn push(&mut self, step: Step, band: Option<usize>, label: String, work: Work) {
+        self.dispatches.push(Dispatch {
+            step,
+            band,
+            label,
+            kernel: work.kernel,
+            binding: work.binding,
+            params_offset: work.params_offset,
+            workgroups: work.workgroups,
+            macs: work.macs,
+        });
+    }
+
+    fn per_axis(&self) -> usize {
+        self.weights.config.position_channels_per_axis
+    }
+
+    /// The one-off position-table dispatch (run when the plan is built, not per frame).
+    pub fn position_tables(&mut self) -> Dispatch {
+        let network = self.layout.network;
+        let per_axis = self.per_axis();
+        let params = PositionParams {
+            canvas_height: network.height as u32,
+            canvas_width: network.width as u32,
+            per_axis: per_axis as u32,
+            _pad: 0,
+        };
+        Dispatch {
+            step: Step::PositionTables,
+            band: None,
+            label: "position tables".into(),
+            kernel: Kernel::Position,
+            binding: Binding::Plan(GroupId::Position),
+            params_offset: self.params.push(&params),
+            workgroups: [
+                div_ceil_u32((network.height + network.width) * per_axis, 64).max(1),
+                1,
+                1,
+            ],
+            macs: 0,
+        }
+    }
+
+    /// Means of the valid pixels, the packed canvas and, in half mode, its 2×2 means.
+    pub fn frame_inputs(&mut self, depth_kind: DepthKind) -> Option<ResampleSlot> {
+        let (frame, canvas) = (self.layout.frame, self.layout.canvas);
+        let depth_is_inverse = (depth_kind == DepthKind::InverseDepth) as u32;
+        let partial_count = self.layout.partial_count as u32;
+        let reduce = self.params.push(&ReduceParams {
+            pixel_count: frame.pixels() as u32,
+            depth_is_inverse,
+            pixels_per_workgroup: PIXELS_PER_REDUCE_WORKGROUP,
+            partial_count,
+            width: frame.width as u32,
+            _pad: [0; 3],
+        });
+        let input = |kernel, binding, params_offset, workgroups| Work {
+            kernel,
+            binding,
+            params_offset,
+            workgroups,
+            macs: 0,
+        };
+        let partial_sums = input(
+            Kernel::ReducePartialBuffers,
+            Binding::InputReduce,
+            reduce,
+            [partial_count, 1, 1],
+        );
+        self.push(
+            Step::PartialSums,
+            None,
+            "valid-pixel partial sums".into(),
+            partial_sums,
+        );
+        let means = input(
+            Kernel::ReduceFinishBuffers,
+            Binding::InputReduce,
+            reduce,
+            [1, 1, 1],
+        );
+        self.push(Step::Means, None, "valid-pixel means".into(), means);
+        let config = &self.weights.config;
+        let [r, g, b] = config.image_mean;
+        let [r_std, g_std, b_std] = config.image_std;
+        let pack_params = self.params.push(&PackParams {
+            width: frame.width as u32,
+            height: frame.height as u32,
+            canvas_width: canvas.width as u32,
+            canvas_height: canvas.height as u32,
+            depth_is_inverse,
+            _pad: [0; 3],
+            mean: [r, g, b, 0.0],
+            std_dev: [r_std, g_std, b_std, 1.0],
+        });
+        let workgroups = [
+            div_ceil_u32(canvas.width, 8),
+            div_ceil_u32(canvas.height, 8),
+            1,
+        ];
+        let pack = input(
+            Kernel::PackBuffers,
+            Binding::InputPack,
+            pack_params,
+            workgroups,
+        );
+        self.push(Step::Pack, None, "normalise and pad".into(), pack);
+        self.layout.half_resolution.then(|| self.downsample())
+    }
+
+    fn downsample(&mut self) -> ResampleSlot {
+        let (frame, canvas, network) = (self.layout.frame, self.layout.canvas, self.layout.network);
+        let slot = ResampleSlot(self.params.push(&ResampleParams {
+            width: frame.width as u32,
+            height: frame.height as u32,
+            canvas_width: canvas.width as u32,
+            half_width: (canvas.width / 2) as u32,
+            half_height: (canvas.height / 2) as u32,
+            half_canvas_width: network.width as u32,
+            half_canvas_height: network.height as u32,
+            _pad: 0,
+        }));
+        let work = Work {
+            kernel: Kernel::DownsampleFrame,
+            binding: Binding::Plan(GroupId::Downsample),
+            params_offset: slot.0,
+            workgroups: [
+                div_ceil_u32(network.width, 8),
+                div_ceil_u32(network.height, 8),
+                1,
+            ],
+            macs: 0,
+        };
+        self.push(
+            Step::Downsample,
+            None,
+            "downsample to half resolution".into(),
+            work,
+        );
+        slot
+    }
+
+    /// The OPM, band by band; layer `l` computes its band widened by the halo still ahead.
+    pub fn opm(&mut self) {
+        for band in 0..self.layout.band_count {
+            for layer in 0..self.weights.opm.len() {
+                let input_rows = match layer {
+                    0 => 0..self.layout.network.height,
+                    _ => self.layout.layer_rows(band, layer - 1),
+                };
+                let rows = self.layout.layer_rows(band, layer);
+                let layer_rows = LayerRows {
+                    band,
+                    layer,
+                    input: input_rows,
+                    output: rows,
+                };
+                match self.winograd_weights(layer) {
+                    Some(weights) => self.opm_winograd(&layer_rows, weights),
+                    None => self.opm_conv(&layer_rows),
+                }
+            }
+        }
+    }
+
+    /// The Winograd weights of OPM layer `layer` if it runs as Winograd in this plan.
+    fn winograd_weights(&self, layer: usize) -> Option<u32> {
+        let slot = &self.weights.opm[layer];
+        slot.winograd_weight_offset
+            .filter(|_| self.conv == ConvAlgorithm::Winograd)
+    }
+
+    /// The tiled kernel's weights of OPM layer `layer` if it runs tiled in this plan.
+    fn tiled_weights(&self, layer: usize) -> Option<u32> {
+        let slot = &self.weights.opm[layer];
+        match (self.conv, slot.tiled_weight_offset) {
+            // Block 0's position groups must each lie in one table.
+            (ConvAlgorithm::Tiled | ConvAlgorithm::Winograd, Some(offset))
+                if layer > 0 || self.per_axis() % 4 == 0 =>
+            {
+                Some(offset)
+            }
+            _ => None,
+        }
+    }
+
+    /// One OPM layer of one band with the direct or tiled kernels.
+    fn opm_conv(&mut self, rows: &LayerRows) {
+        let network = self.layout.network;
+        let slot = self.weights.opm[rows.layer];
+        let is_head = rows.layer == self.weights.opm.len() - 1;
+        let tiled = self.tiled_weights(rows.layer);
+        let per_axis = self.per_axis();
+        let params = ConvParams {
+            in_width: network.width as u32,
+            in_height: network.height as u32,
+            in_row0: rows.input.start as u32,
+            cin_groups: slot.cin_groups,
+            out_width: network.width as u32,
+            out_rows: rows.output.len() as u32,
+            out_row0: rows.output.start as u32,
+            cout_groups: slot.cout_groups,
+            out_buf_row0: if is_head { 0 } else { rows.output.start as u32 },
+            stride: 1,
+            leaky: (!is_head) as u32,
+            weight_offset: tiled.unwrap_or(slot.weight_offset),
+            bias_offset: slot.bias_offset,
+            pos_per_axis: per_axis as u32,
+            pos_cols_offset: (network.height * per_axis) as u32,
+            skip: 0,
+        };
+        // 16 output channels per invocation where they divide the layer.
+        let wide = tiled.is_some() && slot.cout_groups % 4 == 0;
+        let inner = match (wide, tiled.is_some()) {
+            (true, _) => Kernel::Conv3x3Tiled16,
+            (false, true) => Kernel::Conv3x3Tiled,
+            (false, false) => Kernel::Conv3x3,
+        };
+        let (kernel, group) = match rows.layer {
+            0 if wide => (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput),
+            0 if tiled.is_some() => (Kernel::Conv3x3TiledOpmInput, GroupId::OpmInput),
+            0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput),
+            _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead),
+            layer => (inner, GroupId::OpmFrom(Band::read_by(layer))),
+        };
+        let out_rows = rows.output.len();
+        let workgroups = if wide {
+            let [x, y, z] = tiled_workgroups(network.width, out_rows, slot.cout_groups);
+            [x, y, z / 2]
+        } else if tiled.is_some() {
+            tiled_workgroups(network.width, out_rows, slot.cout_groups)
+        } else {
+            conv_workgroups(network.width, out_rows, slot.cout_groups)
+        };
+        let work = Work {
+            kernel,
+            binding: Binding::Plan(group),
+            params_offset: self.params.push(&params),
+            workgroups,
+            macs: macs_per_pixel(&slot, 9) * (out_rows * network.width) as u64,
+        };
+        let step = Step::Opm(rows.layer);
+        self.push(
+            step,
+            Some(rows.band),
+            format!("{} band {}", step.name(), rows.band),
+            work,
+        );
+    }
+
+    /// One OPM layer of one band as Winograd: per chunk of tile rows, the input transform, the
+    /// GEMM and the output transform.
+    fn opm_winograd(&mut self, rows: &LayerRows, weight_offset: u32) {
+        let network = self.layout.network;
+        let slot = self.weights.opm[rows.layer];
+        let tiles_x = self.layout.winograd.tiles_x;
+        let source = Band::read_by(rows.layer);
+        let target = match source {
+            Band::A => Band::B,
+            Band::B => Band::A,
+        };
+        let step = Step::Opm(rows.layer);
+        for chunk in self.layout.winograd_chunks(rows.layer, rows.output.clone()) {
+            let tile_count = tiles_x * chunk.len().div_ceil(WINOGRAD_TILE);
+            let padded = tile_count.next_multiple_of(GEMM_TILES);
+            let params = WinogradParams {
+                in_width: network.width as u32,
+                in_height: network.height as u32,
+                in_row0: rows.input.start as u32,
+                cin_groups: slot.cin_groups,
+                out_width: network.width as u32,
+                out_rows: chunk.len() as u32,
+                out_row0: chunk.start as u32,
+                cout_groups: slot.cout_groups,
+                out_buf_row0: rows.output.start as u32,
+                leaky: 1,
+                weight_offset,
+                bias_offset: slot.bias_offset,
+                tiles_x: tiles_x as u32,
+                tiles_padded: padded as u32,
+                in_row_end: rows.input.end as u32,
+                tile_count: tile_count as u32,
+            };
+            let params_offset = self.params.push(&params);
+            let label = format!(
+                "{} band {} rows {}..{}",
+                step.name(),
+                rows.band,
+                chunk.start,
+                chunk.end
+            );
+            let blocks = slot.cout_groups * 4 / WINOGRAD_OUT_CHANNELS as u32;
+            let passes = [
+                (
+                    "input transform",
+                    Kernel::WinogradInput,
+                    GroupId::WinogradInput(source),
+                    [
+                        div_ceil_u32(tile_count * slot.cin_groups as usize, 64),
+                        1,
+                        1,
+                    ],
+                    0,
+                ),
+                (
+                    "gemm",
+                    Kernel::WinogradGemm32,
+                    GroupId::WinogradGemm,
+                    [blocks, 36, (padded / GEMM_TILES) as u32],
+                    // Counted as the direct convolution's (what the layer computes).
+                    macs_per_pixel(&slot, 9) * (chunk.len() * network.width) as u64,
+                ),
+                (
+                    "output transform",
+                    Kernel::WinogradOutput,
+                    GroupId::WinogradOutput(target),
+                    [
+                        div_ceil_u32(tile_count * slot.cout_groups as usize, 64),
+                        1,
+                        1,
+                    ],
+                    0,
+                ),
+            ];
+            for (pass, kernel, group, workgroups, macs) in passes {
+                let work = Work {
+                    kernel,
+                    binding: Binding::Plan(group),
+                    params_offset,
+                    workgroups,
+                    macs,
+                };
+                self.push(step, Some(rows.band), format!("{label} {pass}"), work);
+            }
+        }
+    }
+
+    /// The DRM on the whole network canvas: conv1 (stride 2) … conv4 at half and quarter
+    /// resolution, two 4×4 deconvolutions back up (the first adds the skip tensor), the head.
+    pub fn drm(&mut self) {
+        let network = self.layout.network;
+        let full = (network.width, network.height);
+        let half = (network.width / 2, network.height / 2);
+        let quarter = (network.width / 4, network.height / 4);
+        // (kernel, input size, output size, stride, LeakyReLU, skip-add)
+        let layers = [
+            (Kernel::Conv3x3, full, half, 2, true, false),
+            (Kernel::Conv3x3, half, half, 1, true, false),
+            (Kernel::Conv3x3, half, quarter, 2, true, false),
+            (Kernel::Conv3x3, quarter, quarter, 1, true, false),
+            (Kernel::Deconv4x4, quarter, half, 2, true, true),
+            (Kernel::Deconv4x4, half, full, 2, true, false),
+            (Kernel::Conv3x3, full, full, 1, false, false),
+        ];
+        for (layer, (kernel, input, output, stride, leaky, skip)) in layers.into_iter().enumerate()
+        {
+            let slot = self.weights.drm[layer];
+            let params = ConvParams {
+                in_width: input.0 as u32,
+                in_height: input.1 as u32,
+                cin_groups: slot.cin_groups,
+                out_width: output.0 as u32,
+                out_rows: output.1 as u32,
+                cout_groups: slot.cout_groups,
+                stride,
+                leaky: leaky as u32,
+                weight_offset: slot.weight_offset,
+                bias_offset: slot.bias_offset,
+                skip: skip as u32,
+                ..Default::default()
+            };
+            let (width, height) = output;
+            let (workgroups, taps) = match kernel {
+                Kernel::Deconv4x4 => (
+                    [
+                        div_ceil_u32(width, 8),
+                        div_ceil_u32(height, 8),
+                        slot.cout_groups,
+                    ],
+                    4,
+                ),
+                _ => (conv_workgroups(width, height, slot.cout_groups), 9),
+            };
+            let work = Work {
+                kernel,
+                binding: Binding::Plan(GroupId::Drm(layer)),
+                params_offset: self.params.push(&params),
+                workgroups,
+                macs: macs_per_pixel(&slot, taps) * (width * height) as u64,
+            };
+            let step = Step::Drm(layer);
+            self.push(step, None, step.name(), work);
+        }
+    }
+
+    /// Fusion at frame resolution into the output textures; in half mode it upsamples M, K and
+    /// B with the downsampling's parameters.
+    pub fn fusion(&mut self, resample: Option<ResampleSlot>) {
+        let (frame, canvas) = (self.layout.frame, self.layout.canvas);
+        let (step, kernel, params_offset) = match resample {
+            Some(ResampleSlot(offset)) => (Step::FuseUpsampled, Kernel::FuseUpsampled, offset),
+            None => {
+                let params = FuseParams {
+                    width: frame.width as u32,
+                    height: frame.height as u32,
+                    canvas_width: canvas.width as u32,
+                    _pad: 0,
+                };
+                (Step::Fuse, Kernel::Fuse, self.params.push(&params))
+            }
+        };
+        let work = Work {
+            kernel,
+            binding: Binding::Plan(GroupId::Fuse),
+            params_offset,
+            workgroups: [
+                div_ceil_u32(frame.width, 8),
+                div_ceil_u32(frame.height, 8),
+                1,
+            ],
+            macs: 0,
+        };
+        self.push(step, None, step.name(), work);
+    }
+}
+
+/// The rows one OPM layer reads and writes in one band.
+struct LayerRows {
+    band: usize,
+    layer: usize,
+    /// Canvas rows the input buffer holds (what the previous layer computed).
+    input: Range<usize>,
+    /// Canvas rows this layer computes.
+    output: Range<usize>,
+}
+
+/// A dispatch without its id and label.
+struct Work {
+    kernel: Kernel,
+    binding: Binding,
+    params_offset: u32,
+    workgroups: [u32; 3],
+    macs: u64,
+}

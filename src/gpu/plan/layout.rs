@@ -1,0 +1,414 @@
+//! How a frame is cut up for the device: the canvases, the OPM's row bands with their halos, and
+//! the Winograd chunks. Pure arithmetic on the device's limits and the layers' shapes, so it is
+//! tested without a GPU (ARCHITECTURE.md "Bands").
+
+use std::ops::Range;
+
+use super::BandOptions;
+use crate::model::canvas_size;
+use crate::{Error, Result};
+
+/// Bytes per vec4 channel group of one pixel.
+pub(crate) const GROUP_BYTES: u64 = 16;
+/// Output pixels per side of a Winograd tile (F(4×4, 3×3)).
+pub(crate) const WINOGRAD_TILE: usize = 4;
+/// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too):
+/// small enough to stay cheap next to the bands, large enough that a chunk fills the device.
+pub const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
+/// Tiles one workgroup of `winograd_gemm32` computes (64 invocations × 4).
+pub(crate) const GEMM_TILES: usize = 256;
+
+/// The device limits a layout respects.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct DeviceLimits {
+    /// Largest storage binding (and buffer) in bytes.
+    pub max_binding: u64,
+    /// Workgroups per dispatch dimension.
+    pub max_workgroups: usize,
+    /// Largest side of a 2-D texture.
+    pub max_texture_side: usize,
+}
+
+impl DeviceLimits {
+    /// The limits of a device that matter to a plan.
+    pub fn of(limits: &wgpu::Limits) -> Self {
+        Self {
+            max_binding: limits
+                .max_storage_buffer_binding_size
+                .min(limits.max_buffer_size),
+            max_workgroups: limits.max_compute_workgroups_per_dimension as usize,
+            max_texture_side: limits.max_texture_dimension_2d as usize,
+        }
+    }
+}
+
+/// What the layout needs to know of one OPM layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct OpmShape {
+    /// Input channel groups of 4.
+    pub cin_groups: u32,
+    /// Output channel groups of 4.
+    pub cout_groups: u32,
+    /// The layer runs as Winograd in this plan.
+    pub winograd: bool,
+}
+
+/// A `width × height` extent in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Extent {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+}
+
+impl Extent {
+    /// Pixels.
+    pub fn pixels(self) -> u64 {
+        (self.width * self.height) as u64
+    }
+
+    /// The canvas of a frame of this extent: both sides rounded up to a multiple of 4.
+    fn canvas(self) -> Self {
+        let (height, width) = canvas_size(self.height, self.width);
+        Self { width, height }
+    }
+}
+
+/// The Winograd chunking of one plan: V and M hold one chunk of tile rows.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct WinogradLayout {
+    /// Tiles per tile row of the network canvas.
+    pub tiles_x: usize,
+    /// Tile rows per chunk for each OPM layer; 0 where the layer does not run as Winograd.
+    pub chunk_tile_rows: Vec<usize>,
+    /// Bytes of the V scratch buffer (0 when no layer runs as Winograd).
+    pub v_bytes: u64,
+    /// Bytes of the M scratch buffer.
+    pub m_bytes: u64,
+}
+
+/// Canvases, bands and chunks of one plan.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct BandLayout {
+    /// The frame.
+    pub frame: Extent,
+    /// The frame's canvas (multiples of 4).
+    pub canvas: Extent,
+    /// The network runs on the canvas's 2×2 means (ARCHITECTURE.md "Half-resolution mode").
+    pub half_resolution: bool,
+    /// The canvas the network runs on: the canvas, or in half mode the canvas of its 2×2 means.
+    pub network: Extent,
+    /// Rows each OPM layer but the head adds on either side of a band (one per layer after it).
+    pub halo: usize,
+    /// Head rows per band.
+    pub band_rows: usize,
+    /// Bands.
+    pub band_count: usize,
+    /// Rows a band buffer holds: a band and both halos, at most the canvas.
+    pub band_buffer_rows: usize,
+    /// Bytes of one network-canvas row of the widest OPM activation.
+    pub row_bytes: u64,
+    /// Workgroups of the mean reduction's first pass (one partial sum each).
+    pub partial_count: usize,
+    /// The Winograd chunks.
+    pub winograd: WinogradLayout,
+}
+
+impl BandLayout {
+    /// The layout of `frame` for OPM layers `opm` (blocks, then the head) on a device with
+    /// `limits`; `pixels_per_partial` is what one workgroup of the mean reduction sums.
+    pub fn new(
+        frame: Extent,
+        half_resolution: bool,
+        opm: &[OpmShape],
+        limits: DeviceLimits,
+        options: BandOptions,
+        pixels_per_partial: u64,
+    ) -> Result<Self> {
+        let too_large = |what: String| {
+            Error::DeviceLimit(format!(
+                "frame {}×{} too large: {what}",
+                frame.width, frame.height
+            ))
+        };
+        let canvas = frame.canvas();
+        let network = if half_resolution {
+            Extent {
+                width: canvas.width / 2,
+                height: canvas.height / 2,
+            }
+            .canvas()
+        } else {
+            canvas
+        };
+        let halo = opm.len().saturating_sub(1);
+        let widest = opm.iter().map(|s| s.cout_groups as u64).max().unwrap_or(1);
+        let row_bytes = network.width as u64 * widest * GROUP_BYTES;
+        let band_limit = limits
+            .max_binding
+            .min(options.max_band_bytes.unwrap_or(u64::MAX));
+        let band_rows = band_rows(network.height, halo, row_bytes, band_limit, options);
+        if band_rows == 0 {
+            return Err(too_large(format!(
+                "one OPM row band needs {} bytes, the limit is {band_limit}",
+                row_bytes * (2 * halo as u64 + 1)
+            )));
+        }
+        let band_buffer_rows = (band_rows + 2 * halo).min(network.height);
+        let partial_count = frame.pixels().div_ceil(pixels_per_partial) as usize;
+        if partial_count > limits.max_workgroups
+            || canvas.height.div_ceil(8) > limits.max_workgroups
+        {
+            return Err(too_large(
+                "exceeds the workgroups-per-dimension limit".into(),
+            ));
+        }
+        let side = limits.max_texture_side;
+        if frame.width > side || frame.height > side {
+            return Err(too_large(format!(
+                "textures are limited to {side} pixels per side"
+            )));
+        }
+        let winograd = WinogradLayout::new(network, band_buffer_rows, opm, limits, options)
+            .map_err(too_large)?;
+        Ok(Self {
+            frame,
+            canvas,
+            half_resolution,
+            network,
+            halo,
+            band_rows,
+            band_count: network.height.div_ceil(band_rows),
+            band_buffer_rows,
+            row_bytes,
+            partial_count,
+            winograd,
+        })
+    }
+
+    /// Head rows of `band`.
+    pub fn band(&self, band: usize) -> Range<usize> {
+        let start = band * self.band_rows;
+        start..(start + self.band_rows).min(self.network.height)
+    }
+
+    /// Rows OPM layer `layer` computes in `band`: the band widened by the halo of the layers
+    /// still ahead of it, clipped to the canvas.
+    pub fn layer_rows(&self, band: usize, layer: usize) -> Range<usize> {
+        let rows = self.band(band);
+        let widen = self.halo - layer.min(self.halo);
+        rows.start.saturating_sub(widen)..(rows.end + widen).min(self.network.height)
+    }
+
+    /// The chunks of output rows a Winograd layer computes `rows` in.
+    pub fn winograd_chunks(&self, layer: usize, rows: Range<usize>) -> Vec<Range<usize>> {
+        let per_chunk = self.winograd.chunk_tile_rows[layer] * WINOGRAD_TILE;
+        assert!(per_chunk > 0, "layer {layer} does not run as Winograd");
+        rows.clone()
+            .step_by(per_chunk)
+            .map(|start| start..(start + per_chunk).min(rows.end))
+            .collect()
+    }
+}
+
+/// Head rows per band: every row when a band of the whole canvas fits `band_limit`, else what
+/// fits less the two halos (0 when not even one row does), capped by `max_band_rows`.
+fn band_rows(
+    canvas_rows: usize,
+    halo: usize,
+    row_bytes: u64,
+    band_limit: u64,
+    options: BandOptions,
+) -> usize {
+    let fit = (band_limit / row_bytes) as usize;
+    let rows = if fit >= canvas_rows {
+        canvas_rows
+    } else {
+        fit.saturating_sub(2 * halo)
+    };
+    match options.max_band_rows {
+        Some(cap) => rows.min(cap.max(1)),
+        None => rows,
+    }
+}
+
+impl WinogradLayout {
+    /// Tile rows per chunk of each Winograd layer, and the scratch they need.
+    fn new(
+        network: Extent,
+        band_buffer_rows: usize,
+        opm: &[OpmShape],
+        limits: DeviceLimits,
+        options: BandOptions,
+    ) -> std::result::Result<Self, String> {
+        let tiles_x = network.width.div_ceil(WINOGRAD_TILE);
+        let scratch = limits.max_binding.min(WINOGRAD_SCRATCH_BYTES);
+        let mut layout = Self {
+            tiles_x,
+            chunk_tile_rows: vec![0; opm.len()],
+            v_bytes: 0,
+            m_bytes: 0,
+        };
+        for (layer, shape) in opm.iter().enumerate().filter(|(_, s)| s.winograd) {
+            let per_tile = 36 * GROUP_BYTES * shape.cin_groups.max(shape.cout_groups) as u64;
+            let fit = (scratch / per_tile) as usize / GEMM_TILES * GEMM_TILES;
+            let rows = (fit / tiles_x)
+                .min(band_buffer_rows / WINOGRAD_TILE + 1)
+                .min(options.max_winograd_tile_rows.unwrap_or(usize::MAX).max(1));
+            if rows == 0 {
+                return Err(format!(
+                    "one Winograd tile row needs {} bytes of scratch, the limit is {scratch}",
+                    per_tile * tiles_x as u64
+                ));
+            }
+            layout.chunk_tile_rows[layer] = rows;
+            let padded = (rows * tiles_x).next_multiple_of(GEMM_TILES) as u64;
+            let bytes = |groups: u32| 36 * GROUP_BYTES * groups as u64 * padded;
+            layout.v_bytes = layout.v_bytes.max(bytes(shape.cin_groups));
+            layout.m_bytes = layout.m_bytes.max(bytes(shape.cout_groups));
+        }
+        Ok(layout)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The default model's OPM: 13 → 16 → 32 → 64 → 128 → 64 → 16 channels, then the head.
+    fn opm(winograd: bool) -> Vec<OpmShape> {
+        let channels = [(4, 4), (4, 8), (8, 16), (16, 32), (32, 16), (16, 4), (4, 1)];
+        channels
+            .iter()
+            .enumerate()
+            .map(|(layer, &(cin_groups, cout_groups))| OpmShape {
+                cin_groups,
+                cout_groups,
+                winograd: winograd && (1..=4).contains(&layer),
+            })
+            .collect()
+    }
+
+    fn lavapipe() -> DeviceLimits {
+        DeviceLimits {
+            max_binding: 128 << 20,
+            max_workgroups: 65535,
+            max_texture_side: 16384,
+        }
+    }
+
+    fn layout(width: usize, height: usize, options: BandOptions) -> Result<BandLayout> {
+        let frame = Extent { width, height };
+        BandLayout::new(frame, false, &opm(true), lavapipe(), options, 4096)
+    }
+
+    #[test]
+    fn a_small_frame_is_one_band_of_the_whole_canvas() {
+        let l = layout(37, 50, BandOptions::default()).unwrap();
+        assert_eq!((l.canvas.width, l.canvas.height), (40, 52));
+        assert_eq!(l.network, l.canvas);
+        assert_eq!((l.halo, l.band_rows, l.band_count), (6, 52, 1));
+        assert_eq!(l.band_buffer_rows, 52);
+        assert_eq!(l.row_bytes, 40 * 32 * 16);
+        assert_eq!(l.layer_rows(0, 0), 0..52);
+    }
+
+    #[test]
+    fn bands_come_from_the_binding_limit_less_the_halos() {
+        // 1280 columns × 128 channels × 4 bytes = 640 KiB a row: 204 rows fit 128 MiB, less 12.
+        let l = layout(1280, 1024, BandOptions::default()).unwrap();
+        assert_eq!(
+            (l.band_rows, l.band_count, l.band_buffer_rows),
+            (192, 6, 204)
+        );
+        assert_eq!(l.band(5), 960..1024);
+    }
+
+    #[test]
+    fn each_layer_computes_its_band_widened_by_the_halo_ahead_of_it() {
+        let options = BandOptions {
+            max_band_rows: Some(8),
+            ..Default::default()
+        };
+        let l = layout(20, 40, options).unwrap();
+        assert_eq!((l.band_rows, l.band_count), (8, 5));
+        assert_eq!(l.layer_rows(2, 0), 10..30);
+        assert_eq!(l.layer_rows(2, 5), 15..25);
+        assert_eq!(l.layer_rows(2, 6), 16..24);
+        // Clipped at the canvas border, never padded at band edges.
+        assert_eq!(l.layer_rows(0, 0), 0..14);
+        assert_eq!(l.layer_rows(4, 3), 29..40);
+    }
+
+    #[test]
+    fn winograd_chunks_cover_the_rows_in_order() {
+        let options = BandOptions {
+            max_winograd_tile_rows: Some(2),
+            ..Default::default()
+        };
+        let l = layout(64, 30, options).unwrap();
+        assert_eq!(l.winograd.chunk_tile_rows, [0, 2, 2, 2, 2, 0, 0]);
+        assert_eq!(l.winograd_chunks(1, 0..32), [0..8, 8..16, 16..24, 24..32]);
+        assert_eq!(l.winograd_chunks(3, 3..13), [3..11, 11..13]);
+        // V holds the widest input (128 channels: 32 groups) of one chunk, M the widest output.
+        let tiles = (2 * 16usize).next_multiple_of(256) as u64;
+        assert_eq!(l.winograd.v_bytes, 36 * 16 * 32 * tiles);
+        assert_eq!(l.winograd.m_bytes, 36 * 16 * 32 * tiles);
+        let direct = BandLayout::new(
+            Extent {
+                width: 64,
+                height: 30,
+            },
+            false,
+            &opm(false),
+            lavapipe(),
+            BandOptions::default(),
+            4096,
+        )
+        .unwrap();
+        assert_eq!((direct.winograd.v_bytes, direct.winograd.m_bytes), (0, 0));
+    }
+
+    #[test]
+    fn half_resolution_runs_on_the_canvas_of_the_half_canvas() {
+        let frame = Extent {
+            width: 37,
+            height: 50,
+        };
+        let l = BandLayout::new(
+            frame,
+            true,
+            &opm(true),
+            lavapipe(),
+            Default::default(),
+            4096,
+        )
+        .unwrap();
+        assert_eq!((l.canvas.width, l.canvas.height), (40, 52));
+        assert_eq!((l.network.width, l.network.height), (20, 28));
+    }
+
+    #[test]
+    fn frames_beyond_the_device_limits_are_device_errors() {
+        let tiny = DeviceLimits {
+            max_binding: 1 << 16,
+            ..lavapipe()
+        };
+        let frame = Extent {
+            width: 640,
+            height: 512,
+        };
+        let err =
+            BandLayout::new(frame, false, &opm(false), tiny, Default::default(), 4096).unwrap_err();
+        assert!(
+            matches!(&err, Error::DeviceLimit(m) if m.contains("one OPM row band")),
+            "{err}"
+        );
+        let err = layout(16385, 1, BandOptions::default()).unwrap_err();
+        assert!(
+            matches!(&err, Error::DeviceLimit(m) if m.contains("16384 pixels per side")),
+            "{err}"
+        );
+    }
+}

@@ -10,26 +10,7 @@
 //                      tables where they lie, so the 13-channel concatenation is never copied
 //   conv3x3_mask_head  OPM head: σ(logit) written into lane 1 of the frame's second vec4 (M)
 
-// Keep in sync with `ConvParams` in src/gpu/params.rs (checked by tests/shaders.rs).
-struct ConvParams {
-    in_width: u32,
-    in_height: u32,
-    in_row0: u32,
-    cin_groups: u32,
-    out_width: u32,
-    out_rows: u32,
-    out_row0: u32,
-    cout_groups: u32,
-    out_buf_row0: u32,
-    stride: u32,
-    leaky: u32,
-    weight_offset: u32,
-    bias_offset: u32,
-    pos_per_axis: u32,
-    pos_cols_offset: u32,
-    // Deconvolution only (deconv4x4.wgsl): non-zero adds a skip tensor before the activation.
-    skip: u32,
-}
+// ConvParams: shaders/common.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
@@ -37,8 +18,6 @@ struct ConvParams {
 @group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
 // Only conv3x3_opm_input reads this: per-row then per-column sine tables (position.wgsl).
 @group(0) @binding(4) var<storage, read> position: array<f32>;
-
-const LEAKY_SLOPE: f32 = 0.1;
 
 // Which source the current entry point reads its input channels from.
 const SOURCE_TENSOR: u32 = 0u;
@@ -115,17 +94,10 @@ fn accumulate(source: u32, row: u32, col0: u32, og: u32) -> Block {
     return b;
 }
 
-fn activate(v: vec4<f32>) -> vec4<f32> {
-    if params.leaky != 0u {
-        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
-    }
-    return v;
-}
-
 fn store(row: u32, col: u32, og: u32, v: vec4<f32>) {
     if col < params.out_width {
         let pixel = (row - params.out_buf_row0) * params.out_width + col;
-        output[pixel * params.cout_groups + og] = activate(v);
+        output[pixel * params.cout_groups + og] = activate(v, params.leaky);
     }
 }
 

@@ -17,27 +17,9 @@
 //
 // Tensors and band rows as in conv3x3.wgsl. Weights: [pair][tap][g][lane 0..7] vec4, where lane
 // l of output-channel pair `pair` is output channel 8·pair + l and the vec4 holds input channels
-// 4g … 4g+3 (packing.rs `pack_weights_tiled`). The bias is the direct layout's, per group.
+// 4g … 4g+3 (src/gpu/kernels/tiled.rs `pack_weights`). The bias is the direct layout's, per group.
 
-// Keep in sync with `ConvParams` in src/gpu/params.rs (checked by tests/shaders.rs).
-struct ConvParams {
-    in_width: u32,
-    in_height: u32,
-    in_row0: u32,
-    cin_groups: u32,
-    out_width: u32,
-    out_rows: u32,
-    out_row0: u32,
-    cout_groups: u32,
-    out_buf_row0: u32,
-    stride: u32,
-    leaky: u32,
-    weight_offset: u32,
-    bias_offset: u32,
-    pos_per_axis: u32,
-    pos_cols_offset: u32,
-    skip: u32,
-}
+// ConvParams: shaders/common.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
@@ -49,8 +31,6 @@ struct ConvParams {
 // Which source the current entry point reads its input channels from.
 const SOURCE_TENSOR: u32 = 0u;
 const SOURCE_OPM_INPUT: u32 = 1u;
-
-const LEAKY_SLOPE: f32 = 0.1;
 
 // Channel group `g` of input pixel (row, col), zero outside the tensor. The load always
 // happens (at a clamped address) so that no lane branches.
@@ -121,18 +101,11 @@ fn mac(p: Pair, x: vec4<f32>, t: Tap) -> Pair {
     return Pair(lo, hi);
 }
 
-fn activate(v: vec4<f32>) -> vec4<f32> {
-    if params.leaky != 0u {
-        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
-    }
-    return v;
-}
-
 fn store(row: u32, col: u32, og: u32, p: Pair) {
     if row < params.out_row0 + params.out_rows && col < params.out_width {
         let base = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
-        output[base] = activate(p.lo);
-        output[base + 1u] = activate(p.hi);
+        output[base] = activate(p.lo, params.leaky);
+        output[base + 1u] = activate(p.hi, params.leaky);
     }
 }
 

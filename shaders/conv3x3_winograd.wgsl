@@ -6,7 +6,7 @@
 //
 // A 4×4 output tile costs 36 multiplies per (input, output) channel pair instead of 144, so the
 // GEMM does a quarter of the direct kernel's arithmetic. U = G g Gᵀ is computed on the host in
-// f64 (src/gpu/packing.rs `pack_weights_winograd`, whose tests check the matrices below).
+// f64 (src/gpu/kernels/winograd.rs `pack_weights`, whose tests check the matrices below).
 //
 // Why three passes: on CPU adapters every storage access is a per-lane loop, so what matters is
 // FMAs per load. The GEMM has no 3×3 halo: an invocation holds 4 tiles × 32 output channels and
@@ -22,32 +22,34 @@
 // Weights (vec4): `[block][ξ][g][lane 0..7][k 0..3]`: lane l holds input channel 4g + l/2 and
 // output channels 32·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3.
 
-// Keep in sync with `WinogradParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `WinogradParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct WinogradParams {
     in_width: u32,
     in_height: u32,
     in_row0: u32,
+    in_row_end: u32,
     cin_groups: u32,
     out_width: u32,
     out_rows: u32,
     out_row0: u32,
+    tile_count: u32,
     cout_groups: u32,
     out_buf_row0: u32,
+    tiles_x: u32,
     leaky: u32,
     weight_offset: u32,
     bias_offset: u32,
-    tiles_x: u32,
     tiles_padded: u32,
-    in_row_end: u32,
-    tile_count: u32,
 }
+
+// Tiles one workgroup of winograd_gemm32 computes (64 invocations × 4); the host pads each
+// chunk's tiles to a multiple of it (`kernels::winograd::GEMM_TILES`, checked by its test).
+const GEMM_TILES: u32 = 256u;
 
 @group(0) @binding(0) var<uniform> params: WinogradParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
-
-const LEAKY_SLOPE: f32 = 0.1;
 
 // Channel group `g` of input pixel (row, col); zero outside the tensor and outside the rows the
 // input band holds, so a tile reaching past the band reads zeros rather than stale data (one
@@ -238,7 +240,7 @@ fn winograd_gemm32(
     @builtin(local_invocation_index) local: u32,
     @builtin(subgroup_invocation_id) lane: u32,
 ) {
-    let t0 = wg.z * 256u + local;
+    let t0 = wg.z * GEMM_TILES + local;
     let xi = wg.y;
     let block = wg.x;
     let groups = params.cin_groups;
@@ -301,17 +303,10 @@ fn output_line(m0: vec4<f32>, m1: vec4<f32>, m2: vec4<f32>, m3: vec4<f32>, m4: v
     );
 }
 
-fn activate(v: vec4<f32>) -> vec4<f32> {
-    if params.leaky != 0u {
-        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
-    }
-    return v;
-}
-
 fn store_pixel(row: u32, col: u32, og: u32, v: vec4<f32>) {
     if row < params.out_row0 + params.out_rows && col < params.out_width {
         let i = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
-        output[i] = activate(v);
+        output[i] = activate(v, params.leaky);
     }
 }
 

@@ -6,34 +6,13 @@
 // Tensors use the layout of conv3x3.wgsl, whole-frame (no bands). One invocation computes one
 // output pixel × 4 output channels.
 
-// Keep in sync with `ConvParams` in src/gpu/params.rs (checked by tests/shaders.rs).
-struct ConvParams {
-    in_width: u32,
-    in_height: u32,
-    in_row0: u32,
-    cin_groups: u32,
-    out_width: u32,
-    out_rows: u32,
-    out_row0: u32,
-    cout_groups: u32,
-    out_buf_row0: u32,
-    stride: u32,
-    leaky: u32,
-    weight_offset: u32,
-    bias_offset: u32,
-    pos_per_axis: u32,
-    pos_cols_offset: u32,
-    // Deconvolution only: non-zero adds `skip` before the activation.
-    skip: u32,
-}
+// ConvParams: shaders/common.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> skip: array<vec4<f32>>;
-
-const LEAKY_SLOPE: f32 = 0.1;
 
 // The two (input index, tap) pairs that reach output coordinate `o`; tap < 0 marks none.
 fn taps(o: u32, n_in: u32) -> vec4<i32> {
@@ -86,8 +65,5 @@ fn deconv4x4(@builtin(global_invocation_id) id: vec3<u32>) {
     if params.skip != 0u {
         acc += skip[out_index];
     }
-    if params.leaky != 0u {
-        acc = select(acc * LEAKY_SLOPE, acc, acc >= vec4<f32>(0.0));
-    }
-    output[out_index] = acc;
+    output[out_index] = activate(acc, params.leaky);
 }

@@ -2,7 +2,7 @@
 // traffic in the loop. src/bench.rs turns its time into the adapter's peak GFLOP/s, the
 // denominator of the "fraction of peak" column in docs/PERFORMANCE.md.
 
-// Keep in sync with `FmaParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `FmaParams` in src/bench.rs (checked by tests/shaders.rs).
 struct FmaParams {
     iterations: u32,
     _pad0: u32,

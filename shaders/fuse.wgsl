@@ -2,7 +2,7 @@
 // d̂ = K·d + B, ŝ = M·s + (1 − M)·d̂; writes μS·ŝ, 1 − M and μS·d̂ into three H×W R32Float
 // textures the host can sample.
 
-// Keep in sync with `FuseParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `FuseParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct FuseParams {
     width: u32,
     height: u32,
@@ -27,11 +27,10 @@ fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
     let d = frame[canvas * 2u].w;
     let sm = frame[canvas * 2u + 1u];
     let kb = scale_shift[canvas];
-    let inverse_depth = kb.x * d + kb.y;
     let m = sm.y;
-    let refined = m * sm.x + (1.0 - m) * inverse_depth;
+    let fused = fuse_pixel(m, sm.x, d, kb.x, kb.y);
     let xy = id.xy;
-    textureStore(refined_disparity, xy, vec4<f32>(stats.x * refined, 0.0, 0.0, 1.0));
+    textureStore(refined_disparity, xy, vec4<f32>(stats.x * fused.x, 0.0, 0.0, 1.0));
     textureStore(occlusion, xy, vec4<f32>(1.0 - m, 0.0, 0.0, 1.0));
-    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * inverse_depth, 0.0, 0.0, 1.0));
+    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * fused.y, 0.0, 0.0, 1.0));
 }

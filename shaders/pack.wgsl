@@ -6,7 +6,7 @@
 // maps come from f32 storage buffers (`pack_frame_buffers`) or R32Float textures
 // (`pack_frame_textures`).
 
-// Keep in sync with `PackParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `PackParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct PackParams {
     width: u32,
     height: u32,
@@ -29,10 +29,7 @@ struct PackParams {
 @group(0) @binding(6) var disparity_texture: texture_2d<f32>;
 @group(0) @binding(7) var depth_texture: texture_2d<f32>;
 
-fn is_valid(v: f32) -> bool {
-    let exponent = bitcast<u32>(v) & 0x7f800000u;
-    return exponent != 0x7f800000u && v > 0.0;
-}
+// is_valid: shaders/common.wgsl.
 
 // The frame pixel a canvas pixel replicates, or none outside the canvas.
 fn source_pixel(id: vec3<u32>) -> vec2<u32> {

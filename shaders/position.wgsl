@@ -1,7 +1,7 @@
 // The sine position tables (docs/MODEL.md §2 step 5): the map is separable, so only its row
 // values [Hp][N] and column values [Wp][N] are stored; conv3x3_opm_input combines them.
 
-// Keep in sync with `PositionParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `PositionParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct PositionParams {
     canvas_height: u32,
     canvas_width: u32,

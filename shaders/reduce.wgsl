@@ -3,7 +3,7 @@
 // them into stats = (μS, μD, nS, nD). Pass 1 reads the maps from f32 storage buffers
 // (`partial_sums_buffers`) or from R32Float textures (`partial_sums_textures`).
 
-// Keep in sync with `ReduceParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `ReduceParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct ReduceParams {
     pixel_count: u32,
     depth_is_inverse: u32,
@@ -26,11 +26,7 @@ struct ReduceParams {
 const WORKGROUP: u32 = 256u;
 var<workgroup> scratch: array<vec4<f32>, WORKGROUP>;
 
-// Finite and positive, tested on the bits so that no fast-math assumption can drop the check.
-fn is_valid(v: f32) -> bool {
-    let exponent = bitcast<u32>(v) & 0x7f800000u;
-    return exponent != 0x7f800000u && v > 0.0;
-}
+// is_valid: shaders/common.wgsl.
 
 fn contribution(s: f32, raw: f32) -> vec4<f32> {
     var acc = vec4<f32>(0.0);

@@ -3,7 +3,7 @@
 // half-resolution canvas; `fuse_upsampled` samples M, K and B bilinearly back up and fuses them
 // with the full-resolution s and d (the fusion and crop of fuse.wgsl).
 
-// Keep in sync with `ResampleParams` in src/gpu/params.rs (checked by tests/shaders.rs).
+// Keep in sync with `ResampleParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct ResampleParams {
     width: u32,
     height: u32,
@@ -85,10 +85,9 @@ fn fuse_upsampled(@builtin(global_invocation_id) id: vec3<u32>) {
     let d = frame[canvas * 2u].w;
     let s = frame[canvas * 2u + 1u].x;
     let m = v.x;
-    let inverse_depth = v.y * d + v.z;
-    let refined = m * s + (1.0 - m) * inverse_depth;
+    let fused = fuse_pixel(m, s, d, v.y, v.z);
     let xy = id.xy;
-    textureStore(refined_disparity, xy, vec4<f32>(stats.x * refined, 0.0, 0.0, 1.0));
+    textureStore(refined_disparity, xy, vec4<f32>(stats.x * fused.x, 0.0, 0.0, 1.0));
     textureStore(occlusion, xy, vec4<f32>(1.0 - m, 0.0, 0.0, 1.0));
-    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * inverse_depth, 0.0, 0.0, 1.0));
+    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * fused.y, 0.0, 0.0, 1.0));
 }

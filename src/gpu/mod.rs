@@ -3,8 +3,6 @@
 pub mod device;
 pub mod gpu_frame;
 pub mod kernels;
-pub mod packing;
-pub mod params;
 pub mod plan;
 pub mod readback;
 pub mod refiner;

@@ -1,11 +1,10 @@
 //! The network's weights on the device: one storage buffer of packed vec4, with per-layer offsets.
 
-use super::packing::{
-    drm_input_lanes, groups, identity_lanes, opm_input_lanes, pack_bias, pack_weights,
-    pack_weights_tiled, pack_weights_winograd, TILED_OUT_CHANNELS, WINOGRAD_OUT_CHANNELS,
-};
+use super::kernels::direct::{pack_bias, pack_weights};
+use super::kernels::pack::{drm_input_lanes, groups, identity_lanes, opm_input_lanes};
+use super::kernels::{tiled, winograd};
 use super::resources::Resources;
-use crate::model::{LayerKind, ModelConfig};
+use crate::model::ModelConfig;
 use crate::weights::{FoldedLayer, Weights};
 
 /// Where one layer's data sits in the weights buffer, in vec4 units.
@@ -52,21 +51,17 @@ impl DeviceWeights {
                 data.extend(pack_weights(layer, &lanes));
                 let bias_offset = data.len() as u32;
                 data.extend(pack_bias(layer));
-                let tiled = matches!(layer.spec.kind, LayerKind::Conv3x3 { .. })
-                    && layer.spec.cout % TILED_OUT_CHANNELS == 0;
-                let tiled_weight_offset = tiled.then(|| {
+                let tiled_weight_offset = tiled::eligible(&layer.spec).then(|| {
                     let offset = data.len() as u32;
-                    data.extend(pack_weights_tiled(layer, &lanes));
+                    data.extend(tiled::pack_weights(layer, &lanes));
                     offset
                 });
-                let winograd = winograd_candidate
-                    && matches!(layer.spec.kind, LayerKind::Conv3x3 { stride: 1 })
-                    && layer.spec.cout % WINOGRAD_OUT_CHANNELS == 0;
-                let winograd_weight_offset = winograd.then(|| {
-                    let offset = data.len() as u32;
-                    data.extend(pack_weights_winograd(layer, &lanes));
-                    offset
-                });
+                let winograd_weight_offset = winograd::eligible(&layer.spec, winograd_candidate)
+                    .then(|| {
+                        let offset = data.len() as u32;
+                        data.extend(winograd::pack_weights(layer, &lanes));
+                        offset
+                    });
                 LayerSlot {
                     winograd_weight_offset,
                     weight_offset,

@@ -2,44 +2,24 @@
 //! OPM in row bands, the DRM on the whole canvas, fusion. Each dispatch names its bind group by
 //! [`GroupId`] and its parameters by their slot in the [`ParamsArena`].
 
-use super::buffers::ParamsArena;
-use super::groups::{Band, GroupId};
-use super::layout::{BandLayout, GEMM_TILES, WINOGRAD_TILE};
-use super::{Binding, ConvAlgorithm, Dispatch, Step};
-use crate::frame::DepthKind;
-use crate::gpu::kernels::Kernel;
-use crate::gpu::packing::WINOGRAD_OUT_CHANNELS;
-use crate::gpu::params::{
-    ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
-    WinogradParams,
-};
-use crate::gpu::weights::{DeviceWeights, LayerSlot};
 use std::ops::Range;
 
-/// Pixels one workgroup of the mean reduction sums (256 invocations × 16).
-pub(super) const PIXELS_PER_REDUCE_WORKGROUP: u32 = 4096;
-
-fn div_ceil_u32(a: usize, b: usize) -> u32 {
-    a.div_ceil(b) as u32
-}
-
-/// Workgroups of a conv3x3 dispatch: 4 px × 4 channels per invocation, 8×8 invocations.
-fn conv_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
-    [
-        div_ceil_u32(out_width.div_ceil(4), 8),
-        div_ceil_u32(rows, 8),
-        cout_groups,
-    ]
-}
-
-/// Workgroups of a conv3x3_tiled dispatch: 2×2 px × 8 channels per invocation, 8×8 invocations.
-fn tiled_workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
-    [
-        div_ceil_u32(out_width.div_ceil(2), 8),
-        div_ceil_u32(rows.div_ceil(2), 8),
-        cout_groups / 2,
-    ]
-}
+use super::buffers::ParamsArena;
+use super::groups::{Band, GroupId};
+use super::layout::BandLayout;
+use super::{Binding, ConvAlgorithm, Dispatch, Step};
+use crate::frame::DepthKind;
+use crate::gpu::kernels::direct::ConvParams;
+use crate::gpu::kernels::fuse::FuseParams;
+use crate::gpu::kernels::pack::PackParams;
+use crate::gpu::kernels::position::PositionParams;
+use crate::gpu::kernels::reduce::{ReduceParams, PIXELS_PER_WORKGROUP};
+use crate::gpu::kernels::resample::ResampleParams;
+use crate::gpu::kernels::winograd::{WinogradParams, TILE as WINOGRAD_TILE};
+use crate::gpu::kernels::{
+    deconv, direct, fuse, pack, position, resample, tiled, winograd, Kernel,
+};
+use crate::gpu::weights::{DeviceWeights, LayerSlot};
 
 /// Multiply-accumulates per output pixel of a layer with `taps` kernel taps.
 fn macs_per_pixel(slot: &LayerSlot, taps: u64) -> u64 {
@@ -110,11 +90,7 @@ impl<'a> Emitter<'a> {
             kernel: Kernel::Position,
             binding: Binding::Plan(GroupId::Position),
             params_offset: self.params.push(&params),
-            workgroups: [
-                div_ceil_u32((network.height + network.width) * per_axis, 64).max(1),
-                1,
-                1,
-            ],
+            workgroups: position::workgroups((network.height + network.width) * per_axis),
             macs: 0,
         }
     }
@@ -127,7 +103,7 @@ impl<'a> Emitter<'a> {
         let reduce = self.params.push(&ReduceParams {
             pixel_count: frame.pixels() as u32,
             depth_is_inverse,
-            pixels_per_workgroup: PIXELS_PER_REDUCE_WORKGROUP,
+            pixels_per_workgroup: PIXELS_PER_WORKGROUP,
             partial_count,
             width: frame.width as u32,
             _pad: [0; 3],
@@ -171,11 +147,7 @@ impl<'a> Emitter<'a> {
             mean: [r, g, b, 0.0],
             std_dev: [r_std, g_std, b_std, 1.0],
         });
-        let workgroups = [
-            div_ceil_u32(canvas.width, 8),
-            div_ceil_u32(canvas.height, 8),
-            1,
-        ];
+        let workgroups = pack::workgroups(canvas.width, canvas.height);
         let pack = input(
             Kernel::PackBuffers,
             Binding::InputPack,
@@ -202,11 +174,7 @@ impl<'a> Emitter<'a> {
             kernel: Kernel::DownsampleFrame,
             binding: Binding::Plan(GroupId::Downsample),
             params_offset: slot.0,
-            workgroups: [
-                div_ceil_u32(network.width, 8),
-                div_ceil_u32(network.height, 8),
-                1,
-            ],
+            workgroups: resample::downsample_workgroups(network.width, network.height),
             macs: 0,
         };
         self.push(
@@ -267,7 +235,7 @@ impl<'a> Emitter<'a> {
         let network = self.layout.network;
         let slot = self.weights.opm[rows.layer];
         let is_head = rows.layer == self.weights.opm.len() - 1;
-        let tiled = self.tiled_weights(rows.layer);
+        let tiled_weights = self.tiled_weights(rows.layer);
         let per_axis = self.per_axis();
         let params = ConvParams {
             in_width: network.width as u32,
@@ -281,34 +249,30 @@ impl<'a> Emitter<'a> {
             out_buf_row0: if is_head { 0 } else { rows.output.start as u32 },
             stride: 1,
             leaky: (!is_head) as u32,
-            weight_offset: tiled.unwrap_or(slot.weight_offset),
+            weight_offset: tiled_weights.unwrap_or(slot.weight_offset),
             bias_offset: slot.bias_offset,
             pos_per_axis: per_axis as u32,
             pos_cols_offset: (network.height * per_axis) as u32,
             skip: 0,
         };
         // 16 output channels per invocation where they divide the layer.
-        let wide = tiled.is_some() && slot.cout_groups % 4 == 0;
-        let inner = match (wide, tiled.is_some()) {
+        let wide = tiled_weights.is_some() && tiled::wide(slot.cout_groups);
+        let inner = match (wide, tiled_weights.is_some()) {
             (true, _) => Kernel::Conv3x3Tiled16,
             (false, true) => Kernel::Conv3x3Tiled,
             (false, false) => Kernel::Conv3x3,
         };
         let (kernel, group) = match rows.layer {
             0 if wide => (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput),
-            0 if tiled.is_some() => (Kernel::Conv3x3TiledOpmInput, GroupId::OpmInput),
+            0 if tiled_weights.is_some() => (Kernel::Conv3x3TiledOpmInput, GroupId::OpmInput),
             0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput),
             _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead),
             layer => (inner, GroupId::OpmFrom(Band::read_by(layer))),
         };
         let out_rows = rows.output.len();
-        let workgroups = if wide {
-            let [x, y, z] = tiled_workgroups(network.width, out_rows, slot.cout_groups);
-            [x, y, z / 2]
-        } else if tiled.is_some() {
-            tiled_workgroups(network.width, out_rows, slot.cout_groups)
-        } else {
-            conv_workgroups(network.width, out_rows, slot.cout_groups)
+        let workgroups = match tiled_weights {
+            Some(_) => tiled::workgroups(network.width, out_rows, slot.cout_groups, wide),
+            None => direct::workgroups(network.width, out_rows, slot.cout_groups),
         };
         let work = Work {
             kernel,
@@ -340,7 +304,7 @@ impl<'a> Emitter<'a> {
         let step = Step::Opm(rows.layer);
         for chunk in self.layout.winograd_chunks(rows.layer, rows.output.clone()) {
             let tile_count = tiles_x * chunk.len().div_ceil(WINOGRAD_TILE);
-            let padded = tile_count.next_multiple_of(GEMM_TILES);
+            let padded = tile_count.next_multiple_of(winograd::GEMM_TILES);
             let params = WinogradParams {
                 in_width: network.width as u32,
                 in_height: network.height as u32,
@@ -367,24 +331,21 @@ impl<'a> Emitter<'a> {
                 chunk.start,
                 chunk.end
             );
-            let blocks = slot.cout_groups * 4 / WINOGRAD_OUT_CHANNELS as u32;
+            let [input, gemm, output] =
+                winograd::workgroups(tile_count, slot.cin_groups, slot.cout_groups);
             let passes = [
                 (
                     "input transform",
                     Kernel::WinogradInput,
                     GroupId::WinogradInput(source),
-                    [
-                        div_ceil_u32(tile_count * slot.cin_groups as usize, 64),
-                        1,
-                        1,
-                    ],
+                    input,
                     0,
                 ),
                 (
                     "gemm",
                     Kernel::WinogradGemm32,
                     GroupId::WinogradGemm,
-                    [blocks, 36, (padded / GEMM_TILES) as u32],
+                    gemm,
                     // Counted as the direct convolution's (what the layer computes).
                     macs_per_pixel(&slot, 9) * (chunk.len() * network.width) as u64,
                 ),
@@ -392,11 +353,7 @@ impl<'a> Emitter<'a> {
                     "output transform",
                     Kernel::WinogradOutput,
                     GroupId::WinogradOutput(target),
-                    [
-                        div_ceil_u32(tile_count * slot.cout_groups as usize, 64),
-                        1,
-                        1,
-                    ],
+                    output,
                     0,
                 ),
             ];
@@ -449,15 +406,8 @@ impl<'a> Emitter<'a> {
             };
             let (width, height) = output;
             let (workgroups, taps) = match kernel {
-                Kernel::Deconv4x4 => (
-                    [
-                        div_ceil_u32(width, 8),
-                        div_ceil_u32(height, 8),
-                        slot.cout_groups,
-                    ],
-                    4,
-                ),
-                _ => (conv_workgroups(width, height, slot.cout_groups), 9),
+                Kernel::Deconv4x4 => (deconv::workgroups(width, height, slot.cout_groups), 4),
+                _ => (direct::workgroups(width, height, slot.cout_groups), 9),
             };
             let work = Work {
                 kernel,
@@ -491,11 +441,7 @@ impl<'a> Emitter<'a> {
             kernel,
             binding: Binding::Plan(GroupId::Fuse),
             params_offset,
-            workgroups: [
-                div_ceil_u32(frame.width, 8),
-                div_ceil_u32(frame.height, 8),
-                1,
-            ],
+            workgroups: fuse::workgroups(frame.width, frame.height),
             macs: 0,
         };
         self.push(step, None, step.name(), work);

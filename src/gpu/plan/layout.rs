@@ -5,18 +5,15 @@
 use std::ops::Range;
 
 use super::BandOptions;
+use crate::gpu::kernels::winograd::{GEMM_TILES, TILE as WINOGRAD_TILE};
 use crate::model::canvas_size;
 use crate::{Error, Result};
 
 /// Bytes per vec4 channel group of one pixel.
 pub(crate) const GROUP_BYTES: u64 = 16;
-/// Output pixels per side of a Winograd tile (F(4×4, 3×3)).
-pub(crate) const WINOGRAD_TILE: usize = 4;
 /// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too):
 /// small enough to stay cheap next to the bands, large enough that a chunk fills the device.
 pub const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
-/// Tiles one workgroup of `winograd_gemm32` computes (64 invocations × 4).
-pub(crate) const GEMM_TILES: usize = 256;
 
 /// The device limits a layout respects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -17,7 +17,7 @@ mod inputs;
 pub(crate) mod layout;
 
 use buffers::{Allocator, ParamsArena, PlanBuffers};
-use emit::{Emitter, PIXELS_PER_REDUCE_WORKGROUP};
+use emit::Emitter;
 use groups::PlanBindGroups;
 use inputs::InputCache;
 use layout::{BandLayout, DeviceLimits, Extent, OpmShape};
@@ -245,7 +245,7 @@ impl Plan {
             &opm_shapes(ctx.weights, conv_algorithm),
             limits,
             options.bands,
-            PIXELS_PER_REDUCE_WORKGROUP as u64,
+            crate::gpu::kernels::reduce::PIXELS_PER_WORKGROUP as u64,
         )?;
         let mut alloc = Allocator::new(ctx.res, limits.max_binding);
         let buffers = PlanBuffers::new(&mut alloc, &layout, ctx.weights)?;

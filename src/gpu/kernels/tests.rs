@@ -1,12 +1,17 @@
-//! Every WGSL file validates with naga, and every uniform struct matches its Rust mirror.
+//! Every assembled shader validates with naga, every uniform struct matches its Rust mirror, and
+//! the constants the host and a shader share agree (moved here from tests/shaders.rs, so that
+//! the kernels can stay private to the engine).
 
 use std::mem::{offset_of, size_of};
 
-use dgor_gpu::gpu::kernels::source;
-use dgor_gpu::gpu::params::{
-    ConvParams, FuseParams, PackParams, PositionParams, ReduceParams, ResampleParams,
-    WinogradParams,
-};
+use super::direct::ConvParams;
+use super::fuse::FuseParams;
+use super::pack::PackParams;
+use super::position::PositionParams;
+use super::reduce::ReduceParams;
+use super::resample::ResampleParams;
+use super::winograd::WinogradParams;
+use super::{source, FAMILIES, PARAMS_BINDING_SIZE};
 
 fn parse(name: &str, src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -22,9 +27,25 @@ fn parse(name: &str, src: &str) -> naga::Module {
 
 #[test]
 fn all_shaders_validate() {
-    for (name, src) in source::ALL {
+    for (name, src) in source::all() {
         let module = parse(name, src);
         assert!(!module.entry_points.is_empty(), "{name} has no entry point");
+    }
+}
+
+#[test]
+fn every_entry_point_of_the_table_exists_in_its_shader() {
+    for family in FAMILIES {
+        let module = parse(family.file, family.source);
+        for entry in family.entry_points {
+            assert!(
+                module.entry_points.iter().any(|e| e.name == entry.name),
+                "{} has no entry point {} ({:?})",
+                family.file,
+                entry.name,
+                entry.kernel
+            );
+        }
     }
 }
 
@@ -83,34 +104,21 @@ fn uniform_structs_match_rust() {
     let (size, members) = layout!(ConvParams; in_width, in_height, in_row0, cin_groups, out_width,
         out_rows, out_row0, cout_groups, out_buf_row0, stride, leaky, weight_offset, bias_offset,
         pos_per_axis, pos_cols_offset, skip);
-    check_layout(
-        "conv3x3.wgsl",
-        source::CONV3X3,
-        "ConvParams",
-        size,
-        &members,
-    );
-    check_layout(
-        "deconv4x4.wgsl",
-        source::DECONV4X4,
-        "ConvParams",
-        size,
-        &members,
-    );
-    check_layout(
-        "conv3x3_tiled.wgsl",
-        source::CONV3X3_TILED,
-        "ConvParams",
-        size,
-        &members,
-    );
+    for family in [
+        super::direct::FAMILY,
+        super::deconv::FAMILY,
+        super::tiled::FAMILY,
+    ] {
+        check_layout(family.file, family.source, "ConvParams", size, &members);
+    }
 
-    let (size, members) = layout!(WinogradParams; in_width, in_height, in_row0, cin_groups,
-        out_width, out_rows, out_row0, cout_groups, out_buf_row0, leaky, weight_offset, bias_offset,
-        tiles_x, tiles_padded, in_row_end, tile_count);
+    let (size, members) = layout!(WinogradParams; in_width, in_height, in_row0, in_row_end,
+        cin_groups, out_width, out_rows, out_row0, tile_count, cout_groups, out_buf_row0, tiles_x,
+        leaky, weight_offset, bias_offset, tiles_padded);
+    let winograd = super::winograd::FAMILY;
     check_layout(
-        "conv3x3_winograd.wgsl",
-        source::CONV3X3_WINOGRAD,
+        winograd.file,
+        winograd.source,
         "WinogradParams",
         size,
         &members,
@@ -118,9 +126,10 @@ fn uniform_structs_match_rust() {
 
     let (size, members) = layout!(ResampleParams; width, height, canvas_width, half_width,
         half_height, half_canvas_width, half_canvas_height, _pad);
+    let resample = super::resample::FAMILY;
     check_layout(
-        "resample.wgsl",
-        source::RESAMPLE,
+        resample.file,
+        resample.source,
         "ResampleParams",
         size,
         &members,
@@ -128,31 +137,29 @@ fn uniform_structs_match_rust() {
 
     let (size, members) = layout!(ReduceParams; pixel_count, depth_is_inverse,
         pixels_per_workgroup, partial_count, width, _pad);
+    let reduce = super::reduce::FAMILY;
     let members = expand_pad(members, "_pad");
-    check_layout(
-        "reduce.wgsl",
-        source::REDUCE,
-        "ReduceParams",
-        size,
-        &members,
-    );
+    check_layout(reduce.file, reduce.source, "ReduceParams", size, &members);
 
     let (size, members) = layout!(PackParams; width, height, canvas_width, canvas_height,
         depth_is_inverse, _pad, mean, std_dev);
+    let pack = super::pack::FAMILY;
     let members = expand_pad(members, "_pad");
-    check_layout("pack.wgsl", source::PACK, "PackParams", size, &members);
+    check_layout(pack.file, pack.source, "PackParams", size, &members);
 
     let (size, members) = layout!(PositionParams; canvas_height, canvas_width, per_axis, _pad);
+    let position = super::position::FAMILY;
     check_layout(
-        "position.wgsl",
-        source::POSITION,
+        position.file,
+        position.source,
         "PositionParams",
         size,
         &members,
     );
 
     let (size, members) = layout!(FuseParams; width, height, canvas_width, _pad);
-    check_layout("fuse.wgsl", source::FUSE, "FuseParams", size, &members);
+    let fuse = super::fuse::FAMILY;
+    check_layout(fuse.file, fuse.source, "FuseParams", size, &members);
 
     // Every struct fits the binding size the bind groups use.
     for s in [
@@ -161,14 +168,50 @@ fn uniform_structs_match_rust() {
         size_of::<PackParams>(),
         size_of::<ResampleParams>(),
     ] {
-        assert!(s as u64 <= dgor_gpu::gpu::kernels::PARAMS_BINDING_SIZE);
+        assert!(s as u64 <= PARAMS_BINDING_SIZE);
+    }
+}
+
+/// The value of the WGSL constant `name` in `module` (a scalar literal).
+fn constant(module: &naga::Module, file: &str, name: &str) -> f64 {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("{file} has no constant {name}"));
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => v as f64,
+        naga::Expression::Literal(naga::Literal::I32(v)) => v as f64,
+        naga::Expression::Literal(naga::Literal::F32(v)) => v as f64,
+        ref other => panic!("{file}: {name} is not a scalar literal: {other:?}"),
+    }
+}
+
+#[test]
+fn constants_shared_with_the_host_agree() {
+    let winograd = super::winograd::FAMILY;
+    let module = parse(winograd.file, winograd.source);
+    let tiles = constant(&module, winograd.file, "GEMM_TILES");
+    assert_eq!(
+        tiles,
+        super::winograd::GEMM_TILES as f64,
+        "GEMM tiles per workgroup"
+    );
+    for (file, src) in source::all() {
+        let module = parse(file, src);
+        let slope = constant(&module, file, "LEAKY_SLOPE");
+        assert_eq!(
+            slope,
+            crate::model::LEAKY_SLOPE as f64,
+            "{file}: LeakyReLU slope"
+        );
     }
 }
 
 #[cfg(feature = "profiling")]
 #[test]
 fn the_fma_peak_kernel_validates_and_matches_its_params() {
-    use dgor_gpu::bench::{FmaParams, FMA_PEAK_SOURCE};
+    use crate::bench::{FmaParams, FMA_PEAK_SOURCE};
     let (size, members) = layout!(FmaParams; iterations, _pad);
     let members = expand_pad(members, "_pad");
     check_layout(

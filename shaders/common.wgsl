@@ -1,0 +1,50 @@
+// Shared by every kernel of the engine: prepended to each shader file when its module is
+// assembled (src/gpu/kernels/mod.rs `shader!`), so nothing here is copied into a family's file.
+// The constants the host also uses are checked against it by the kernel tests.
+
+// The layer parameters of conv3x3.wgsl, conv3x3_tiled.wgsl and deconv4x4.wgsl.
+// Keep in sync with `ConvParams` in src/gpu/kernels/direct.rs (checked by its naga test).
+struct ConvParams {
+    in_width: u32,
+    in_height: u32,
+    in_row0: u32,
+    cin_groups: u32,
+    out_width: u32,
+    out_rows: u32,
+    out_row0: u32,
+    cout_groups: u32,
+    out_buf_row0: u32,
+    stride: u32,
+    leaky: u32,
+    weight_offset: u32,
+    bias_offset: u32,
+    pos_per_axis: u32,
+    pos_cols_offset: u32,
+    // Deconvolution only (deconv4x4.wgsl): non-zero adds a skip tensor before the activation.
+    skip: u32,
+}
+
+// LeakyReLU's negative slope (docs/MODEL.md; `model::LEAKY_SLOPE` on the host).
+const LEAKY_SLOPE: f32 = 0.1;
+
+// The layer epilogue: LeakyReLU when `leaky` is non-zero, else the identity.
+fn activate(v: vec4<f32>, leaky: u32) -> vec4<f32> {
+    if leaky != 0u {
+        return select(v * LEAKY_SLOPE, v, v >= vec4<f32>(0.0));
+    }
+    return v;
+}
+
+// docs/MODEL.md §1: finite and positive, tested on the bits so that no fast-math assumption
+// can drop the check.
+fn is_valid(v: f32) -> bool {
+    let exponent = bitcast<u32>(v) & 0x7f800000u;
+    return exponent != 0x7f800000u && v > 0.0;
+}
+
+// The fusion (paper eqs. 1–2) at one pixel: the aligned inverse depth d̂ = K·d + B and the
+// refined disparity ŝ = M·s + (1 − M)·d̂, returned as (ŝ, d̂), both still normalised by μS.
+fn fuse_pixel(m: f32, s: f32, d: f32, k: f32, b: f32) -> vec2<f32> {
+    let inverse_depth = k * d + b;
+    return vec2<f32>(m * s + (1.0 - m) * inverse_depth, inverse_depth);
+}

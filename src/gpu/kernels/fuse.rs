@@ -1,0 +1,39 @@
+//! Fusion and crop (fuse.wgsl; the maths is `fuse_pixel` in shaders/common.wgsl, shared with
+//! resample.wgsl's upsampling fusion): three frame-sized R32Float textures.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{EntryPoint, Family, Kernel, LayoutKind};
+
+/// fuse.wgsl.
+pub const FAMILY: Family = Family {
+    file: "fuse.wgsl",
+    source: shader!("fuse.wgsl"),
+    needs_subgroups: false,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Fuse,
+        name: "fuse",
+        layout: LayoutKind::Fuse,
+    }],
+};
+
+/// Workgroups of the fusion kernels (fuse.wgsl, resample.wgsl `fuse_upsampled`): one invocation
+/// per frame pixel, 8×8 per workgroup.
+pub fn workgroups(width: usize, height: usize) -> [u32; 3] {
+    [width.div_ceil(8) as u32, height.div_ceil(8) as u32, 1]
+}
+
+/// Parameters of the fusion kernel; keep in sync with `FuseParams` in shaders/fuse.wgsl
+/// (checked by the kernel tests).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct FuseParams {
+    /// Frame width.
+    pub width: u32,
+    /// Frame height.
+    pub height: u32,
+    /// Canvas width.
+    pub canvas_width: u32,
+    /// Padding to 16 bytes.
+    pub _pad: u32,
+}

@@ -1,0 +1,372 @@
+//! The compiled kernels: one module per kernel family, one pipeline table, built once per
+//! Refiner.
+//!
+//! A family module owns its WGSL source (assembled at compile time from shaders/common.wgsl and
+//! the family's file by [`shader!`]), its entry points (its [`Family`] row), its uniform struct,
+//! its workgroup maths and, for convolutions, its weight packing and the rule for which layers
+//! it can run. Adding a variant touches its family's module and the [`Kernel`] enum.
+
+/// A shader module's source: shaders/common.wgsl (the shared uniform struct, LeakyReLU,
+/// validity, fusion maths), then the family's own file, both embedded at compile time.
+macro_rules! shader {
+    ($file:literal) => {
+        concat!(
+            include_str!("../../../shaders/common.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/", $file))
+        )
+    };
+}
+
+pub mod deconv;
+pub mod direct;
+pub mod fuse;
+pub mod pack;
+pub mod position;
+pub mod reduce;
+pub mod resample;
+pub mod tiled;
+pub mod winograd;
+
+#[cfg(test)]
+mod tests;
+
+use std::borrow::Cow;
+
+/// Which pipeline a dispatch uses (each is one [`EntryPoint`] of one [`Family`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// reduce.wgsl `partial_sums_buffers`.
+    ReducePartialBuffers,
+    /// reduce.wgsl `partial_sums_textures`.
+    ReducePartialTextures,
+    /// reduce.wgsl `finish_means` (layout of the buffer inputs).
+    ReduceFinishBuffers,
+    /// reduce.wgsl `finish_means` (layout of the texture inputs).
+    ReduceFinishTextures,
+    /// pack.wgsl `pack_frame_buffers`.
+    PackBuffers,
+    /// pack.wgsl `pack_frame_textures`.
+    PackTextures,
+    /// position.wgsl.
+    Position,
+    /// conv3x3.wgsl `conv3x3`.
+    Conv3x3,
+    /// conv3x3.wgsl `conv3x3_opm_input`.
+    Conv3x3OpmInput,
+    /// conv3x3.wgsl `conv3x3_mask_head`.
+    Conv3x3MaskHead,
+    /// deconv4x4.wgsl.
+    Deconv4x4,
+    /// fuse.wgsl.
+    Fuse,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled` (needs subgroups of at least 8 lanes).
+    Conv3x3Tiled,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled_opm_input`.
+    Conv3x3TiledOpmInput,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16` (16 output channels per invocation).
+    Conv3x3Tiled16,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
+    Conv3x3Tiled16OpmInput,
+    /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
+    WinogradInput,
+    /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
+    WinogradGemm32,
+    /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
+    WinogradOutput,
+    /// resample.wgsl `downsample_frame` (half-resolution mode).
+    DownsampleFrame,
+    /// resample.wgsl `fuse_upsampled` (half-resolution mode).
+    FuseUpsampled,
+}
+
+impl Kernel {
+    /// How many kernels there are (the pipeline table's length).
+    const COUNT: usize = Kernel::FuseUpsampled as usize + 1;
+
+    /// The variant of an input-reading kernel for texture or buffer maps.
+    pub fn for_inputs(self, textures: bool) -> Self {
+        match (self, textures) {
+            (Kernel::ReducePartialBuffers, true) => Kernel::ReducePartialTextures,
+            (Kernel::ReduceFinishBuffers, true) => Kernel::ReduceFinishTextures,
+            (Kernel::PackBuffers, true) => Kernel::PackTextures,
+            (other, _) => other,
+        }
+    }
+}
+
+/// Which bind-group layout an entry point is compiled against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LayoutKind {
+    /// [`Layouts::layer`].
+    Layer,
+    /// [`Layouts::reduce_buffers`].
+    ReduceBuffers,
+    /// [`Layouts::reduce_textures`].
+    ReduceTextures,
+    /// [`Layouts::pack_buffers`].
+    PackBuffers,
+    /// [`Layouts::pack_textures`].
+    PackTextures,
+    /// [`Layouts::position`].
+    Position,
+    /// [`Layouts::fuse`].
+    Fuse,
+    /// [`Layouts::downsample`].
+    Downsample,
+    /// [`Layouts::fuse_upsampled`].
+    FuseUpsampled,
+}
+
+/// One pipeline of a family: the kernel, its WGSL entry point and its bind-group layout.
+#[derive(Clone, Copy, Debug)]
+pub struct EntryPoint {
+    /// The kernel it implements.
+    pub kernel: Kernel,
+    /// The `@compute` function.
+    pub name: &'static str,
+    /// Its bindings.
+    pub layout: LayoutKind,
+}
+
+/// One kernel family: a WGSL module and the pipelines built from it.
+#[derive(Clone, Copy, Debug)]
+pub struct Family {
+    /// The shader file in shaders/, also the module's label (`dgor.shader.<file>`).
+    pub file: &'static str,
+    /// The assembled source (shaders/common.wgsl + the file).
+    pub source: &'static str,
+    /// The module uses subgroup operations (compiled only where [`supports_tiled`] holds).
+    pub needs_subgroups: bool,
+    /// Its pipelines.
+    pub entry_points: &'static [EntryPoint],
+}
+
+/// Every family of the engine, in compilation order.
+pub const FAMILIES: [Family; 9] = [
+    reduce::FAMILY,
+    pack::FAMILY,
+    position::FAMILY,
+    direct::FAMILY,
+    deconv::FAMILY,
+    fuse::FAMILY,
+    resample::FAMILY,
+    tiled::FAMILY,
+    winograd::FAMILY,
+];
+
+/// Shader sources, embedded so the binary needs no files at run time.
+pub mod source {
+    /// Every assembled shader of the engine with its file name, for validation tests (the
+    /// profiling side's FMA-peak kernel is `bench::FMA_PEAK_SOURCE`).
+    pub fn all() -> impl Iterator<Item = (&'static str, &'static str)> {
+        super::FAMILIES.iter().map(|f| (f.file, f.source))
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Slot {
+    Uniform,
+    Read,
+    ReadWrite,
+    /// A float texture read with textureLoad (any float format, filterable or not).
+    Texture,
+    /// A write-only R32Float storage texture.
+    StoreR32,
+}
+
+/// Bind-group layouts, one per binding shape; binding 0 is always the dynamic-offset uniform.
+pub struct Layouts {
+    /// conv3x3 and deconv4x4: params, weights, input, output, extra (position or skip).
+    pub layer: wgpu::BindGroupLayout,
+    /// reduce from buffers: params, partials, stats, disparity (3), depth (4).
+    pub reduce_buffers: wgpu::BindGroupLayout,
+    /// reduce from textures: params, partials, stats, disparity (5), depth (6).
+    pub reduce_textures: wgpu::BindGroupLayout,
+    /// pack from buffers: params, stats, left, frame, disparity (4), depth (5).
+    pub pack_buffers: wgpu::BindGroupLayout,
+    /// pack from textures: params, stats, left, frame, disparity (6), depth (7).
+    pub pack_textures: wgpu::BindGroupLayout,
+    /// position: params, table.
+    pub position: wgpu::BindGroupLayout,
+    /// fuse: params, stats, frame, scale_shift, three output storage textures.
+    pub fuse: wgpu::BindGroupLayout,
+    /// downsample: params, full-resolution frame, half-resolution frame.
+    pub downsample: wgpu::BindGroupLayout,
+    /// fuse_upsampled: fuse's bindings plus the half-resolution frame (7).
+    pub fuse_upsampled: wgpu::BindGroupLayout,
+}
+
+impl Layouts {
+    fn new(device: &wgpu::Device) -> Self {
+        use Slot::*;
+        let layer = [(1, Read), (2, Read), (3, ReadWrite), (4, Read)];
+        let fuse = [
+            (1, Read),
+            (2, Read),
+            (3, Read),
+            (4, StoreR32),
+            (5, StoreR32),
+            (6, StoreR32),
+        ];
+        let mut fuse_upsampled = fuse.to_vec();
+        fuse_upsampled.push((7, Read));
+        let reduce =
+            |maps: u32, map: Slot| [(1, ReadWrite), (2, ReadWrite), (maps, map), (maps + 1, map)];
+        let pack = |maps: u32, map: Slot| {
+            [
+                (1, Read),
+                (2, Texture),
+                (3, ReadWrite),
+                (maps, map),
+                (maps + 1, map),
+            ]
+        };
+        Self {
+            layer: layout(device, "dgor.bgl.layer", &layer),
+            reduce_buffers: layout(device, "dgor.bgl.reduce_buffers", &reduce(3, Read)),
+            reduce_textures: layout(device, "dgor.bgl.reduce_textures", &reduce(5, Texture)),
+            pack_buffers: layout(device, "dgor.bgl.pack_buffers", &pack(4, Read)),
+            pack_textures: layout(device, "dgor.bgl.pack_textures", &pack(6, Texture)),
+            position: layout(device, "dgor.bgl.position", &[(1, ReadWrite)]),
+            fuse: layout(device, "dgor.bgl.fuse", &fuse),
+            downsample: layout(device, "dgor.bgl.downsample", &[(1, Read), (2, ReadWrite)]),
+            fuse_upsampled: layout(device, "dgor.bgl.fuse_upsampled", &fuse_upsampled),
+        }
+    }
+
+    /// The layout of `kind`.
+    pub fn get(&self, kind: LayoutKind) -> &wgpu::BindGroupLayout {
+        match kind {
+            LayoutKind::Layer => &self.layer,
+            LayoutKind::ReduceBuffers => &self.reduce_buffers,
+            LayoutKind::ReduceTextures => &self.reduce_textures,
+            LayoutKind::PackBuffers => &self.pack_buffers,
+            LayoutKind::PackTextures => &self.pack_textures,
+            LayoutKind::Position => &self.position,
+            LayoutKind::Fuse => &self.fuse,
+            LayoutKind::Downsample => &self.downsample,
+            LayoutKind::FuseUpsampled => &self.fuse_upsampled,
+        }
+    }
+}
+
+/// All pipelines of the engine.
+pub struct Kernels {
+    /// The layouts the plan builds bind groups against.
+    pub layouts: Layouts,
+    /// Indexed by `Kernel as usize`; `None` only for subgroup kernels on devices without them.
+    pipelines: Vec<Option<wgpu::ComputePipeline>>,
+    tiled: bool,
+}
+
+/// True when `device` can run the subgroup families (conv3x3_tiled.wgsl, conv3x3_winograd.wgsl):
+/// subgroup operations with at least 8 lanes.
+pub fn supports_tiled(device: &wgpu::Device) -> bool {
+    device.features().contains(wgpu::Features::SUBGROUP)
+        && device.adapter_info().subgroup_min_size >= 8
+}
+
+/// Bytes of the largest uniform struct; every slot binds this much.
+pub const PARAMS_BINDING_SIZE: u64 = 64;
+
+/// A layout of the dynamic-offset params uniform at binding 0 and `slots` after it.
+fn layout(device: &wgpu::Device, label: &str, slots: &[(u32, Slot)]) -> wgpu::BindGroupLayout {
+    let entries: Vec<_> = std::iter::once(&(0, Slot::Uniform))
+        .chain(slots)
+        .map(|&(binding, slot)| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: match slot {
+                Slot::Texture => wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                Slot::StoreR32 => wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::WriteOnly,
+                    format: wgpu::TextureFormat::R32Float,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+                buffer => wgpu::BindingType::Buffer {
+                    ty: match buffer {
+                        Slot::Uniform => wgpu::BufferBindingType::Uniform,
+                        Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        _ => wgpu::BufferBindingType::Storage { read_only: false },
+                    },
+                    has_dynamic_offset: matches!(buffer, Slot::Uniform),
+                    min_binding_size: None,
+                },
+            },
+            count: None,
+        })
+        .collect();
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &entries,
+    })
+}
+
+fn pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    bgl: &wgpu::BindGroupLayout,
+    entry: &str,
+) -> wgpu::ComputePipeline {
+    let label = format!("dgor.pipeline.{entry}");
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(&label),
+        bind_group_layouts: &[Some(bgl)],
+        immediate_size: 0,
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(&label),
+        layout: Some(&layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+impl Kernels {
+    /// Compiles every family the device supports (the slow part of creating a Refiner).
+    pub fn new(device: &wgpu::Device) -> Self {
+        let layouts = Layouts::new(device);
+        let tiled = supports_tiled(device);
+        let mut pipelines: Vec<Option<wgpu::ComputePipeline>> =
+            (0..Kernel::COUNT).map(|_| None).collect();
+        for family in FAMILIES.iter().filter(|f| tiled || !f.needs_subgroups) {
+            let name = family.file.trim_end_matches(".wgsl");
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(&format!("dgor.shader.{name}")),
+                source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(family.source)),
+            });
+            for entry in family.entry_points {
+                let bgl = layouts.get(entry.layout);
+                pipelines[entry.kernel as usize] = Some(pipeline(device, &module, bgl, entry.name));
+            }
+        }
+        Self {
+            layouts,
+            pipelines,
+            tiled,
+        }
+    }
+
+    /// True when the subgroup families were compiled (see [`supports_tiled`]).
+    pub fn has_tiled(&self) -> bool {
+        self.tiled
+    }
+
+    /// The pipeline for a kernel. Plans resolve their [`ConvAlgorithm`] against
+    /// [`Kernels::has_tiled`] before they dispatch anything, so every kernel a plan names was
+    /// compiled.
+    ///
+    /// [`ConvAlgorithm`]: crate::ConvAlgorithm
+    pub fn pipeline(&self, kernel: Kernel) -> &wgpu::ComputePipeline {
+        self.pipelines[kernel as usize]
+            .as_ref()
+            .expect("plans dispatch only kernels the device compiled")
+    }
+}

@@ -1,0 +1,269 @@
+//! Winograd F(4×4, 3×3) (conv3x3_winograd.wgsl) for the OPM's wide stride-1 layers, in three
+//! passes per chunk of tile rows: input transform, 36 GEMMs, output transform (ARCHITECTURE.md
+//! "Kernels"). `U = G·g·Gᵀ` is computed here on the host in f64.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::pack::LaneMap;
+use super::{EntryPoint, Family, Kernel, LayoutKind};
+use crate::model::{LayerKind, LayerSpec};
+use crate::weights::FoldedLayer;
+
+/// conv3x3_winograd.wgsl (the GEMM needs subgroups of at least 8 lanes).
+pub const FAMILY: Family = Family {
+    file: "conv3x3_winograd.wgsl",
+    source: shader!("conv3x3_winograd.wgsl"),
+    needs_subgroups: true,
+    entry_points: &[
+        EntryPoint {
+            kernel: Kernel::WinogradInput,
+            name: "winograd_input",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
+            kernel: Kernel::WinogradGemm32,
+            name: "winograd_gemm32",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
+            kernel: Kernel::WinogradOutput,
+            name: "winograd_output",
+            layout: LayoutKind::Layer,
+        },
+    ],
+};
+
+/// Output pixels per side of a tile.
+pub const TILE: usize = 4;
+/// Tiles one workgroup of `winograd_gemm32` computes (64 invocations × 4); `GEMM_TILES` in the
+/// shader (checked by the kernel tests).
+pub const GEMM_TILES: usize = 256;
+
+/// True when the Winograd kernels can run `layer`, given that it reads an ordinary tensor
+/// (`reads_tensor`; OPM block 0 reads the packed frame and the position tables instead): a
+/// stride-1 3×3 layer with `cout` a multiple of [`OUT_CHANNELS`].
+pub fn eligible(layer: &LayerSpec, reads_tensor: bool) -> bool {
+    reads_tensor
+        && matches!(layer.kind, LayerKind::Conv3x3 { stride: 1 })
+        && layer.cout % OUT_CHANNELS == 0
+}
+
+/// The workgroups of one chunk of `tile_count` tiles: (input transform, GEMM, output transform).
+pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32; 3]; 3] {
+    let padded = tile_count.next_multiple_of(GEMM_TILES);
+    let blocks = (cout_groups as usize * 4 / OUT_CHANNELS) as u32;
+    [
+        [(tile_count * cin_groups as usize).div_ceil(64) as u32, 1, 1],
+        [blocks, 36, (padded / GEMM_TILES) as u32],
+        [
+            (tile_count * cout_groups as usize).div_ceil(64) as u32,
+            1,
+            1,
+        ],
+    ]
+}
+
+/// Parameters of one chunk of a Winograd F(4×4, 3×3) layer: the same tensors as
+/// [`super::direct::ConvParams`] plus the chunk's tile grid; keep in sync with `WinogradParams`
+/// in shaders/conv3x3_winograd.wgsl (checked by the kernel tests).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct WinogradParams {
+    /// Input tensor width.
+    pub in_width: u32,
+    /// Input tensor full height (zero padding starts beyond it).
+    pub in_height: u32,
+    /// Canvas row held in row 0 of the input buffer (bands).
+    pub in_row0: u32,
+    /// First canvas row past the rows the input buffer holds (reads beyond it are zero).
+    pub in_row_end: u32,
+    /// Input channel groups of 4.
+    pub cin_groups: u32,
+    /// Output width.
+    pub out_width: u32,
+    /// Output rows of this chunk.
+    pub out_rows: u32,
+    /// First output row of this chunk.
+    pub out_row0: u32,
+    /// Tiles in this chunk.
+    pub tile_count: u32,
+    /// Output channel groups of 4.
+    pub cout_groups: u32,
+    /// Canvas row held in row 0 of the output buffer.
+    pub out_buf_row0: u32,
+    /// Tiles per tile row (`⌈out_width / 4⌉`).
+    pub tiles_x: u32,
+    /// Non-zero applies LeakyReLU 0.1.
+    pub leaky: u32,
+    /// Offset of the transformed weights U in the weights buffer, in vec4.
+    pub weight_offset: u32,
+    /// Offset of the bias, in vec4.
+    pub bias_offset: u32,
+    /// Tile slots per (ξ, group) in V and M: `tile_count` rounded up to the 256 tiles of one GEMM workgroup.
+    pub tiles_padded: u32,
+}
+
+/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl `winograd_gemm32`).
+pub const OUT_CHANNELS: usize = 32;
+
+/// Winograd F(4×4, 3×3) at the points 0, 1, −1, 1/2, −2 and ∞ (measured in f32 with 128
+/// channels: half the rounding error of the usual 0, ±1, ±2, whose Bᵀ has a 5 and Aᵀ an 8 in
+/// every row). The kernel transform G (6×3); rows are the 6 points of the transformed tile.
+pub const G: [[f64; 3]; 6] = [
+    [1.0, 0.0, 0.0],
+    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    [-1.0 / 3.0, 1.0 / 3.0, -1.0 / 3.0],
+    [-16.0 / 15.0, -8.0 / 15.0, -4.0 / 15.0],
+    [1.0 / 15.0, -2.0 / 15.0, 4.0 / 15.0],
+    [0.0, 0.0, 1.0],
+];
+
+/// The input transform Bᵀ (6×6) conv3x3_winograd.wgsl `input_line` applies.
+pub const BT: [[f64; 6]; 6] = [
+    [1.0, -1.5, -2.0, 1.5, 1.0, 0.0],
+    [0.0, -1.0, 0.5, 2.5, 1.0, 0.0],
+    [0.0, 1.0, -2.5, 0.5, 1.0, 0.0],
+    [0.0, -2.0, -1.0, 2.0, 1.0, 0.0],
+    [0.0, 0.5, -1.0, -0.5, 1.0, 0.0],
+    [0.0, 1.0, -1.5, -2.0, 1.5, 1.0],
+];
+
+/// The output transform Aᵀ (4×6) conv3x3_winograd.wgsl `output_line` applies.
+pub const AT: [[f64; 6]; 4] = [
+    [1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
+    [0.0, 1.0, -1.0, 0.5, -2.0, 0.0],
+    [0.0, 1.0, 1.0, 0.25, 4.0, 0.0],
+    [0.0, 1.0, -1.0, 0.125, -8.0, 1.0],
+];
+
+/// `G·g·Gᵀ` of one 3×3 kernel `g[ky·3 + kx]`, as 36 values `ξ = 6a + b`, in f64.
+pub fn transform_kernel(g: &[f64; 9]) -> [f64; 36] {
+    // t = G·g (6×3), then u = t·Gᵀ (6×6).
+    let mut t = [[0.0f64; 3]; 6];
+    for (a, row) in t.iter_mut().enumerate() {
+        for (kx, v) in row.iter_mut().enumerate() {
+            *v = (0..3).map(|ky| G[a][ky] * g[ky * 3 + kx]).sum();
+        }
+    }
+    let mut u = [0.0f64; 36];
+    for a in 0..6 {
+        for b in 0..6 {
+            u[a * 6 + b] = (0..3).map(|kx| t[a][kx] * G[b][kx]).sum();
+        }
+    }
+    u
+}
+
+/// Transformed weights for conv3x3_winograd.wgsl: `[block][ξ][g][lane 0..7][k 0..3] →
+/// vec4(output channels 32·block + 16·(k / 2) + 8·(lane % 2) + 4·(k % 2) …)` of input lane
+/// `4g + lane / 2`. Only for stride-1 3×3 layers with `cout` a multiple of 32.
+// `xi` indexes the innermost array of `u` inside the closure; an iterator would obscure the layout.
+#[allow(clippy::needless_range_loop)]
+pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
+    let spec = &layer.spec;
+    let block_channels = OUT_CHANNELS;
+    assert!(
+        matches!(spec.kind, LayerKind::Conv3x3 { stride: 1 }) && spec.cout % block_channels == 0,
+        "Winograd packing needs a stride-1 3×3 layer with cout a multiple of {OUT_CHANNELS}"
+    );
+    let (cin, cout) = (spec.cin, spec.cout);
+    let cin_groups = lanes.len() / 4;
+    // u[o][lane] = the 36 transformed values of output channel o, input lane `lane`.
+    let u: Vec<Vec<[f64; 36]>> = (0..cout)
+        .map(|o| {
+            lanes
+                .iter()
+                .map(|lane| match *lane {
+                    Some(c) => {
+                        let mut g = [0.0f64; 9];
+                        for (k, v) in g.iter_mut().enumerate() {
+                            *v = layer.weight[(o * cin + c) * 9 + k] as f64;
+                        }
+                        transform_kernel(&g)
+                    }
+                    None => [0.0; 36],
+                })
+                .collect()
+        })
+        .collect();
+    let blocks = cout / block_channels;
+    let mut out = Vec::with_capacity(blocks * 36 * cin_groups * block_channels);
+    for block in 0..blocks {
+        for xi in 0..36 {
+            for g in 0..cin_groups {
+                for lane in 0..8 {
+                    let input = g * 4 + lane / 2;
+                    for k in 0..block_channels / 8 {
+                        let o0 =
+                            block * block_channels + 16 * (k / 2) + 8 * (lane % 2) + 4 * (k % 2);
+                        let v: [f32; 4] = std::array::from_fn(|i| u[o0 + i][input][xi] as f32);
+                        out.push(v);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Aᵀ[(G·g) ⊙ (Bᵀ·d)] is the 4-output correlation of a 6-sample line with a 3-tap kernel;
+    /// the 2-D transform is this applied along both axes.
+    #[test]
+    fn winograd_matrices_compute_a_correlation() {
+        let d = [0.3, -1.2, 2.5, 0.7, -0.4, 1.9];
+        let g = [0.8, -0.5, 1.3];
+        let gg: Vec<f64> = G
+            .iter()
+            .map(|r| r.iter().zip(&g).map(|(a, b)| a * b).sum())
+            .collect();
+        let bd: Vec<f64> = BT
+            .iter()
+            .map(|r| r.iter().zip(&d).map(|(a, b)| a * b).sum())
+            .collect();
+        for (i, row) in AT.iter().enumerate() {
+            let y: f64 = (0..6).map(|k| row[k] * gg[k] * bd[k]).sum();
+            let direct: f64 = (0..3).map(|k| g[k] * d[i + k]).sum();
+            assert!((y - direct).abs() < 1e-12, "output {i}: {y} vs {direct}");
+        }
+    }
+
+    #[test]
+    fn winograd_kernel_is_separable_transform() {
+        let g: [f64; 9] = std::array::from_fn(|k| (k as f64 - 3.7) * 0.31);
+        let u = transform_kernel(&g);
+        // A 6×6 input patch, transformed, multiplied, transformed back = the direct 4×4 output.
+        let d: [[f64; 6]; 6] =
+            std::array::from_fn(|a| std::array::from_fn(|b| ((a * 7 + b * 3) % 11) as f64 - 5.0));
+        let mut v = [[0.0; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                v[i][j] = (0..6)
+                    .map(|a| (0..6).map(|b| BT[i][a] * d[a][b] * BT[j][b]).sum::<f64>())
+                    .sum();
+            }
+        }
+        for y in 0..4 {
+            for x in 0..4 {
+                let out: f64 = (0..6)
+                    .map(|a| {
+                        (0..6)
+                            .map(|b| AT[y][a] * u[a * 6 + b] * v[a][b] * AT[x][b])
+                            .sum::<f64>()
+                    })
+                    .sum();
+                let direct: f64 = (0..3)
+                    .map(|ky| {
+                        (0..3)
+                            .map(|kx| g[ky * 3 + kx] * d[y + ky][x + kx])
+                            .sum::<f64>()
+                    })
+                    .sum();
+                assert!((out - direct).abs() < 1e-9, "({y},{x}): {out} vs {direct}");
+            }
+        }
+    }
+}

@@ -14,7 +14,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use dgor_gpu::bench::{LayerRunner, SyntheticFrame};
 use dgor_gpu::gpu::{create_device, AdapterSelection, GpuContext};
 use dgor_gpu::model::LayerKind;
-use dgor_gpu::{ConvAlgorithm, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{ConvAlgorithm, ModelConfig, Refiner, RefinerOptions, Resolution, Weights};
 
 fn context() -> Option<GpuContext> {
     match create_device(&AdapterSelection::Auto) {
@@ -33,13 +33,12 @@ fn options() -> RefinerOptions {
     let conv_algorithm: ConvAlgorithm = std::env::var("DGOR_CONV")
         .map(|v| v.parse().expect("DGOR_CONV"))
         .unwrap_or_default();
-    let scale = std::env::var("DGOR_SCALE")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1);
+    let resolution: Resolution = std::env::var("DGOR_SCALE")
+        .map(|v| v.parse().expect("DGOR_SCALE"))
+        .unwrap_or_default();
     RefinerOptions {
         conv_algorithm,
-        scale,
+        resolution,
         ..Default::default()
     }
 }
@@ -104,17 +103,17 @@ fn layers(c: &mut Criterion) {
             continue;
         }
         let spec = weights
-            .opm
+            .opm()
             .iter()
-            .chain(&weights.drm)
+            .chain(weights.drm())
             .find(|l| l.spec.prefix == layer.name)
             .map(|l| format!("{}to{}", l.spec.cin, l.spec.cout))
             .unwrap_or_default();
         // Output pixels: MACs divided by the per-pixel MACs of the layer's shape.
         let per_pixel = weights
-            .opm
+            .opm()
             .iter()
-            .chain(&weights.drm)
+            .chain(weights.drm())
             .find(|l| l.spec.prefix == layer.name)
             .map(|l| {
                 let taps = match l.spec.kind {

@@ -438,11 +438,11 @@ impl Gpu {
                         },
                         wgpu::BindGroupEntry {
                             binding: 3,
-                            resource: wgpu::BindingResource::TextureView(&outputs.views[0]),
+                            resource: wgpu::BindingResource::TextureView(&outputs.disparity.view),
                         },
                         wgpu::BindGroupEntry {
                             binding: 4,
-                            resource: wgpu::BindingResource::TextureView(&outputs.views[1]),
+                            resource: wgpu::BindingResource::TextureView(&outputs.occlusion.view),
                         },
                     ],
                 }));

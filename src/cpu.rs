@@ -4,7 +4,7 @@
 //! its own rounding is far below the tolerances it is used to check.
 
 use crate::frame::{is_valid_sample, Frame, Refined};
-use crate::model::{canvas_size, LayerKind, LEAKY_SLOPE};
+use crate::model::{canvas_size, LayerKind, ModelConfig, LEAKY_SLOPE};
 use crate::preprocess::{frame_stats, inverse_depth, position_map, FrameStats};
 use crate::weights::{FoldedLayer, Weights};
 use crate::Result;
@@ -97,32 +97,11 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     frame.validate()?;
     let stats = frame_stats(frame)?;
     let (h, w) = (frame.height, frame.width);
-    let (hp, wp) = canvas_size(h, w);
-    let config = &weights.config;
+    let canvas = canvas_size(frame.size());
+    let (hp, wp) = (canvas.height, canvas.width);
+    let config = weights.config();
 
-    // §2 steps 1–4: normalise at the original size, then replicate-pad right and bottom.
-    let mut image_normalized = Tensor::zeros(3, hp, wp);
-    let mut s = Tensor::zeros(1, hp, wp);
-    let mut d = Tensor::zeros(1, hp, wp);
-    for i in 0..hp {
-        for j in 0..wp {
-            let src = i.min(h - 1) * w + j.min(w - 1);
-            let dst = i * wp + j;
-            for c in 0..3 {
-                let v = frame.rgb[src * 3 + c] as f64;
-                let x = (v - config.image_mean[c] as f64) / config.image_std[c] as f64;
-                image_normalized.data[c * hp * wp + dst] = x as f32;
-            }
-            let disp = frame.disparity[src];
-            s.data[dst] = if is_valid_sample(disp) {
-                (disp as f64 / stats.mu_s) as f32
-            } else {
-                0.0
-            };
-            d.data[dst] = inverse_depth(frame.depth[src], frame.depth_kind)
-                .map_or(0.0, |v| (v / stats.mu_d) as f32);
-        }
-    }
+    let (image_normalized, s, d) = normalise_and_pad(config, frame, &stats, hp, wp);
     let n_pos = 2 * config.position_channels_per_axis;
     let position_map = Tensor {
         channels: n_pos,
@@ -133,7 +112,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
 
     // §4.1 OPM.
     let mut x = Tensor::concat(&[&image_normalized, &position_map, &d, &s]);
-    let (head, blocks) = weights.opm.split_last().expect("OPM has layers");
+    let (head, blocks) = weights.opm().split_last().expect("OPM has layers");
     for layer in blocks {
         x = apply(layer, &x);
     }
@@ -141,7 +120,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     let mask = map(&mask_logit, |v| 1.0 / (1.0 + (-v).exp()));
 
     // §4.2 DRM.
-    let drm = &weights.drm;
+    let drm = weights.drm();
     let x = Tensor::concat(&[&image_normalized, &mask, &d, &s]);
     let drm_pre = apply(&drm[1], &apply(&drm[0], &x));
     let drm_low = apply(&drm[3], &apply(&drm[2], &drm_pre));
@@ -207,6 +186,41 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         refined_disparity_normalized,
         refined,
     })
+}
+
+/// docs/MODEL.md §2 steps 1–4: the image, `s` and `d` normalised at the frame's size, then
+/// replicate-padded right and bottom to the `hp×wp` canvas.
+fn normalise_and_pad(
+    config: &ModelConfig,
+    frame: &Frame<'_>,
+    stats: &FrameStats,
+    hp: usize,
+    wp: usize,
+) -> (Tensor, Tensor, Tensor) {
+    let (h, w) = (frame.height, frame.width);
+    let mut image_normalized = Tensor::zeros(3, hp, wp);
+    let mut s = Tensor::zeros(1, hp, wp);
+    let mut d = Tensor::zeros(1, hp, wp);
+    for i in 0..hp {
+        for j in 0..wp {
+            let src = i.min(h - 1) * w + j.min(w - 1);
+            let dst = i * wp + j;
+            for c in 0..3 {
+                let v = frame.rgb[src * 3 + c] as f64;
+                let x = (v - config.image_mean[c] as f64) / config.image_std[c] as f64;
+                image_normalized.data[c * hp * wp + dst] = x as f32;
+            }
+            let disp = frame.disparity[src];
+            s.data[dst] = if is_valid_sample(disp) {
+                (disp as f64 / stats.mu_s) as f32
+            } else {
+                0.0
+            };
+            d.data[dst] = inverse_depth(frame.depth[src], frame.depth_kind)
+                .map_or(0.0, |v| (v / stats.mu_d) as f32);
+        }
+    }
+    (image_normalized, s, d)
 }
 
 fn leaky_relu(v: f32) -> f32 {

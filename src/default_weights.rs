@@ -20,6 +20,6 @@ mod tests {
     #[test]
     fn embedded_weights_load_cleanly() {
         let weights = super::default_weights().expect("embedded weights validate");
-        assert!(weights.warnings.is_empty(), "{:?}", weights.warnings);
+        assert!(weights.warnings().is_empty(), "{:?}", weights.warnings());
     }
 }

@@ -29,6 +29,27 @@ impl std::str::FromStr for DepthKind {
     }
 }
 
+/// A `width × height` extent in pixels: frames, canvases, plans.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Size {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+}
+
+impl Size {
+    /// The size `width × height`.
+    pub const fn new(width: usize, height: usize) -> Self {
+        Self { width, height }
+    }
+
+    /// Pixels.
+    pub fn pixels(self) -> u64 {
+        (self.width * self.height) as u64
+    }
+}
+
 /// One frame: the left image, the coarse disparity and the monocular depth, all `height×width`.
 #[derive(Clone, Copy, Debug)]
 pub struct Frame<'a> {
@@ -47,6 +68,11 @@ pub struct Frame<'a> {
 }
 
 impl Frame<'_> {
+    /// The frame's size.
+    pub fn size(&self) -> Size {
+        Size::new(self.width, self.height)
+    }
+
     /// Pixels in the frame.
     pub fn pixel_count(&self) -> usize {
         self.width * self.height

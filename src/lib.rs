@@ -9,8 +9,7 @@
 //! # Refining frames in CPU memory
 //!
 //! ```no_run
-//! use dgor_gpu::gpu::{create_device, AdapterSelection};
-//! use dgor_gpu::{DepthKind, Frame, Refiner, RefinerOptions, Weights};
+//! use dgor_gpu::{create_device, AdapterSelection, DepthKind, Frame, Refiner, RefinerOptions, Weights};
 //!
 //! # fn main() -> dgor_gpu::Result<()> {
 //! let weights = Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)?;
@@ -33,11 +32,11 @@
 //! device, reads the caller's textures (or storage buffers) where they are, and records its work
 //! into the caller's command encoder: no submit, no map, and after the first frame of a size no
 //! allocation. The results are `R32Float` textures the render pass can read
-//! (see [`gpu::gpu_frame`] for the formats and usages required).
+//! (see [`GpuFrame`] and [`RefinedTextures`] for the formats and usages required).
 //!
 //! ```no_run
-//! use dgor_gpu::gpu::{GpuFrame, GpuMap};
-//! use dgor_gpu::{DepthKind, Refiner, RefinerOptions, Weights};
+//! use dgor_gpu::wgpu; // the wgpu dgor-gpu is built against
+//! use dgor_gpu::{DepthKind, GpuFrame, GpuMap, Refiner, RefinerOptions, Weights};
 //!
 //! fn draw_frame(
 //!     device: &wgpu::Device,
@@ -58,8 +57,8 @@
 //!         depth_kind: DepthKind::Depth,
 //!     };
 //!     let refined = refiner.encode(&mut encoder, &frame)?;
-//!     let _refined_disparity: &wgpu::TextureView = &refined.views[0];
-//!     let _occlusion: &wgpu::TextureView = &refined.views[1];
+//!     let _refined_disparity: &wgpu::TextureView = &refined.disparity.view;
+//!     let _occlusion: &wgpu::TextureView = &refined.occlusion.view;
 //!     // … record the render pass that samples them into the same encoder …
 //!     queue.submit([encoder.finish()]);
 //!     Ok(())
@@ -89,8 +88,8 @@
 pub mod bench;
 pub mod cpu;
 pub mod default_weights;
-pub mod error;
-pub mod frame;
+mod error;
+mod frame;
 pub mod gpu;
 #[cfg(feature = "cli")]
 pub mod io;
@@ -101,9 +100,27 @@ pub mod preprocess;
 pub mod weights;
 
 pub use error::{Error, Result};
-pub use frame::{DepthKind, Frame, Refined};
-pub use gpu::{BandOptions, ConvAlgorithm, Refiner, RefinerOptions};
+pub use frame::{DepthKind, Frame, Refined, Size};
+pub use gpu::{
+    create_device, AdapterSelection, BandOptions, ConvAlgorithm, GpuContext, GpuFrame, GpuMap,
+    OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution,
+};
 pub use model::ModelConfig;
 pub use weights::Weights;
+
+/// Engine internals that tests and tools may inspect; not part of the stable surface.
+///
+/// Plans, kernels, packing and band layouts are private to the engine. This module exposes the
+/// few facts about them that tests check against: whether the device runs the subgroup kernels,
+/// the Winograd scratch bound of the memory model, and the readback helper.
+pub mod low_level {
+    /// True when the device can run the tiled and Winograd kernels (subgroups of ≥ 8 lanes).
+    pub use crate::gpu::kernels::supports_tiled;
+    /// Upper bound on each Winograd scratch buffer (ARCHITECTURE.md "Bands").
+    pub use crate::gpu::plan::WINOGRAD_SCRATCH_BYTES;
+    /// Waits for the queue and reads a staging buffer back as f32.
+    pub use crate::gpu::readback::read_f32;
+}
+
 /// The wgpu this crate is built against, so hosts can match its version.
 pub use wgpu;

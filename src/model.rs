@@ -3,6 +3,8 @@
 //! The loader, the CPU reference and the GPU planner all walk these tables, so the network is
 //! written down once.
 
+use crate::frame::Size;
+
 /// BatchNorm epsilon (docs/MODEL.md §3).
 pub const BN_EPS: f64 = 1e-5;
 /// LeakyReLU negative slope (docs/MODEL.md §3).
@@ -177,11 +179,11 @@ pub fn parameter_count(config: &ModelConfig) -> usize {
         .sum()
 }
 
-/// The canvas size for an `h×w` frame: both rounded up to a multiple of 4.
-pub fn canvas_size(height: usize, width: usize) -> (usize, usize) {
-    (
-        height.div_ceil(CANVAS_MULTIPLE) * CANVAS_MULTIPLE,
-        width.div_ceil(CANVAS_MULTIPLE) * CANVAS_MULTIPLE,
+/// The canvas of a frame: both sides rounded up to a multiple of 4.
+pub fn canvas_size(frame: Size) -> Size {
+    Size::new(
+        frame.width.div_ceil(CANVAS_MULTIPLE) * CANVAS_MULTIPLE,
+        frame.height.div_ceil(CANVAS_MULTIPLE) * CANVAS_MULTIPLE,
     )
 }
 

@@ -28,21 +28,45 @@ pub struct FoldedLayer {
 }
 
 /// A validated, folded DGORNet checkpoint.
+///
+/// Its fields are private so that every `Weights` went through the checks at load (or is
+/// [`Weights::random`]): the layer lists always have the shapes `model::opm_layers` and
+/// `model::drm_layers` give, which the engine and the CPU reference rely on.
 #[derive(Clone, Debug)]
 pub struct Weights {
-    /// Normalisation and position-map settings from the metadata.
-    pub config: ModelConfig,
-    /// OPM blocks 0–5, then the head.
-    pub opm: Vec<FoldedLayer>,
-    /// DRM conv1–conv6, then the head.
-    pub drm: Vec<FoldedLayer>,
-    /// All metadata of the file, `dgornet.*` and others.
-    pub metadata: BTreeMap<String, String>,
-    /// Non-fatal findings: unknown tensors or metadata keys, a missing version.
-    pub warnings: Vec<String>,
+    config: ModelConfig,
+    opm: Vec<FoldedLayer>,
+    drm: Vec<FoldedLayer>,
+    metadata: BTreeMap<String, String>,
+    warnings: Vec<String>,
 }
 
 impl Weights {
+    /// Normalisation and position-map settings from the metadata.
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    /// OPM blocks 0–5, then the head (`model::opm_layers` order and shapes).
+    pub fn opm(&self) -> &[FoldedLayer] {
+        &self.opm
+    }
+
+    /// DRM conv1–conv6, then the head (`model::drm_layers` order and shapes).
+    pub fn drm(&self) -> &[FoldedLayer] {
+        &self.drm
+    }
+
+    /// All metadata of the file, `dgornet.*` and others.
+    pub fn metadata(&self) -> &BTreeMap<String, String> {
+        &self.metadata
+    }
+
+    /// Non-fatal findings: unknown tensors or metadata keys, a missing version.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
     /// Reads and validates a checkpoint file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();

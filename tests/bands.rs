@@ -9,9 +9,9 @@ mod common;
 
 use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
-use dgor_gpu::gpu::kernels::supports_tiled;
+use dgor_gpu::low_level::supports_tiled;
 use dgor_gpu::{
-    BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights,
+    BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Size, Weights,
 };
 
 fn refiner(bands: BandOptions, weights: &Weights) -> Option<Refiner> {
@@ -95,7 +95,7 @@ fn band_size_follows_the_byte_limit() {
 /// The bound stated in ARCHITECTURE.md: 2 band buffers + the 2 Winograd scratch buffers +
 /// 144 bytes per canvas pixel + 64 KiB.
 fn memory_bound(band_limit: u64, canvas_pixels: u64) -> u64 {
-    let scratch = band_limit.min(dgor_gpu::gpu::plan::WINOGRAD_SCRATCH_BYTES);
+    let scratch = band_limit.min(dgor_gpu::low_level::WINOGRAD_SCRATCH_BYTES);
     2 * band_limit + 2 * scratch + 144 * canvas_pixels + 64 * 1024
 }
 
@@ -104,12 +104,14 @@ fn full_hd_plan_stays_within_the_memory_bound() {
     let weights = Weights::random(ModelConfig::default(), 2);
     let Some(ctx) = gpu() else { return };
     let mut r = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap();
-    let plan = r.prepare(1920, 1080, DepthKind::Depth).expect("plan");
+    let plan = r
+        .prepare(Size::new(1920, 1080), DepthKind::Depth)
+        .expect("plan");
     let limits = ctx.device.limits();
     let band_limit = limits
         .max_storage_buffer_binding_size
         .min(limits.max_buffer_size);
-    let bound = memory_bound(band_limit, (plan.canvas_width * plan.canvas_height) as u64);
+    let bound = memory_bound(band_limit, plan.canvas.pixels());
     report(&format!(
         "1920×1080 plan: {} bands of {} rows, {:.1} MiB on the device (bound {:.1} MiB)",
         plan.band_count,

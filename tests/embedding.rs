@@ -7,9 +7,9 @@ mod common;
 
 use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
-use dgor_gpu::gpu::readback::read_f32;
-use dgor_gpu::gpu::{GpuFrame, GpuMap, RefinedTextures};
+use dgor_gpu::low_level::read_f32;
 use dgor_gpu::{DepthKind, Error, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{GpuFrame, GpuMap, RefinedTextures, Size};
 use wgpu::util::DeviceExt;
 
 /// What a host would hold: its own textures and buffers with the frame on them.
@@ -190,15 +190,14 @@ fn run_gpu(
         label: Some("host.frame"),
     });
     let RefinedTextures {
-        refined_disparity,
+        disparity,
         occlusion,
-        refined_inverse_depth,
-        ..
+        inverse_depth,
     } = refiner.encode(&mut encoder, frame).expect("encode");
     let outputs = [
-        refined_disparity.clone(),
-        occlusion.clone(),
-        refined_inverse_depth.clone(),
+        disparity.texture.clone(),
+        occlusion.texture.clone(),
+        inverse_depth.texture.clone(),
     ];
     queue.submit([encoder.finish()]);
     outputs.map(|t| read_texture(device, queue, &t))
@@ -269,8 +268,8 @@ fn size_changes_replan_and_two_refiners_share_a_device() {
     let b_large = b.refine(&large.frame(DepthKind::Depth)).unwrap();
     let a_large = a.refine(&large.frame(DepthKind::Depth)).unwrap();
     assert_eq!(
-        a.plan().map(|p| (p.width, p.height)),
-        Some((30, 21)),
+        a.plan().map(|p| p.size),
+        Some(Size::new(30, 21)),
         "a size change builds a new plan"
     );
     assert_eq!(a_large, b_large, "two Refiners on one device agree");
@@ -298,8 +297,7 @@ fn mismatched_gpu_inputs_are_errors() {
     };
     let err = refiner
         .encode(&mut encoder, &mixed)
-        .err()
-        .expect("mixed inputs rejected");
+        .expect_err("mixed inputs rejected");
     assert!(err.to_string().contains("both be textures"), "{err}");
     let wrong_size = GpuFrame {
         width: 9,
@@ -307,8 +305,7 @@ fn mismatched_gpu_inputs_are_errors() {
     };
     let err = refiner
         .encode(&mut encoder, &wrong_size)
-        .err()
-        .expect("wrong size rejected");
+        .expect_err("wrong size rejected");
     assert!(err.to_string().contains("texture is 8×8"), "{err}");
 }
 

@@ -64,7 +64,8 @@ fn check_case(weights: &Weights, case: &Case) -> Vec<Result<Comparison, String>>
     let frame = case.frame();
     let t = trace(weights, &frame)
         .unwrap_or_else(|e| panic!("cpu::trace failed on {}: {e}", case.path.display()));
-    let (hp, wp) = canvas_size(frame.height, frame.width);
+    let canvas = canvas_size(frame.size());
+    let (hp, wp) = (canvas.height, canvas.width);
     assert_eq!(
         (t.s.height, t.s.width),
         (hp, wp),
@@ -88,16 +89,17 @@ fn cpu_reference_matches_every_golden_fixture() {
     let weights = Weights::from_file(&weights_path)
         .unwrap_or_else(|e| panic!("loading {}: {e}", weights_path.display()));
     assert_eq!(
-        weights.config.position_channels_per_axis, 4,
+        weights.config().position_channels_per_axis,
+        4,
         "fixture weights use N = 4"
     );
-    for w in &weights.warnings {
+    for w in weights.warnings() {
         report(&format!("golden_cpu: weights warning: {w}"));
     }
     assert!(
-        weights.warnings.is_empty(),
+        weights.warnings().is_empty(),
         "the fixture checkpoint follows §6 exactly and should load without warnings: {:?}",
-        weights.warnings
+        weights.warnings()
     );
 
     let mut failures = Vec::new();

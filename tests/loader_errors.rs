@@ -279,7 +279,7 @@ fn assert_names(msg: &str, what: &str) {
 }
 
 fn all_layers(w: &Weights) -> impl Iterator<Item = &FoldedLayer> {
-    w.opm.iter().chain(w.drm.iter())
+    w.opm().iter().chain(w.drm().iter())
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -389,16 +389,16 @@ fn valid_f32_checkpoint_loads_without_warnings() {
     assert_eq!(ckpt.tensors.len(), 76, "MODEL.md §6.1: 76 tensors");
     let w = ckpt.load().expect("valid checkpoint loads");
     assert!(
-        w.warnings.is_empty(),
+        w.warnings().is_empty(),
         "unexpected warnings {:?}",
-        w.warnings
+        w.warnings()
     );
-    assert_eq!(w.config, ModelConfig::default());
-    assert_eq!(w.opm.len(), 7);
-    assert_eq!(w.drm.len(), 7);
-    assert_eq!(w.opm[0].spec.cin, 13);
+    assert_eq!(*w.config(), ModelConfig::default());
+    assert_eq!(w.opm().len(), 7);
+    assert_eq!(w.drm().len(), 7);
+    assert_eq!(w.opm()[0].spec.cin, 13);
     assert!(!w.is_placeholder());
-    assert_eq!(w.metadata.get("format").map(String::as_str), Some("pt"));
+    assert_eq!(w.metadata().get("format").map(String::as_str), Some("pt"));
     for layer in all_layers(&w) {
         assert_eq!(
             layer.weight.len(),
@@ -418,7 +418,7 @@ fn batchnorm_folding_matches_model_md_for_one_conv_and_one_deconv_layer() {
     // a_o = γ_o / sqrt(var_o + 1e-5); tolerance 2e-7 relative (f32 rounding of the result).
     let ckpt = Checkpoint::valid();
     let w = ckpt.load().unwrap();
-    for (layer, name) in [(&w.opm[1], "opm.blocks.1"), (&w.drm[5], "drm.conv6")] {
+    for (layer, name) in [(&w.opm()[1], "opm.blocks.1"), (&w.drm()[5], "drm.conv6")] {
         assert_eq!(layer.spec.prefix, name);
         let spec = &layer.spec;
         let p = &spec.prefix;
@@ -473,7 +473,7 @@ fn batchnorm_folding_matches_model_md_for_one_conv_and_one_deconv_layer() {
         eprintln!("{p}: folding max relative error {worst:.3e} (tolerance 2e-7)");
     }
     // Heads have no BatchNorm: weight and bias pass through unchanged.
-    let head = &w.drm[6];
+    let head = &w.drm()[6];
     assert_eq!(head.weight, ckpt.values("drm.head.weight"));
     assert_eq!(head.bias, ckpt.values("drm.head.bias"));
 }
@@ -494,7 +494,7 @@ fn check_reduced_precision(dtype: Dtype, u: f64) {
     let w = ckpt
         .load()
         .unwrap_or_else(|e| panic!("{dtype:?} checkpoint: {e}"));
-    assert!(w.warnings.is_empty(), "{:?}", w.warnings);
+    assert!(w.warnings().is_empty(), "{:?}", w.warnings());
     check_folding(&ckpt, &w, &format!("{dtype:?}"));
     let (mut worst_w, mut worst_b) = (0.0f64, 0.0f64);
     for (l, l32) in all_layers(&w).zip(all_layers(&w32)) {
@@ -549,10 +549,10 @@ fn custom_normalisation_metadata_is_read() {
         .with_meta("dgornet.description", "test")
         .load()
         .unwrap();
-    assert_eq!(w.config.image_mean, [0.5, 0.25, 0.0]);
-    assert_eq!(w.config.image_std, [0.1, 0.2, 0.3]);
+    assert_eq!(w.config().image_mean, [0.5, 0.25, 0.0]);
+    assert_eq!(w.config().image_std, [0.1, 0.2, 0.3]);
     assert!(w.is_placeholder());
-    assert!(w.warnings.is_empty(), "{:?}", w.warnings);
+    assert!(w.warnings().is_empty(), "{:?}", w.warnings());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -744,10 +744,10 @@ fn zero_position_channels_gives_a_five_channel_first_layer() {
         "0"
     );
     let w = ckpt.load().expect("N = 0 checkpoint loads");
-    assert!(w.warnings.is_empty(), "{:?}", w.warnings);
-    assert_eq!(w.config.position_channels_per_axis, 0);
-    assert_eq!(w.opm[0].spec.cin, 5);
-    assert_eq!(w.opm[0].weight.len(), 64 * 5 * 9);
+    assert!(w.warnings().is_empty(), "{:?}", w.warnings());
+    assert_eq!(w.config().position_channels_per_axis, 0);
+    assert_eq!(w.opm()[0].spec.cin, 5);
+    assert_eq!(w.opm()[0].weight.len(), 64 * 5 * 9);
     check_folding(&ckpt, &w, "N=0");
 
     // The same metadata on a checkpoint whose first layer has 13 input channels.
@@ -763,7 +763,7 @@ fn zero_position_channels_gives_a_five_channel_first_layer() {
 
     // Other even N work the same way: N = 8 → 3 + 16 + 2 = 21.
     let w = Checkpoint::valid_n(8).load().unwrap();
-    assert_eq!(w.opm[0].spec.cin, 21);
+    assert_eq!(w.opm()[0].spec.cin, 21);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -776,9 +776,9 @@ fn unknown_tensor_loads_with_a_warning_naming_it() {
         .with_tensor(name, Raw::f32(vec![2], &[1.0, 2.0]))
         .load()
         .expect("an unknown tensor is only a warning");
-    eprintln!("warnings: {:?}", w.warnings);
-    assert_eq!(w.warnings.len(), 1, "{:?}", w.warnings);
-    assert_names(&w.warnings[0], name);
+    eprintln!("warnings: {:?}", w.warnings());
+    assert_eq!(w.warnings().len(), 1, "{:?}", w.warnings());
+    assert_names(&w.warnings()[0], name);
 }
 
 #[test]
@@ -789,9 +789,9 @@ fn unknown_dgornet_key_warns_and_other_keys_are_ignored() {
         .with_meta("somebody.else", "x")
         .load()
         .expect("an unknown key is only a warning");
-    eprintln!("warnings: {:?}", w.warnings);
-    assert_eq!(w.warnings.len(), 1, "{:?}", w.warnings);
-    assert_names(&w.warnings[0], "dgornet.foo");
+    eprintln!("warnings: {:?}", w.warnings());
+    assert_eq!(w.warnings().len(), 1, "{:?}", w.warnings());
+    assert_names(&w.warnings()[0], "dgornet.foo");
 }
 
 #[test]
@@ -799,18 +799,18 @@ fn missing_metadata_loads_with_a_version_warning() {
     let mut ckpt = Checkpoint::valid();
     ckpt.metadata = None;
     let w = ckpt.load().expect("no metadata → defaults");
-    eprintln!("warnings: {:?}", w.warnings);
-    assert_eq!(w.config, ModelConfig::default());
-    assert!(w.metadata.is_empty());
-    assert_eq!(w.warnings.len(), 1, "{:?}", w.warnings);
-    assert_names(&w.warnings[0], "dgornet.version");
+    eprintln!("warnings: {:?}", w.warnings());
+    assert_eq!(*w.config(), ModelConfig::default());
+    assert!(w.metadata().is_empty());
+    assert_eq!(w.warnings().len(), 1, "{:?}", w.warnings());
+    assert_names(&w.warnings()[0], "dgornet.version");
 
     // Metadata present but without the version key: same warning.
     let mut ckpt = Checkpoint::valid();
     ckpt.metadata = Some(HashMap::from([("format".into(), "pt".into())]));
     let w = ckpt.load().unwrap();
-    assert_eq!(w.warnings.len(), 1, "{:?}", w.warnings);
-    assert_names(&w.warnings[0], "dgornet.version");
+    assert_eq!(w.warnings().len(), 1, "{:?}", w.warnings());
+    assert_names(&w.warnings()[0], "dgornet.version");
 }
 
 // ---------------------------------------------------------------------------------------------

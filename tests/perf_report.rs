@@ -10,7 +10,7 @@ use std::io::Write;
 
 use dgor_gpu::bench::{fma_peak_gflops, run, BenchOptions};
 use dgor_gpu::gpu::{create_device, AdapterSelection};
-use dgor_gpu::{ConvAlgorithm, ModelConfig, RefinerOptions, Weights};
+use dgor_gpu::{ConvAlgorithm, ModelConfig, RefinerOptions, Resolution, Weights};
 
 fn env(name: &str, default: &str) -> String {
     std::env::var(name).unwrap_or_else(|_| default.to_string())
@@ -22,7 +22,7 @@ fn performance_report() {
     let ctx = create_device(&AdapterSelection::Auto).expect("a GPU adapter");
     let weights = Weights::random(ModelConfig::default(), 1);
     let conv_algorithm: ConvAlgorithm = env("DGOR_CONV", "auto").parse().expect("DGOR_CONV");
-    let scale: u32 = env("DGOR_SCALE", "1").parse().expect("DGOR_SCALE");
+    let resolution: Resolution = env("DGOR_SCALE", "1").parse().expect("DGOR_SCALE");
     let frames: usize = env("DGOR_BENCH_FRAMES", "3")
         .parse()
         .expect("DGOR_BENCH_FRAMES");
@@ -37,7 +37,7 @@ fn performance_report() {
             warmup: 1,
             refiner: RefinerOptions {
                 conv_algorithm,
-                scale,
+                resolution,
                 ..Default::default()
             },
             per_layer: env("DGOR_BENCH_LAYERS", "1") != "0",

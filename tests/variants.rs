@@ -8,13 +8,13 @@ mod common;
 
 use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{case_paths, compare, gpu, report, Case};
-use dgor_gpu::gpu::kernels::supports_tiled;
+use dgor_gpu::low_level::supports_tiled;
 use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
 use dgor_gpu::preprocess::position_map;
 use dgor_gpu::weights::FoldedLayer;
 use dgor_gpu::{
     cpu, BandOptions, ConvAlgorithm, DepthKind, Frame, ModelConfig, Refined, Refiner,
-    RefinerOptions, Weights,
+    RefinerOptions, Resolution, Size, Weights,
 };
 
 /// The explicit variants this device runs (Auto resolves to one of them).
@@ -161,9 +161,9 @@ fn frames_after_the_first_create_nothing() {
     if gpu().is_none() {
         return;
     }
-    for scale in [1, 2] {
+    for resolution in [Resolution::Full, Resolution::Half] {
         let options = RefinerOptions {
-            scale,
+            resolution,
             ..Default::default()
         };
         let mut r = refiner(&weights, options).unwrap();
@@ -177,24 +177,30 @@ fn frames_after_the_first_create_nothing() {
         assert_eq!(
             r.resources_created(),
             after_first,
-            "scale {scale}: frames after the first created {} objects",
+            "{resolution:?}: frames after the first created {} objects",
             r.resources_created() - after_first
         );
         report(&format!(
-            "scale {scale}: {after_first} objects for the first frame, 0 after"
+            "{resolution:?}: {after_first} objects for the first frame, 0 after"
         ));
     }
 }
 
+/// `RefinerOptions::resolution` cannot hold anything but full or half any more (it was a
+/// `scale: u32` that had to be 1 or 2); what remains to check is the text form.
 #[test]
 fn scale_must_be_1_or_2() {
-    let Some(ctx) = gpu() else { return };
-    let weights = Weights::random(ModelConfig::default(), 1);
-    let options = RefinerOptions {
-        scale: 3,
-        ..Default::default()
-    };
-    assert!(Refiner::new(&ctx.device, &ctx.queue, &weights, options).is_err());
+    for (text, want) in [
+        ("1", Resolution::Full),
+        ("full", Resolution::Full),
+        ("2", Resolution::Half),
+        ("Half", Resolution::Half),
+    ] {
+        assert_eq!(text.parse::<Resolution>().unwrap(), want, "{text:?}");
+    }
+    for bad in ["3", "0", "quarter", ""] {
+        assert!(bad.parse::<Resolution>().is_err(), "{bad:?} was accepted");
+    }
 }
 
 // ---- The half-resolution definition on the CPU (ARCHITECTURE.md "Half-resolution mode") ----
@@ -295,7 +301,7 @@ fn apply(layer: &FoldedLayer, x: &Planes) -> Planes {
 /// (M, K, B) of the network on a canvas of normalised image, d and s.
 fn network(weights: &Weights, image: &Planes, d: &Planes, s: &Planes) -> [Planes; 3] {
     let (h, w) = (image.height, image.width);
-    let n = weights.config.position_channels_per_axis;
+    let n = weights.config().position_channels_per_axis;
     let pos = Planes {
         channels: 2 * n,
         height: h,
@@ -303,14 +309,14 @@ fn network(weights: &Weights, image: &Planes, d: &Planes, s: &Planes) -> [Planes
         data: position_map(h, w, n).into_iter().map(f64::from).collect(),
     };
     let mut x = Planes::concat(&[image, &pos, d, s]);
-    for layer in &weights.opm {
+    for layer in weights.opm() {
         x = apply(layer, &x);
     }
     x.data
         .iter_mut()
         .for_each(|v| *v = 1.0 / (1.0 + (-*v).exp()));
     let mask = x;
-    let drm = &weights.drm;
+    let drm = weights.drm();
     let input = Planes::concat(&[image, &mask, d, s]);
     let pre = apply(&drm[1], &apply(&drm[0], &input));
     let low = apply(&drm[3], &apply(&drm[2], &pre));
@@ -343,7 +349,8 @@ fn refine_half(weights: &Weights, frame: &Frame<'_>) -> Refined {
     };
     let (image, s, d) = (full(&t.image_normalized), full(&t.s), full(&t.d));
     let (h2, w2) = (hp / 2, wp / 2);
-    let (nh, nw) = canvas_size(h2, w2);
+    let canvas = canvas_size(Size::new(w2, h2));
+    let (nh, nw) = (canvas.height, canvas.width);
     let down = |p: &Planes| {
         let mut out = Planes::zeros(p.channels, nh, nw);
         for c in 0..p.channels {
@@ -407,13 +414,13 @@ fn half_resolution_matches_its_cpu_definition() {
         let full_cpu = cpu::refine(&weights, &frame).unwrap();
         for conv in variants(&ctx.device) {
             let options = RefinerOptions {
-                scale: 2,
+                resolution: Resolution::Half,
                 conv_algorithm: conv,
                 ..Default::default()
             };
             let mut r = refiner(&weights, options).unwrap();
             let out = r.refine(&frame).expect("half-resolution refine");
-            assert!(r.plan().unwrap().half_resolution);
+            assert_eq!(r.plan().unwrap().resolution, Resolution::Half);
             let (ed, eo, ei) = errors(&out, &reference);
             let (fd, _, _) = errors(&out, &full_cpu);
             report(&format!(

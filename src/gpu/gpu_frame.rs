@@ -23,6 +23,16 @@ pub enum GpuMap<'a> {
 }
 
 /// One frame whose inputs are GPU resources owned by the caller.
+///
+/// Required formats and usages:
+/// - `left`: a 2-D texture of any float-sampled colour format (`Rgba8Unorm`, `Rgba16Float`,
+///   `Rgba32Float`, …) with `TEXTURE_BINDING`, holding RGB code values in `[0, 1]` (use a
+///   non-sRGB format, or the view would hand the shader linearised values).
+/// - `disparity` and `depth`: both `R32Float` textures with `TEXTURE_BINDING`, or both f32
+///   storage buffers (`STORAGE`) of `width·height` row-major values.
+/// - Outputs: [`RefinedTextures`], `R32Float`, `TEXTURE_BINDING | STORAGE_BINDING | COPY_SRC`,
+///   owned by the Refiner and valid until the frame size changes. R32Float is not filterable:
+///   sample it with `textureLoad` or a non-filtering sampler.
 #[derive(Clone, Copy, Debug)]
 pub struct GpuFrame<'a> {
     /// Columns.
@@ -108,41 +118,49 @@ impl GpuFrame<'_> {
     }
 }
 
+/// One result texture and its default view.
+#[derive(Clone, Debug)]
+pub struct OutputTexture {
+    /// The texture (`R32Float`, `TEXTURE_BINDING | STORAGE_BINDING | COPY_SRC`, frame-sized).
+    pub texture: wgpu::Texture,
+    /// Its default view, for binding.
+    pub view: wgpu::TextureView,
+}
+
+impl OutputTexture {
+    fn new(texture: wgpu::Texture) -> Self {
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        Self { texture, view }
+    }
+}
+
 /// The results of a frame, on the GPU (see the module docs for formats and usages).
+#[derive(Clone, Debug)]
 pub struct RefinedTextures {
     /// Refined disparity in pixels.
-    pub refined_disparity: wgpu::Texture,
+    pub disparity: OutputTexture,
     /// Occlusion probability `1 − M`.
-    pub occlusion: wgpu::Texture,
+    pub occlusion: OutputTexture,
     /// Refined inverse depth in disparity units.
-    pub refined_inverse_depth: wgpu::Texture,
-    /// Views of the three, in the same order, for binding.
-    pub views: [wgpu::TextureView; 3],
+    pub inverse_depth: OutputTexture,
 }
 
 impl RefinedTextures {
     /// The three result textures with their default views.
     pub(crate) fn new(
-        refined_disparity: wgpu::Texture,
+        disparity: wgpu::Texture,
         occlusion: wgpu::Texture,
-        refined_inverse_depth: wgpu::Texture,
+        inverse_depth: wgpu::Texture,
     ) -> Self {
-        let view = |t: &wgpu::Texture| t.create_view(&wgpu::TextureViewDescriptor::default());
         Self {
-            views: [
-                view(&refined_disparity),
-                view(&occlusion),
-                view(&refined_inverse_depth),
-            ],
-            refined_disparity,
-            occlusion,
-            refined_inverse_depth,
+            disparity: OutputTexture::new(disparity),
+            occlusion: OutputTexture::new(occlusion),
+            inverse_depth: OutputTexture::new(inverse_depth),
         }
     }
 
-    /// The views in binding order: disparity, occlusion, inverse depth.
-    pub(crate) fn views(&self) -> [&wgpu::TextureView; 3] {
-        let [disparity, occlusion, inverse_depth] = &self.views;
-        [disparity, occlusion, inverse_depth]
+    /// The three in binding order: disparity, occlusion, inverse depth.
+    pub(crate) fn all(&self) -> [&OutputTexture; 3] {
+        [&self.disparity, &self.occlusion, &self.inverse_depth]
     }
 }

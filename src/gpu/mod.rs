@@ -1,16 +1,21 @@
 //! The GPU engine: device selection, kernels, per-size plans, readback and the [`Refiner`].
+//!
+//! The submodules are private; what a host needs is re-exported here (and at the crate root),
+//! and what tests of the internals need is in [`crate::low_level`].
 
-pub mod device;
-pub mod gpu_frame;
-pub mod kernels;
-pub mod plan;
-pub mod readback;
-pub mod refiner;
-pub mod resources;
-pub mod upload;
-pub mod weights;
+mod device;
+mod gpu_frame;
+pub(crate) mod kernels;
+pub(crate) mod plan;
+pub(crate) mod readback;
+mod refiner;
+mod resources;
+mod upload;
+mod weights;
 
-pub use device::{create_device, AdapterSelection, GpuContext};
-pub use gpu_frame::{GpuFrame, GpuMap, RefinedTextures};
-pub use plan::{BandOptions, ConvAlgorithm};
-pub use refiner::{Refiner, RefinerOptions};
+pub use device::{
+    create_device, list_adapters, pick_adapter, AdapterSelection, GpuContext, ADAPTER_ENV,
+};
+pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures};
+pub use plan::{BandOptions, ConvAlgorithm, PlanSummary};
+pub use refiner::{Refiner, RefinerOptions, Resolution};

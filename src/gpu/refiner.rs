@@ -2,14 +2,44 @@
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::Kernels;
-use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanContext, PlanOptions};
+use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanContext, PlanOptions, PlanSummary};
 use super::resources::Resources;
 use super::upload::CpuUpload;
 use super::weights::DeviceWeights;
-use crate::frame::{DepthKind, Frame, Refined};
+use crate::frame::{DepthKind, Frame, Refined, Size};
 use crate::preprocess::{frame_stats, FrameStats};
 use crate::weights::Weights;
 use crate::{Error, Result};
+
+/// The resolution the network runs at.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Resolution {
+    /// The frame's own resolution: DGORNet as docs/MODEL.md defines it.
+    #[default]
+    #[cfg_attr(feature = "cli", value(alias = "1"))]
+    Full,
+    /// Half resolution: the network runs on a quarter of the pixels and M, K and B are
+    /// upsampled before the full-resolution fusion (an approximation outside the model contract;
+    /// ARCHITECTURE.md "Half-resolution mode").
+    #[cfg_attr(feature = "cli", value(alias = "2"))]
+    Half,
+}
+
+impl std::str::FromStr for Resolution {
+    type Err = Error;
+
+    /// `full` (or `1`) or `half` (or `2`, the divisor).
+    fn from_str(text: &str) -> Result<Self> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "full" | "1" => Ok(Self::Full),
+            "half" | "2" => Ok(Self::Half),
+            other => Err(Error::InvalidInput(format!(
+                "resolution {other:?}: expected full (1) or half (2)"
+            ))),
+        }
+    }
+}
 
 /// Settings of a [`Refiner`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -18,35 +48,25 @@ pub struct RefinerOptions {
     pub bands: BandOptions,
     /// Which convolution kernels the OPM uses (docs/PERFORMANCE.md).
     pub conv_algorithm: ConvAlgorithm,
-    /// Network resolution divisor: 0 or 1 runs at full resolution, 2 runs the network at half
-    /// resolution and upsamples M, K and B before the full-resolution fusion (an approximation
-    /// outside the model contract; ARCHITECTURE.md "Half-resolution mode").
-    pub scale: u32,
+    /// The network's resolution.
+    pub resolution: Resolution,
 }
 
 impl RefinerOptions {
-    fn plan_options(&self) -> Result<PlanOptions> {
-        let half_resolution = match self.scale {
-            0 | 1 => false,
-            2 => true,
-            other => {
-                return Err(Error::InvalidInput(format!(
-                    "scale must be 1 or 2, got {other}"
-                )))
-            }
-        };
-        Ok(PlanOptions {
+    fn plan_options(&self) -> PlanOptions {
+        PlanOptions {
             bands: self.bands,
             conv: self.conv_algorithm,
-            half_resolution,
-        })
+            half_resolution: self.resolution == Resolution::Half,
+        }
     }
 }
 
 /// Runs DGORNet on a borrowed wgpu device.
 ///
-/// Creating it compiles every pipeline; the first frame of each size builds a [`Plan`] that later
-/// frames of that size replay without allocating. Two Refiners can share one device; a Refiner
+/// Creating it compiles every pipeline; the first frame of each size builds a plan (buffers,
+/// bind groups, the dispatch list; [`Refiner::plan`] summarises it) that later frames of that
+/// size replay without allocating. Two Refiners can share one device; a Refiner
 /// is `Send`, so it can live on a worker thread.
 pub struct Refiner {
     resources: Resources,
@@ -84,7 +104,6 @@ impl Refiner {
         weights: &Weights,
         options: RefinerOptions,
     ) -> Result<Self> {
-        options.plan_options()?;
         let resources = Resources::new(device);
         let (kernels, weights) = scoped(device, "creating pipelines", || {
             Ok((
@@ -114,8 +133,14 @@ impl Refiner {
         Ok(())
     }
 
-    /// The plan of the last frame size, if any.
-    pub fn plan(&self) -> Option<&Plan> {
+    /// What the plan of the last frame size was built as, if there is one.
+    pub fn plan(&self) -> Option<PlanSummary> {
+        self.plan.as_ref().map(Plan::summary)
+    }
+
+    /// The plan itself, for the profiling tools.
+    #[cfg(feature = "profiling")]
+    pub(crate) fn current_plan(&self) -> Option<&Plan> {
         self.plan.as_ref()
     }
 
@@ -130,16 +155,22 @@ impl Refiner {
         self.last_stats
     }
 
-    /// Builds (or keeps) the plan for frames of this size and depth kind.
-    pub fn prepare(&mut self, width: usize, height: usize, depth_kind: DepthKind) -> Result<&Plan> {
+    /// Builds (or keeps) the plan for frames of this size and depth kind, so that the first
+    /// frame does not pay for it; fails where the device cannot run such frames.
+    pub fn prepare(&mut self, size: Size, depth_kind: DepthKind) -> Result<PlanSummary> {
+        self.plan_for(size, depth_kind)?;
+        Ok(self.plan.as_ref().expect("planned").summary())
+    }
+
+    fn plan_for(&mut self, size: Size, depth_kind: DepthKind) -> Result<&mut Plan> {
         let fits = self
             .plan
             .as_ref()
-            .is_some_and(|p| (p.width, p.height, p.depth_kind) == (width, height, depth_kind));
+            .is_some_and(|p| (p.size, p.depth_kind) == (size, depth_kind));
         if !fits {
             // Drop the old plan first so its memory is free for the new one.
             self.plan = None;
-            let options = self.options.plan_options()?;
+            let options = self.options.plan_options();
             let ctx = PlanContext {
                 res: &self.resources,
                 queue: &self.queue,
@@ -147,11 +178,11 @@ impl Refiner {
                 weights: &self.weights,
             };
             let plan = scoped(ctx.res.device(), "planning the frame", || {
-                Plan::new(&ctx, (width, height), depth_kind, options)
+                Plan::new(&ctx, size, depth_kind, options)
             })?;
             self.plan = Some(plan);
         }
-        Ok(self.plan.as_ref().expect("plan was just built"))
+        Ok(self.plan.as_mut().expect("plan was just built"))
     }
 
     /// Records one frame's refinement into the caller's encoder and returns where the results
@@ -165,7 +196,8 @@ impl Refiner {
         encoder: &mut wgpu::CommandEncoder,
         frame: &GpuFrame<'_>,
     ) -> Result<&RefinedTextures> {
-        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        let size = Size::new(frame.width, frame.height);
+        self.plan_for(size, frame.depth_kind)?;
         let plan = self.plan.as_mut().expect("prepared");
         let (res, kernels) = (&self.resources, &self.kernels);
         scoped(res.device(), "encoding a frame", || {
@@ -183,7 +215,8 @@ impl Refiner {
         frame: &GpuFrame<'_>,
         queries: &wgpu::QuerySet,
     ) -> Result<()> {
-        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        let size = Size::new(frame.width, frame.height);
+        self.plan_for(size, frame.depth_kind)?;
         let plan = self.plan.as_mut().expect("prepared");
         let (res, kernels) = (&self.resources, &self.kernels);
         scoped(res.device(), "encoding a timed frame", || {
@@ -199,7 +232,8 @@ impl Refiner {
         frame: &GpuFrame<'_>,
         range: std::ops::Range<usize>,
     ) -> Result<()> {
-        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        let size = Size::new(frame.width, frame.height);
+        self.plan_for(size, frame.depth_kind)?;
         let plan = self.plan.as_mut().expect("prepared");
         let (res, kernels) = (&self.resources, &self.kernels);
         scoped(res.device(), "encoding part of a frame", || {
@@ -214,7 +248,7 @@ impl Refiner {
         let stats = frame_stats(frame)?;
         // Planning checks the frame against the device's limits before anything of its size is
         // created, so an oversized frame is an error here rather than a device panic below.
-        self.prepare(frame.width, frame.height, frame.depth_kind)?;
+        self.plan_for(frame.size(), frame.depth_kind)?;
         if !self
             .upload
             .as_ref()

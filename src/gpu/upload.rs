@@ -116,14 +116,8 @@ impl CpuUpload {
     pub fn copy_out(&self, encoder: &mut wgpu::CommandEncoder, outputs: &RefinedTextures) {
         let row_bytes = Self::padded_row_floats(self.width) * 4;
         let plane_bytes = row_bytes * self.height;
-        for (i, texture) in [
-            &outputs.refined_disparity,
-            &outputs.occlusion,
-            &outputs.refined_inverse_depth,
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (i, output) in outputs.all().into_iter().enumerate() {
+            let texture = &output.texture;
             encoder.copy_texture_to_buffer(
                 texture.as_image_copy(),
                 wgpu::TexelCopyBufferInfo {

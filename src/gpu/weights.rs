@@ -71,9 +71,9 @@ impl DeviceWeights {
                     tiled_weight_offset,
                 }
             };
-        let n = weights.config.position_channels_per_axis;
+        let n = weights.config().position_channels_per_axis;
         let opm = weights
-            .opm
+            .opm()
             .iter()
             .enumerate()
             .map(|(i, l)| {
@@ -88,7 +88,7 @@ impl DeviceWeights {
             })
             .collect();
         let drm = weights
-            .drm
+            .drm()
             .iter()
             .enumerate()
             .map(|(i, l)| {
@@ -110,7 +110,7 @@ impl DeviceWeights {
             buffer,
             opm,
             drm,
-            config: weights.config.clone(),
+            config: weights.config().clone(),
         }
     }
 }

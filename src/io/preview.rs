@@ -103,6 +103,79 @@ impl Canvas {
     }
 }
 
+/// Where the parts of the preview go, for a `w×h` frame.
+struct Layout {
+    /// Frame pixels → panel pixels.
+    zoom: f64,
+    /// Panel width.
+    panel_width: usize,
+    /// Panel height.
+    panel_height: usize,
+    /// Font scale.
+    font: usize,
+    /// First row of the panels.
+    top: usize,
+    /// First row of the colour bars.
+    bar_y: usize,
+    /// Height of the colour bars.
+    bar_height: usize,
+    /// Row of the bar labels.
+    labels_y: usize,
+    /// Row of the note, if any.
+    note_y: usize,
+    /// Image width.
+    width: usize,
+    /// Image height.
+    height: usize,
+}
+
+impl Layout {
+    fn new(w: usize, h: usize, has_note: bool) -> Self {
+        let mut zoom = 1.0f64;
+        if (w as f64) < MIN_PANEL_WIDTH {
+            zoom = MIN_PANEL_WIDTH / w as f64;
+        }
+        zoom = zoom.min(MAX_PANEL / w as f64).min(MAX_PANEL / h as f64);
+        let panel_width = ((w as f64 * zoom).round() as usize).max(1);
+        let panel_height = ((h as f64 * zoom).round() as usize).max(1);
+        let font = if panel_width >= 240 { 2 } else { 1 };
+        let line = FONT_HEIGHT * font;
+        let top = MARGIN + line + 4;
+        let bar_y = top + panel_height + 6;
+        let bar_height = 6 * font;
+        let labels_y = bar_y + bar_height + 3;
+        let note_y = labels_y + line + 6;
+        let height = if has_note {
+            note_y + line
+        } else {
+            labels_y + line
+        } + MARGIN;
+        Self {
+            zoom,
+            panel_width,
+            panel_height,
+            font,
+            top,
+            bar_y,
+            bar_height,
+            labels_y,
+            note_y,
+            width: 4 * panel_width + 5 * MARGIN,
+            height,
+        }
+    }
+
+    /// First column of panel `i`.
+    fn panel_x(&self, i: usize) -> usize {
+        MARGIN + i * (self.panel_width + MARGIN)
+    }
+}
+
+fn grey(v: f32) -> [u8; 3] {
+    let g = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [g, g, g]
+}
+
 /// Renders the preview and encodes it as an RGB PNG.
 pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
     let (w, h) = (inputs.width, inputs.height);
@@ -116,30 +189,26 @@ pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
     {
         return Err(format!("preview inputs do not match a {w}×{h} frame"));
     }
-    let mut k = 1.0f64;
-    if (w as f64) < MIN_PANEL_WIDTH {
-        k = MIN_PANEL_WIDTH / w as f64;
-    }
-    k = k.min(MAX_PANEL / w as f64).min(MAX_PANEL / h as f64);
-    let pw = ((w as f64 * k).round() as usize).max(1);
-    let ph = ((h as f64 * k).round() as usize).max(1);
-    let fs = if pw >= 240 { 2 } else { 1 };
-    let line = FONT_HEIGHT * fs;
-
-    let top = MARGIN + line + 4;
-    let bar_y = top + ph + 6;
-    let bar_h = 6 * fs;
-    let labels_y = bar_y + bar_h + 3;
-    let note_y = labels_y + line + 6;
-    let height = if inputs.note.is_some() {
-        note_y + line
-    } else {
-        labels_y + line
-    } + MARGIN;
-    let width = 4 * pw + 5 * MARGIN;
-    let mut canvas = Canvas::new(width, height);
-
+    let layout = Layout::new(w, h, inputs.note.is_some());
+    let mut canvas = Canvas::new(layout.width, layout.height);
     let (lo, hi) = disparity_range(inputs.coarse, inputs.refined);
+    draw_panels(&mut canvas, &layout, inputs, lo, hi);
+    draw_scales(&mut canvas, &layout, lo, hi);
+    if let Some(note) = inputs.note {
+        canvas.text((MARGIN, layout.note_y), note, layout.font, NOTE);
+    }
+    encode_png(
+        layout.width,
+        layout.height,
+        image::ExtendedColorType::Rgb8,
+        &canvas.pixels,
+    )
+}
+
+/// The four panels (left, coarse, refined, occlusion) with their titles; disparities in
+/// `lo..hi` map onto the colour scale.
+fn draw_panels(canvas: &mut Canvas, layout: &Layout, inputs: &PreviewInputs<'_>, lo: f32, hi: f32) {
+    let (w, h) = (inputs.width, inputs.height);
     let scale = 1.0 / (hi - lo);
     let disparity = |v: f32| {
         if v.is_finite() {
@@ -148,14 +217,10 @@ pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
             [0, 0, 0]
         }
     };
-    let grey = |v: f32| {
-        let g = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
-        [g, g, g]
-    };
-    let panel_x = |i: usize| MARGIN + i * (pw + MARGIN);
-    for y in 0..ph {
+    let k = layout.zoom;
+    for y in 0..layout.panel_height {
         let sy = (((y as f64 + 0.5) / k) as usize).min(h - 1);
-        for x in 0..pw {
+        for x in 0..layout.panel_width {
             let sx = (((x as f64 + 0.5) / k) as usize).min(w - 1);
             let i = sy * w + sx;
             let rgb = &inputs.rgb[i * 3..i * 3 + 3];
@@ -173,7 +238,7 @@ pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
                 grey(inputs.occlusion[i]),
             ];
             for (p, colour) in colours.into_iter().enumerate() {
-                canvas.set(panel_x(p) + x, top + y, colour);
+                canvas.set(layout.panel_x(p) + x, layout.top + y, colour);
             }
         }
     }
@@ -181,17 +246,31 @@ pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
         .into_iter()
         .enumerate()
     {
-        canvas.text((panel_x(p), MARGIN), title, fs, TEXT);
+        canvas.text((layout.panel_x(p), MARGIN), title, layout.font, TEXT);
     }
+}
 
-    // The disparity bar spans the coarse and refined panels; the grey bar the occlusion panel.
-    let (bar_x0, bar_x1) = (panel_x(1), panel_x(2) + pw);
-    for x in bar_x0..bar_x1 {
-        let t = (x - bar_x0) as f32 / (bar_x1 - bar_x0 - 1).max(1) as f32;
-        for y in bar_y..bar_y + bar_h {
-            canvas.set(x, y, turbo(t));
+/// A horizontal bar over columns `x0..x1` coloured by `colour(t)`, `t` from 0 to 1.
+fn draw_bar(
+    canvas: &mut Canvas,
+    layout: &Layout,
+    (x0, x1): (usize, usize),
+    colour: fn(f32) -> [u8; 3],
+) {
+    for x in x0..x1 {
+        let t = (x - x0) as f32 / (x1 - x0 - 1).max(1) as f32;
+        for y in layout.bar_y..layout.bar_y + layout.bar_height {
+            canvas.set(x, y, colour(t));
         }
     }
+}
+
+/// The disparity bar under the coarse and refined panels, the grey bar under the occlusion
+/// panel, and their labels.
+fn draw_scales(canvas: &mut Canvas, layout: &Layout, lo: f32, hi: f32) {
+    let (fs, labels_y, pw) = (layout.font, layout.labels_y, layout.panel_width);
+    let (bar_x0, bar_x1) = (layout.panel_x(1), layout.panel_x(2) + pw);
+    draw_bar(canvas, layout, (bar_x0, bar_x1), turbo);
     let (lo_text, hi_text) = (label(lo), label(hi));
     canvas.text((bar_x0, labels_y), &lo_text, fs, TEXT);
     canvas.text(
@@ -208,13 +287,8 @@ pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
         TEXT,
     );
 
-    let (occ_x0, occ_x1) = (panel_x(3), panel_x(3) + pw);
-    for x in occ_x0..occ_x1 {
-        let t = (x - occ_x0) as f32 / (occ_x1 - occ_x0 - 1).max(1) as f32;
-        for y in bar_y..bar_y + bar_h {
-            canvas.set(x, y, grey(t));
-        }
-    }
+    let (occ_x0, occ_x1) = (layout.panel_x(3), layout.panel_x(3) + pw);
+    draw_bar(canvas, layout, (occ_x0, occ_x1), grey);
     canvas.text((occ_x0, labels_y), "0", fs, TEXT);
     canvas.text((occ_x1 - text_width("1", fs), labels_y), "1", fs, TEXT);
     let unit = "probability";
@@ -226,15 +300,6 @@ pub fn encode_preview(inputs: &PreviewInputs<'_>) -> Result<Vec<u8>, String> {
             TEXT,
         );
     }
-    if let Some(note) = inputs.note {
-        canvas.text((MARGIN, note_y), note, fs, NOTE);
-    }
-    encode_png(
-        width,
-        height,
-        image::ExtendedColorType::Rgb8,
-        &canvas.pixels,
-    )
 }
 
 #[cfg(test)]

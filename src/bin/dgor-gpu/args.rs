@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-#[cfg(feature = "profiling")]
-use dgor_gpu::ConvAlgorithm;
 use dgor_gpu::DepthKind;
+#[cfg(feature = "profiling")]
+use dgor_gpu::{ConvAlgorithm, Resolution};
 
 #[derive(Parser)]
 #[command(
@@ -44,9 +44,9 @@ pub struct BenchArgs {
     /// Convolution kernels.
     #[arg(long, value_enum, default_value_t = ConvAlgorithm::Auto)]
     pub conv: ConvAlgorithm,
-    /// 2 runs the network at half resolution (an approximation; ARCHITECTURE.md).
-    #[arg(long, default_value_t = 1)]
-    pub scale: u32,
+    /// The network's resolution: full (1) or half (2; an approximation, ARCHITECTURE.md).
+    #[arg(long = "resolution", visible_alias = "scale", value_enum, default_value_t = Resolution::Full)]
+    pub resolution: Resolution,
     /// Skip the per-layer timing.
     #[arg(long)]
     pub no_layers: bool,

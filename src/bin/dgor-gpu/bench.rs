@@ -24,7 +24,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), Failure> {
         frames: args.frames,
         refiner: RefinerOptions {
             conv_algorithm: args.conv,
-            scale: args.scale,
+            resolution: args.resolution,
             ..Default::default()
         },
         per_layer: !args.no_layers,

@@ -79,7 +79,7 @@ pub fn load_weights(path: Option<&Path>) -> Result<(Weights, String), Failure> {
             "embedded weights".to_string(),
         ),
     };
-    for warning in &weights.warnings {
+    for warning in weights.warnings() {
         eprintln!("warning: {source}: {warning}");
     }
     if weights.is_placeholder() {

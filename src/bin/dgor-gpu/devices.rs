@@ -1,7 +1,7 @@
 //! `dgor-gpu devices`: the adapters, their limits, and which one a selection would pick.
 
-use dgor_gpu::gpu::device::{list_adapters, pick_adapter, ADAPTER_ENV};
 use dgor_gpu::gpu::AdapterSelection;
+use dgor_gpu::gpu::{list_adapters, pick_adapter, ADAPTER_ENV};
 
 use crate::args::DevicesArgs;
 use crate::common::Failure;

@@ -159,6 +159,7 @@ pub const FAMILIES: [Family; 9] = [
 pub mod source {
     /// Every assembled shader of the engine with its file name, for validation tests (the
     /// profiling side's FMA-peak kernel is `bench::FMA_PEAK_SOURCE`).
+    #[cfg(test)]
     pub fn all() -> impl Iterator<Item = (&'static str, &'static str)> {
         super::FAMILIES.iter().map(|f| (f.file, f.source))
     }

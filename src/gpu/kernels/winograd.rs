@@ -119,6 +119,7 @@ pub const G: [[f64; 3]; 6] = [
 ];
 
 /// The input transform Bᵀ (6×6) conv3x3_winograd.wgsl `input_line` applies.
+#[cfg_attr(not(test), allow(dead_code))] // what the shader applies; the tests check it
 pub const BT: [[f64; 6]; 6] = [
     [1.0, -1.5, -2.0, 1.5, 1.0, 0.0],
     [0.0, -1.0, 0.5, 2.5, 1.0, 0.0],
@@ -129,6 +130,7 @@ pub const BT: [[f64; 6]; 6] = [
 ];
 
 /// The output transform Aᵀ (4×6) conv3x3_winograd.wgsl `output_line` applies.
+#[cfg_attr(not(test), allow(dead_code))] // what the shader applies; the tests check it
 pub const AT: [[f64; 6]; 4] = [
     [1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
     [0.0, 1.0, -1.0, 0.5, -2.0, 0.0],

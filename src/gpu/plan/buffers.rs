@@ -3,7 +3,8 @@
 
 use bytemuck::Pod;
 
-use super::layout::{BandLayout, Extent, GROUP_BYTES};
+use super::layout::{BandLayout, GROUP_BYTES};
+use crate::frame::Size;
 use crate::gpu::gpu_frame::RefinedTextures;
 use crate::gpu::kernels::PARAMS_BINDING_SIZE;
 use crate::gpu::resources::Resources;
@@ -55,7 +56,7 @@ impl<'a> Allocator<'a> {
     }
 
     /// One R32Float output texture of the frame's size.
-    fn output(&mut self, label: &str, frame: Extent) -> wgpu::Texture {
+    fn output(&mut self, label: &str, frame: Size) -> wgpu::Texture {
         self.bytes += frame.pixels() * 4;
         self.res.texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -76,7 +77,7 @@ impl<'a> Allocator<'a> {
     }
 
     /// The three result textures.
-    pub fn outputs(&mut self, frame: Extent) -> RefinedTextures {
+    pub fn outputs(&mut self, frame: Size) -> RefinedTextures {
         let disparity = self.output("dgor.output.refined_disparity", frame);
         let occlusion = self.output("dgor.output.occlusion", frame);
         let inverse_depth = self.output("dgor.output.refined_inverse_depth", frame);
@@ -167,7 +168,7 @@ impl PlanBuffers {
 }
 
 impl DrmBuffers {
-    fn new(alloc: &mut Allocator<'_>, network: Extent, weights: &DeviceWeights) -> Result<Self> {
+    fn new(alloc: &mut Allocator<'_>, network: Size, weights: &DeviceWeights) -> Result<Self> {
         let drm = &weights.drm;
         let half = (network.width / 2 * (network.height / 2)) as u64 * GROUP_BYTES;
         let quarter = (network.width / 4 * (network.height / 4)) as u64 * GROUP_BYTES;

@@ -56,10 +56,9 @@ impl<'a> Emitter<'a> {
         }
     }
 
-    fn push(&mut self, step: Step, band: Option<usize>, label: String, work: Work) {
+    fn push(&mut self, step: Step, label: String, work: Work) {
         self.dispatches.push(Dispatch {
             step,
-            band,
             label,
             kernel: work.kernel,
             binding: work.binding,
@@ -85,7 +84,6 @@ impl<'a> Emitter<'a> {
         };
         Dispatch {
             step: Step::PositionTables,
-            band: None,
             label: "position tables".into(),
             kernel: Kernel::Position,
             binding: Binding::Plan(GroupId::Position),
@@ -123,7 +121,6 @@ impl<'a> Emitter<'a> {
         );
         self.push(
             Step::PartialSums,
-            None,
             "valid-pixel partial sums".into(),
             partial_sums,
         );
@@ -133,7 +130,7 @@ impl<'a> Emitter<'a> {
             reduce,
             [1, 1, 1],
         );
-        self.push(Step::Means, None, "valid-pixel means".into(), means);
+        self.push(Step::Means, "valid-pixel means".into(), means);
         let config = &self.weights.config;
         let [r, g, b] = config.image_mean;
         let [r_std, g_std, b_std] = config.image_std;
@@ -154,7 +151,7 @@ impl<'a> Emitter<'a> {
             pack_params,
             workgroups,
         );
-        self.push(Step::Pack, None, "normalise and pad".into(), pack);
+        self.push(Step::Pack, "normalise and pad".into(), pack);
         self.layout.half_resolution.then(|| self.downsample())
     }
 
@@ -179,7 +176,6 @@ impl<'a> Emitter<'a> {
         };
         self.push(
             Step::Downsample,
-            None,
             "downsample to half resolution".into(),
             work,
         );
@@ -282,12 +278,7 @@ impl<'a> Emitter<'a> {
             macs: macs_per_pixel(&slot, 9) * (out_rows * network.width) as u64,
         };
         let step = Step::Opm(rows.layer);
-        self.push(
-            step,
-            Some(rows.band),
-            format!("{} band {}", step.name(), rows.band),
-            work,
-        );
+        self.push(step, format!("{} band {}", step.name(), rows.band), work);
     }
 
     /// One OPM layer of one band as Winograd: per chunk of tile rows, the input transform, the
@@ -365,7 +356,7 @@ impl<'a> Emitter<'a> {
                     workgroups,
                     macs,
                 };
-                self.push(step, Some(rows.band), format!("{label} {pass}"), work);
+                self.push(step, format!("{label} {pass}"), work);
             }
         }
     }
@@ -417,7 +408,7 @@ impl<'a> Emitter<'a> {
                 macs: macs_per_pixel(&slot, taps) * (width * height) as u64,
             };
             let step = Step::Drm(layer);
-            self.push(step, None, step.name(), work);
+            self.push(step, step.name(), work);
         }
     }
 
@@ -444,7 +435,7 @@ impl<'a> Emitter<'a> {
             workgroups: fuse::workgroups(frame.width, frame.height),
             macs: 0,
         };
-        self.push(step, None, step.name(), work);
+        self.push(step, step.name(), work);
     }
 }
 

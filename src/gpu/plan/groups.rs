@@ -239,10 +239,10 @@ fn fuse_group(
                 resource: buffer.as_entire_binding(),
             }),
     );
-    entries.extend(outputs.views().into_iter().zip(4..).map(|(view, binding)| {
+    entries.extend(outputs.all().into_iter().zip(4..).map(|(output, binding)| {
         wgpu::BindGroupEntry {
             binding,
-            resource: wgpu::BindingResource::TextureView(view),
+            resource: wgpu::BindingResource::TextureView(&output.view),
         }
     }));
     if let Some(half) = &buffers.half_frame {

@@ -5,6 +5,7 @@
 use std::ops::Range;
 
 use super::BandOptions;
+use crate::frame::Size;
 use crate::gpu::kernels::winograd::{GEMM_TILES, TILE as WINOGRAD_TILE};
 use crate::model::canvas_size;
 use crate::{Error, Result};
@@ -50,28 +51,6 @@ pub(crate) struct OpmShape {
     pub winograd: bool,
 }
 
-/// A `width × height` extent in pixels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct Extent {
-    /// Columns.
-    pub width: usize,
-    /// Rows.
-    pub height: usize,
-}
-
-impl Extent {
-    /// Pixels.
-    pub fn pixels(self) -> u64 {
-        (self.width * self.height) as u64
-    }
-
-    /// The canvas of a frame of this extent: both sides rounded up to a multiple of 4.
-    fn canvas(self) -> Self {
-        let (height, width) = canvas_size(self.height, self.width);
-        Self { width, height }
-    }
-}
-
 /// The Winograd chunking of one plan: V and M hold one chunk of tile rows.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct WinogradLayout {
@@ -89,13 +68,13 @@ pub(crate) struct WinogradLayout {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct BandLayout {
     /// The frame.
-    pub frame: Extent,
+    pub frame: Size,
     /// The frame's canvas (multiples of 4).
-    pub canvas: Extent,
+    pub canvas: Size,
     /// The network runs on the canvas's 2×2 means (ARCHITECTURE.md "Half-resolution mode").
     pub half_resolution: bool,
     /// The canvas the network runs on: the canvas, or in half mode the canvas of its 2×2 means.
-    pub network: Extent,
+    pub network: Size,
     /// Rows each OPM layer but the head adds on either side of a band (one per layer after it).
     pub halo: usize,
     /// Head rows per band.
@@ -116,7 +95,7 @@ impl BandLayout {
     /// The layout of `frame` for OPM layers `opm` (blocks, then the head) on a device with
     /// `limits`; `pixels_per_partial` is what one workgroup of the mean reduction sums.
     pub fn new(
-        frame: Extent,
+        frame: Size,
         half_resolution: bool,
         opm: &[OpmShape],
         limits: DeviceLimits,
@@ -129,13 +108,9 @@ impl BandLayout {
                 frame.width, frame.height
             ))
         };
-        let canvas = frame.canvas();
+        let canvas = canvas_size(frame);
         let network = if half_resolution {
-            Extent {
-                width: canvas.width / 2,
-                height: canvas.height / 2,
-            }
-            .canvas()
+            canvas_size(Size::new(canvas.width / 2, canvas.height / 2))
         } else {
             canvas
         };
@@ -233,7 +208,7 @@ fn band_rows(
 impl WinogradLayout {
     /// Tile rows per chunk of each Winograd layer, and the scratch they need.
     fn new(
-        network: Extent,
+        network: Size,
         band_buffer_rows: usize,
         opm: &[OpmShape],
         limits: DeviceLimits,
@@ -296,7 +271,7 @@ mod tests {
     }
 
     fn layout(width: usize, height: usize, options: BandOptions) -> Result<BandLayout> {
-        let frame = Extent { width, height };
+        let frame = Size { width, height };
         BandLayout::new(frame, false, &opm(true), lavapipe(), options, 4096)
     }
 
@@ -353,7 +328,7 @@ mod tests {
         assert_eq!(l.winograd.v_bytes, 36 * 16 * 32 * tiles);
         assert_eq!(l.winograd.m_bytes, 36 * 16 * 32 * tiles);
         let direct = BandLayout::new(
-            Extent {
+            Size {
                 width: 64,
                 height: 30,
             },
@@ -369,7 +344,7 @@ mod tests {
 
     #[test]
     fn half_resolution_runs_on_the_canvas_of_the_half_canvas() {
-        let frame = Extent {
+        let frame = Size {
             width: 37,
             height: 50,
         };
@@ -392,7 +367,7 @@ mod tests {
             max_binding: 1 << 16,
             ..lavapipe()
         };
-        let frame = Extent {
+        let frame = Size {
             width: 640,
             height: 512,
         };

@@ -20,16 +20,17 @@ use buffers::{Allocator, ParamsArena, PlanBuffers};
 use emit::Emitter;
 use groups::PlanBindGroups;
 use inputs::InputCache;
-use layout::{BandLayout, DeviceLimits, Extent, OpmShape};
+use layout::{BandLayout, DeviceLimits, OpmShape};
 
-pub use groups::{Band, GroupId};
+pub use groups::GroupId;
 pub use layout::WINOGRAD_SCRATCH_BYTES;
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::Kernels;
 use super::resources::Resources;
 use super::weights::DeviceWeights;
-use crate::frame::DepthKind;
+use crate::frame::{DepthKind, Size};
+use crate::gpu::refiner::Resolution;
 use crate::{Error, Result};
 
 /// How a frame is split and how big the plan may grow.
@@ -153,10 +154,9 @@ impl Step {
 /// One recorded dispatch.
 #[derive(Clone, Debug)]
 pub struct Dispatch {
-    /// What it computes.
+    /// What it computes (profiling groups dispatches by it).
+    #[cfg_attr(not(feature = "profiling"), allow(dead_code))]
     pub step: Step,
-    /// The OPM row band it belongs to.
-    pub band: Option<usize>,
     /// Its debug label, e.g. `opm.blocks.2 band 1`.
     pub label: String,
     /// The pipeline.
@@ -182,16 +182,17 @@ pub enum Binding {
     InputPack,
 }
 
-/// Everything needed to refine frames of one size.
-pub struct Plan {
-    /// Frame width.
-    pub width: usize,
-    /// Frame height.
-    pub height: usize,
-    /// Canvas width (multiple of 4).
-    pub canvas_width: usize,
-    /// Canvas height (multiple of 4).
-    pub canvas_height: usize,
+/// What a plan was built as: the sizes, bands, kernel variant and memory of the frames it
+/// serves ([`crate::Refiner::plan`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct PlanSummary {
+    /// The frame size.
+    pub size: Size,
+    /// The canvas (both sides multiples of 4).
+    pub canvas: Size,
+    /// The canvas the network runs on (the half canvas at [`Resolution::Half`]).
+    pub network_canvas: Size,
     /// How the monocular map is read.
     pub depth_kind: DepthKind,
     /// OPM output rows per band.
@@ -200,10 +201,26 @@ pub struct Plan {
     pub band_count: usize,
     /// The convolution variant the OPM runs (never `Auto`).
     pub conv_algorithm: ConvAlgorithm,
-    /// Whether the network runs at half resolution.
-    pub half_resolution: bool,
-    /// The canvas the network runs on: `(width, height)`, the half canvas in half mode.
-    pub network_canvas: (usize, usize),
+    /// The network's resolution.
+    pub resolution: Resolution,
+    /// Bytes of every device buffer and texture the plan owns.
+    pub device_bytes: u64,
+    /// Dispatches per frame.
+    pub dispatches: usize,
+    /// Multiply-accumulates per frame.
+    pub macs: u64,
+}
+
+/// Everything needed to refine frames of one size.
+pub(crate) struct Plan {
+    /// The frame size.
+    pub size: Size,
+    /// How the monocular map is read.
+    pub depth_kind: DepthKind,
+    /// Canvases, bands and chunks.
+    pub layout: BandLayout,
+    /// The convolution variant the OPM runs (never `Auto`).
+    pub conv_algorithm: ConvAlgorithm,
     /// Bytes of all device buffers this plan owns.
     pub device_bytes: u64,
     /// Where each frame's results land.
@@ -232,7 +249,7 @@ impl Plan {
     /// Builds the plan for `width×height` frames and computes the position tables once.
     pub fn new(
         ctx: &PlanContext<'_>,
-        (width, height): (usize, usize),
+        size: Size,
         depth_kind: DepthKind,
         options: PlanOptions,
     ) -> Result<Self> {
@@ -240,7 +257,7 @@ impl Plan {
         let device_limits = ctx.res.device().limits();
         let limits = DeviceLimits::of(&device_limits);
         let layout = BandLayout::new(
-            Extent { width, height },
+            size,
             options.half_resolution,
             &opm_shapes(ctx.weights, conv_algorithm),
             limits,
@@ -278,16 +295,10 @@ impl Plan {
             compute_position_tables(ctx, &bind_groups, &position_tables);
         }
         Ok(Self {
-            width,
-            height,
-            canvas_width: layout.canvas.width,
-            canvas_height: layout.canvas.height,
+            size,
             depth_kind,
-            band_rows: layout.band_rows,
-            band_count: layout.band_count,
+            layout,
             conv_algorithm,
-            half_resolution: layout.half_resolution,
-            network_canvas: (layout.network.width, layout.network.height),
             device_bytes: alloc.bytes,
             outputs,
             dispatches,
@@ -347,14 +358,15 @@ impl Plan {
 
     fn check_frame(&self, frame: &GpuFrame<'_>) -> Result<()> {
         frame.validate()?;
+        let size = self.size;
         if (frame.width, frame.height, frame.depth_kind)
-            == (self.width, self.height, self.depth_kind)
+            == (size.width, size.height, self.depth_kind)
         {
             return Ok(());
         }
         Err(Error::InvalidInput(format!(
             "the plan is for {}×{} {:?} frames, got {}×{} {:?}",
-            self.width, self.height, self.depth_kind, frame.width, frame.height, frame.depth_kind
+            size.width, size.height, self.depth_kind, frame.width, frame.height, frame.depth_kind
         )))
     }
 
@@ -412,6 +424,28 @@ impl Plan {
     /// Total multiply-accumulates of one frame.
     pub fn macs(&self) -> u64 {
         self.dispatches.iter().map(|d| d.macs).sum()
+    }
+
+    /// What the plan was built as.
+    pub fn summary(&self) -> PlanSummary {
+        let layout = &self.layout;
+        PlanSummary {
+            size: self.size,
+            canvas: layout.canvas,
+            network_canvas: layout.network,
+            depth_kind: self.depth_kind,
+            band_rows: layout.band_rows,
+            band_count: layout.band_count,
+            conv_algorithm: self.conv_algorithm,
+            resolution: if layout.half_resolution {
+                Resolution::Half
+            } else {
+                Resolution::Full
+            },
+            device_bytes: self.device_bytes,
+            dispatches: self.dispatches.len(),
+            macs: self.macs(),
+        }
     }
 }
 

@@ -8,32 +8,20 @@
 //! extra frame recorded with one compute pass per dispatch. [`fma_peak_gflops`] measures the
 //! adapter's FMA throughput with shaders/fma_peak.wgsl, the denominator of "fraction of peak".
 
-use std::borrow::Cow;
+mod fma;
+mod layers;
+
 use std::fmt;
 use std::time::Instant;
 
-use bytemuck::{Pod, Zeroable};
-
 use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::ConvAlgorithm;
-use crate::gpu::plan::{Dispatch, Step};
-use crate::gpu::readback::read;
 use crate::gpu::{GpuFrame, GpuMap};
 use crate::{DepthKind, Error, Frame, Refiner, RefinerOptions, Result, Weights};
 
-/// The FMA-throughput microbenchmark, the denominator of "fraction of peak" (profiling only; not
-/// one of the engine's kernels).
-pub const FMA_PEAK_SOURCE: &str = include_str!("../shaders/fma_peak.wgsl");
-
-/// Parameters of the FMA-peak microbenchmark (fma_peak.wgsl; keep in sync, tests/shaders.rs checks).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
-pub struct FmaParams {
-    /// Loop iterations per invocation (128 flops each).
-    pub iterations: u32,
-    /// Padding to 16 bytes.
-    pub _pad: [u32; 3],
-}
+pub use fma::{fma_peak_gflops, FmaParams, FMA_PEAK_SOURCE};
+use layers::{per_layer, per_layer_wall};
+pub use layers::{LayerRunner, PlannedLayer};
 
 /// What to measure.
 #[derive(Clone, Debug)]
@@ -273,7 +261,7 @@ fn median(values: &[f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn wait(device: &wgpu::Device) -> Result<()> {
+pub(crate) fn wait(device: &wgpu::Device) -> Result<()> {
     device
         .poll(wgpu::PollType::wait_indefinitely())
         .map(|_| ())
@@ -284,7 +272,7 @@ fn wait(device: &wgpu::Device) -> Result<()> {
 }
 
 /// The frame's inputs as GPU resources, as an embedding host would hold them.
-struct DeviceInputs {
+pub(crate) struct DeviceInputs {
     _left: wgpu::Texture,
     left_view: wgpu::TextureView,
     disparity: wgpu::Buffer,
@@ -292,7 +280,7 @@ struct DeviceInputs {
 }
 
 impl DeviceInputs {
-    fn new(device: &wgpu::Device, queue: &wgpu::Queue, data: &SyntheticFrame) -> Self {
+    pub(crate) fn new(device: &wgpu::Device, queue: &wgpu::Queue, data: &SyntheticFrame) -> Self {
         use wgpu::util::DeviceExt;
         let rgba: Vec<f32> = data
             .rgb
@@ -333,7 +321,7 @@ impl DeviceInputs {
         }
     }
 
-    fn frame(&self, width: usize, height: usize) -> GpuFrame<'_> {
+    pub(crate) fn frame(&self, width: usize, height: usize) -> GpuFrame<'_> {
         GpuFrame {
             width,
             height,
@@ -392,9 +380,9 @@ pub fn run(
         }
     }
 
-    let plan = refiner.plan().expect("a frame was refined");
+    let plan = refiner.current_plan().expect("a frame was refined");
     let conv_algorithm = plan.conv_algorithm;
-    let half_resolution = plan.half_resolution;
+    let half_resolution = plan.layout.half_resolution;
     let gflop_per_frame = 2.0 * plan.macs() as f64 * 1e-9;
     let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
     let cpu = info.device_type == wgpu::DeviceType::Cpu;
@@ -441,281 +429,11 @@ pub fn run(
 }
 
 /// How a layer's kernel is reported: the three passes of a Winograd layer under one name.
-fn kernel_label(kernel: Kernel) -> String {
+pub(crate) fn kernel_label(kernel: Kernel) -> String {
     match kernel {
         Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
             "Winograd F(4×4,3×3)".to_string()
         }
         other => format!("{other:?}"),
-    }
-}
-
-/// Sums per-dispatch times into per-layer rows: dispatches of one [`Step`] (its row bands and
-/// chunks) share a row, and with `split_kernels` so must their kernels.
-fn sum_layers(dispatches: &[Dispatch], ms: &[f64], split_kernels: bool) -> Vec<LayerTime> {
-    let mut rows: Vec<((Step, Option<Kernel>), LayerTime)> = Vec::new();
-    for (d, &ms) in dispatches.iter().zip(ms) {
-        let key = (d.step, split_kernels.then_some(d.kernel));
-        match rows.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, l)) => {
-                l.dispatches += 1;
-                l.ms += ms;
-                l.macs += d.macs;
-            }
-            None => {
-                let name = match key.1 {
-                    Some(kernel) => format!("{} {kernel:?}", d.step.name()),
-                    None => d.step.name(),
-                };
-                let row = LayerTime {
-                    name,
-                    kernel: kernel_label(d.kernel),
-                    dispatches: 1,
-                    ms,
-                    macs: d.macs,
-                };
-                rows.push((key, row));
-            }
-        }
-    }
-    rows.into_iter().map(|(_, row)| row).collect()
-}
-
-/// One frame with every dispatch submitted and waited for alone (wall clock, includes a
-/// submission's overhead of some 0.1 ms per dispatch).
-fn per_layer_wall(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    refiner: &mut Refiner,
-    frame: &GpuFrame<'_>,
-    split_kernels: bool,
-) -> Result<Vec<LayerTime>> {
-    let dispatches = refiner.plan().expect("planned").dispatches.clone();
-    let mut ms = Vec::with_capacity(dispatches.len());
-    for i in 0..dispatches.len() {
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("dgor.bench.dispatch"),
-        });
-        refiner.encode_range(&mut encoder, frame, i..i + 1)?;
-        let t = Instant::now();
-        queue.submit([encoder.finish()]);
-        wait(device)?;
-        ms.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    Ok(sum_layers(&dispatches, &ms, split_kernels))
-}
-
-/// One frame with a compute pass and two timestamps per dispatch, summed per layer.
-fn per_layer(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    refiner: &mut Refiner,
-    frame: &GpuFrame<'_>,
-    split_kernels: bool,
-) -> Result<Vec<LayerTime>> {
-    let dispatches = refiner.plan().expect("planned").dispatches.clone();
-    let count = 2 * dispatches.len() as u32;
-    let queries = device.create_query_set(&wgpu::QuerySetDescriptor {
-        label: Some("dgor.bench.timestamps"),
-        ty: wgpu::QueryType::Timestamp,
-        count,
-    });
-    let bytes = count as u64 * 8;
-    let resolved = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("dgor.bench.resolved"),
-        size: bytes,
-        usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("dgor.bench.timestamps.staging"),
-        size: bytes,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("dgor.bench.timed"),
-    });
-    refiner.encode_timed(&mut encoder, frame, &queries)?;
-    encoder.resolve_query_set(&queries, 0..count, &resolved, 0);
-    encoder.copy_buffer_to_buffer(&resolved, 0, &staging, 0, bytes);
-    queue.submit([encoder.finish()]);
-    // Waits for the frame and fails on a failed map, as the CPU path's readback does.
-    let ticks: Vec<u64> = read(device, &staging, count as usize)?;
-    let period_ns = queue.get_timestamp_period() as f64;
-    let ms: Vec<f64> = (0..dispatches.len())
-        .map(|i| ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * period_ns * 1e-6)
-        .collect();
-    Ok(sum_layers(&dispatches, &ms, split_kernels))
-}
-
-/// The adapter's f32 FMA throughput in GFLOP/s, from shaders/fma_peak.wgsl (best of a few runs
-/// of `invocations × iterations × 128` flops).
-pub fn fma_peak_gflops(device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64> {
-    use wgpu::util::DeviceExt;
-    let cpu = device.adapter_info().device_type == wgpu::DeviceType::Cpu;
-    // About 0.5 TFLOP on a discrete GPU, 10 GFLOP on a CPU adapter.
-    let (workgroups, iterations): (u32, u32) = if cpu { (256, 4096) } else { (65535, 8192) };
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("dgor.shader.fma_peak"),
-        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(FMA_PEAK_SOURCE)),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("dgor.pipeline.fma_peak"),
-        layout: None,
-        module: &module,
-        entry_point: Some("fma_peak"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
-    let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("dgor.bench.fma_params"),
-        contents: bytemuck::bytes_of(&FmaParams {
-            iterations,
-            _pad: [0; 3],
-        }),
-        usage: wgpu::BufferUsages::UNIFORM,
-    });
-    let sink = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("dgor.bench.fma_sink"),
-        size: workgroups as u64 * 64 * 16,
-        usage: wgpu::BufferUsages::STORAGE,
-        mapped_at_creation: false,
-    });
-    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("dgor.bg.fma_peak"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: params.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: sink.as_entire_binding(),
-            },
-        ],
-    });
-    let flops = workgroups as f64 * 64.0 * iterations as f64 * 128.0;
-    let mut best = f64::MAX;
-    for run in 0..4 {
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("dgor.bench.fma"),
-        });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("dgor.fma_peak"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &group, &[]);
-            pass.dispatch_workgroups(workgroups, 1, 1);
-        }
-        let t = Instant::now();
-        queue.submit([encoder.finish()]);
-        wait(device)?;
-        // The first run includes pipeline compilation on lazy drivers.
-        if run > 0 {
-            best = best.min(t.elapsed().as_secs_f64());
-        }
-    }
-    Ok(flops / best * 1e-9)
-}
-
-/// One layer of a plan, for timing it alone.
-#[derive(Clone, Debug)]
-pub struct PlannedLayer {
-    /// The layer's name ([`Step::name`] of its dispatches).
-    pub name: String,
-    /// The kernel.
-    pub kernel: String,
-    /// Its dispatches (one per row band).
-    pub dispatches: Vec<usize>,
-    /// Multiply-accumulates over all its dispatches.
-    pub macs: u64,
-}
-
-/// A Refiner with a planned, fully computed frame whose dispatches can be replayed one layer
-/// at a time (the per-layer criterion benches). The inputs stay on the device.
-pub struct LayerRunner {
-    refiner: Refiner,
-    inputs: DeviceInputs,
-    width: usize,
-    height: usize,
-    device: wgpu::Device,
-    queue: wgpu::Queue,
-}
-
-impl LayerRunner {
-    /// Plans `width×height` frames and runs one, so that every buffer holds real activations.
-    pub fn new(
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        weights: &Weights,
-        options: RefinerOptions,
-        width: usize,
-        height: usize,
-    ) -> Result<Self> {
-        let mut refiner = Refiner::new(device, queue, weights, options)?;
-        let data = SyntheticFrame::new(width, height);
-        refiner.refine(&data.frame())?;
-        let inputs = DeviceInputs::new(device, queue, &data);
-        let mut runner = Self {
-            refiner,
-            inputs,
-            width,
-            height,
-            device: device.clone(),
-            queue: queue.clone(),
-        };
-        let all: Vec<usize> = (0..runner.dispatch_count()).collect();
-        runner.run(&all)?;
-        Ok(runner)
-    }
-
-    fn dispatch_count(&self) -> usize {
-        self.refiner.plan().expect("planned").dispatches.len()
-    }
-
-    /// The plan's layers in dispatch order of their first band.
-    pub fn layers(&self) -> Vec<PlannedLayer> {
-        let mut layers: Vec<(Step, PlannedLayer)> = Vec::new();
-        let plan = self.refiner.plan().expect("planned");
-        for (i, d) in plan.dispatches.iter().enumerate() {
-            match layers.iter_mut().find(|(step, _)| *step == d.step) {
-                Some((_, l)) => {
-                    l.dispatches.push(i);
-                    l.macs += d.macs;
-                }
-                None => layers.push((
-                    d.step,
-                    PlannedLayer {
-                        name: d.step.name(),
-                        kernel: kernel_label(d.kernel),
-                        dispatches: vec![i],
-                        macs: d.macs,
-                    },
-                )),
-            }
-        }
-        layers.into_iter().map(|(_, layer)| layer).collect()
-    }
-
-    /// Encodes `dispatches` (each in its own compute pass), submits and waits; returns the
-    /// wall time from submission to completion.
-    pub fn run(&mut self, dispatches: &[usize]) -> Result<std::time::Duration> {
-        let frame = self.inputs.frame(self.width, self.height);
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("dgor.bench.layer"),
-            });
-        for &i in dispatches {
-            self.refiner.encode_range(&mut encoder, &frame, i..i + 1)?;
-        }
-        let t = Instant::now();
-        self.queue.submit([encoder.finish()]);
-        wait(&self.device)?;
-        Ok(t.elapsed())
     }
 }

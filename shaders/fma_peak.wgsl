@@ -1,8 +1,8 @@
 // FMA-throughput microbenchmark: 16 independent vec4 FMA chains per invocation, no memory
-// traffic in the loop. src/bench.rs turns its time into the adapter's peak GFLOP/s, the
+// traffic in the loop. src/bench/fma.rs turns its time into the adapter's peak GFLOP/s, the
 // denominator of the "fraction of peak" column in docs/PERFORMANCE.md.
 
-// Keep in sync with `FmaParams` in src/bench.rs (checked by tests/shaders.rs).
+// Keep in sync with `FmaParams` in src/bench/fma.rs (checked by src/gpu/kernels/tests.rs).
 struct FmaParams {
     iterations: u32,
     _pad0: u32,

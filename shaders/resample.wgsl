@@ -1,4 +1,4 @@
-// Half-resolution mode (RefinerOptions::scale = 2, ARCHITECTURE.md "Half-resolution mode"):
+// Half-resolution mode (Resolution::Half, ARCHITECTURE.md "Half-resolution mode"):
 // `downsample_frame` box-filters the packed full-resolution canvas 2×2 into the network's
 // half-resolution canvas; `fuse_upsampled` samples M, K and B bilinearly back up and fuses them
 // with the full-resolution s and d (the fusion and crop of fuse.wgsl).

@@ -208,7 +208,7 @@ impl Refiner {
 
     #[cfg(feature = "profiling")]
     /// [`Refiner::encode`] with one compute pass per dispatch and timestamps around each
-    /// (`Plan::encode_timed`); src/bench.rs reads them for per-layer GFLOP/s.
+    /// (`Plan::encode_timed`); src/bench/ reads them for per-layer GFLOP/s.
     pub(crate) fn encode_timed(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
@@ -225,7 +225,7 @@ impl Refiner {
     }
 
     #[cfg(feature = "profiling")]
-    /// [`Refiner::encode`] of dispatches `range` only (`Plan::encode_range`), for src/bench.rs.
+    /// [`Refiner::encode`] of dispatches `range` only (`Plan::encode_range`), for src/bench/.
     pub(crate) fn encode_range(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,

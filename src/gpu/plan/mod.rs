@@ -328,7 +328,7 @@ impl Plan {
 
     #[cfg(feature = "profiling")]
     /// Records only dispatches `range` (in one compute pass). Replaying every dispatch in order,
-    /// each range in its own submission, computes the same frame; src/bench.rs times layers
+    /// each range in its own submission, computes the same frame; src/bench/ times layers
     /// this way on adapters whose timestamps do not wait for the work (lavapipe).
     pub fn encode_range(
         &mut self,
@@ -343,7 +343,7 @@ impl Plan {
 
     #[cfg(feature = "profiling")]
     /// Like [`Plan::encode`], but one compute pass per dispatch, with timestamps `2i` and
-    /// `2i + 1` of `queries` written at the start and end of dispatch `i` (for src/bench.rs;
+    /// `2i + 1` of `queries` written at the start and end of dispatch `i` (for src/bench/;
     /// needs `Features::TIMESTAMP_QUERY` and `2 · dispatches.len()` queries).
     pub fn encode_timed(
         &mut self,

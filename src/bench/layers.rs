@@ -112,7 +112,7 @@ pub(super) fn per_layer(
 /// One layer of a plan, for timing it alone.
 #[derive(Clone, Debug)]
 pub struct PlannedLayer {
-    /// The layer's name ([`Step::name`] of its dispatches).
+    /// The layer's name, from the structured id of its dispatches (e.g. `opm.blocks.2`).
     pub name: String,
     /// The kernel.
     pub kernel: String,

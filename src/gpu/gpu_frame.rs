@@ -10,7 +10,7 @@
 //!   owned by the Refiner and valid until the frame size changes. R32Float is not filterable:
 //!   sample it with `textureLoad` or a non-filtering sampler.
 
-use crate::frame::DepthKind;
+use crate::frame::{DepthKind, Size};
 use crate::{Error, Result};
 
 /// A single-channel f32 map on the GPU.
@@ -50,6 +50,11 @@ pub struct GpuFrame<'a> {
 }
 
 impl GpuFrame<'_> {
+    /// The frame's size.
+    pub fn size(&self) -> Size {
+        Size::new(self.width, self.height)
+    }
+
     /// True when the maps are textures (they must both be textures or both buffers).
     pub(crate) fn maps_are_textures(&self) -> Result<bool> {
         match (self.disparity, self.depth) {

@@ -196,8 +196,7 @@ impl Refiner {
         encoder: &mut wgpu::CommandEncoder,
         frame: &GpuFrame<'_>,
     ) -> Result<&RefinedTextures> {
-        let size = Size::new(frame.width, frame.height);
-        self.plan_for(size, frame.depth_kind)?;
+        self.plan_for(frame.size(), frame.depth_kind)?;
         let plan = self.plan.as_mut().expect("prepared");
         let (res, kernels) = (&self.resources, &self.kernels);
         scoped(res.device(), "encoding a frame", || {
@@ -215,8 +214,7 @@ impl Refiner {
         frame: &GpuFrame<'_>,
         queries: &wgpu::QuerySet,
     ) -> Result<()> {
-        let size = Size::new(frame.width, frame.height);
-        self.plan_for(size, frame.depth_kind)?;
+        self.plan_for(frame.size(), frame.depth_kind)?;
         let plan = self.plan.as_mut().expect("prepared");
         let (res, kernels) = (&self.resources, &self.kernels);
         scoped(res.device(), "encoding a timed frame", || {
@@ -232,8 +230,7 @@ impl Refiner {
         frame: &GpuFrame<'_>,
         range: std::ops::Range<usize>,
     ) -> Result<()> {
-        let size = Size::new(frame.width, frame.height);
-        self.plan_for(size, frame.depth_kind)?;
+        self.plan_for(frame.size(), frame.depth_kind)?;
         let plan = self.plan.as_mut().expect("prepared");
         let (res, kernels) = (&self.resources, &self.kernels);
         scoped(res.device(), "encoding part of a frame", || {

@@ -4,12 +4,50 @@ use crate::{Error, Result};
 
 /// How the monocular map is expressed (docs/MODEL.md §1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum DepthKind {
     /// Depth up to unknown scale and shift, as LeReS writes it; the network uses `1/depth`.
     #[default]
     Depth,
     /// Already inverse depth (disparity-like: larger is nearer).
+    #[cfg_attr(feature = "cli", value(name = "inverse"))]
     InverseDepth,
+}
+
+impl std::str::FromStr for DepthKind {
+    type Err = Error;
+
+    /// `depth` or `inverse` (the command line's spelling).
+    fn from_str(text: &str) -> Result<Self> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "depth" => Ok(Self::Depth),
+            "inverse" | "inverse-depth" => Ok(Self::InverseDepth),
+            other => Err(Error::InvalidInput(format!(
+                "depth kind {other:?}: expected depth or inverse"
+            ))),
+        }
+    }
+}
+
+/// A `width × height` extent in pixels: frames, canvases, plans.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Size {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+}
+
+impl Size {
+    /// The size `width × height`.
+    pub const fn new(width: usize, height: usize) -> Self {
+        Self { width, height }
+    }
+
+    /// Pixels.
+    pub fn pixels(self) -> u64 {
+        (self.width * self.height) as u64
+    }
 }
 
 /// One frame: the left image, the coarse disparity and the monocular depth, all `height×width`.
@@ -30,6 +68,11 @@ pub struct Frame<'a> {
 }
 
 impl Frame<'_> {
+    /// The frame's size.
+    pub fn size(&self) -> Size {
+        Size::new(self.width, self.height)
+    }
+
     /// Pixels in the frame.
     pub fn pixel_count(&self) -> usize {
         self.width * self.height

@@ -28,21 +28,45 @@ pub struct FoldedLayer {
 }
 
 /// A validated, folded DGORNet checkpoint.
+///
+/// Its fields are private so that every `Weights` went through the checks at load (or is
+/// [`Weights::random`]): the layer lists always have the shapes `model::opm_layers` and
+/// `model::drm_layers` give, which the engine and the CPU reference rely on.
 #[derive(Clone, Debug)]
 pub struct Weights {
-    /// Normalisation and position-map settings from the metadata.
-    pub config: ModelConfig,
-    /// OPM blocks 0–5, then the head.
-    pub opm: Vec<FoldedLayer>,
-    /// DRM conv1–conv6, then the head.
-    pub drm: Vec<FoldedLayer>,
-    /// All metadata of the file, `dgornet.*` and others.
-    pub metadata: BTreeMap<String, String>,
-    /// Non-fatal findings: unknown tensors or metadata keys, a missing version.
-    pub warnings: Vec<String>,
+    config: ModelConfig,
+    opm: Vec<FoldedLayer>,
+    drm: Vec<FoldedLayer>,
+    metadata: BTreeMap<String, String>,
+    warnings: Vec<String>,
 }
 
 impl Weights {
+    /// Normalisation and position-map settings from the metadata.
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    /// OPM blocks 0–5, then the head (`model::opm_layers` order and shapes).
+    pub fn opm(&self) -> &[FoldedLayer] {
+        &self.opm
+    }
+
+    /// DRM conv1–conv6, then the head (`model::drm_layers` order and shapes).
+    pub fn drm(&self) -> &[FoldedLayer] {
+        &self.drm
+    }
+
+    /// All metadata of the file, `dgornet.*` and others.
+    pub fn metadata(&self) -> &BTreeMap<String, String> {
+        &self.metadata
+    }
+
+    /// Non-fatal findings: unknown tensors or metadata keys, a missing version.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
     /// Reads and validates a checkpoint file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
@@ -214,13 +238,38 @@ fn parse_metadata(
     Ok(config)
 }
 
+/// A JSON array of numbers such as `[0.485, 0.456, 0.406]`; `None` for anything else. (The
+/// metadata holds nothing more, so the engine needs no JSON parser.)
+fn parse_number_array(text: &str) -> Option<Vec<f64>> {
+    let inner = text.trim().strip_prefix('[')?.strip_suffix(']')?;
+    if inner.trim().is_empty() {
+        return Some(Vec::new());
+    }
+    inner
+        .split(',')
+        .map(|item| parse_json_number(item.trim()))
+        .collect()
+}
+
+/// A JSON number (`-?digits[.digits][e±digits]`); Rust's parser alone would also take `inf`.
+fn parse_json_number(text: &str) -> Option<f64> {
+    let starts_well = text.starts_with('-') || text.starts_with(|c: char| c.is_ascii_digit());
+    let allowed = text
+        .chars()
+        .all(|c| c.is_ascii_digit() || matches!(c, '-' | '+' | '.' | 'e' | 'E'));
+    if !(starts_well && allowed) {
+        return None;
+    }
+    text.parse().ok()
+}
+
 fn parse_triplet(key: &str, value: &str, positive: bool) -> Result<[f32; 3]> {
     let bad = |reason: &str| Error::Metadata {
         key: key.into(),
         reason: format!("{reason} (got {value:?})"),
     };
-    let parsed: Vec<f64> =
-        serde_json::from_str(value).map_err(|_| bad("expected a JSON array of 3 numbers"))?;
+    let parsed =
+        parse_number_array(value).ok_or_else(|| bad("expected a JSON array of 3 numbers"))?;
     let [a, b, c] = parsed[..] else {
         return Err(bad("expected a JSON array of 3 numbers"));
     };

@@ -1,0 +1,494 @@
+//! The per-resolution plan: every buffer, bind group and dispatch of a frame, built once.
+//!
+//! Creating buffers and bind groups is expensive, so a frame of a known size only uploads its
+//! inputs and replays `dispatches`. Building a plan is a few small steps: a pure
+//! [`BandLayout`](layout::BandLayout) (canvases, row bands, Winograd chunks; ARCHITECTURE.md
+//! "Bands"), the named [`PlanBuffers`](buffers::PlanBuffers), the dispatch list from one emitter
+//! per stage (emit.rs), and the bind groups they name (groups.rs).
+//!
+//! When the engine submits: building a plan writes the parameter buffer with
+//! `Queue::write_buffer` and submits one command buffer of its own, the position-table dispatch
+//! (the tables depend only on the canvas). Encoding a frame never submits.
+
+mod buffers;
+mod emit;
+mod groups;
+mod inputs;
+pub(crate) mod layout;
+
+use buffers::{Allocator, ParamsArena, PlanBuffers};
+use emit::Emitter;
+use groups::PlanBindGroups;
+use inputs::InputCache;
+use layout::{BandLayout, DeviceLimits, OpmShape};
+
+pub use groups::GroupId;
+pub use layout::WINOGRAD_SCRATCH_BYTES;
+
+use super::gpu_frame::{GpuFrame, RefinedTextures};
+use super::kernels::Kernels;
+use super::resources::Resources;
+use super::weights::DeviceWeights;
+use crate::frame::{DepthKind, Size};
+use crate::gpu::refiner::Resolution;
+use crate::{Error, Result};
+
+/// How a frame is split and how big the plan may grow.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BandOptions {
+    /// Upper bound on output rows per OPM band (tests force small bands with it).
+    pub max_band_rows: Option<usize>,
+    /// Upper bound on one band buffer in bytes; the device's binding limit applies regardless.
+    pub max_band_bytes: Option<u64>,
+    /// Upper bound on the tile rows (4 output rows each) of one Winograd chunk (tests force
+    /// several chunks per band with it).
+    pub max_winograd_tile_rows: Option<usize>,
+}
+
+/// How the OPM's wide 3×3 convolutions are computed (the small DRM layers always run direct).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum ConvAlgorithm {
+    /// The fastest variant the device supports: [`ConvAlgorithm::Winograd`] where the device
+    /// has subgroups of at least 8 lanes (measured fastest on lavapipe, docs/PERFORMANCE.md),
+    /// else [`ConvAlgorithm::Direct`].
+    #[default]
+    Auto,
+    /// conv3x3.wgsl: 4 pixels × 4 output channels per invocation; the reference variant.
+    Direct,
+    /// conv3x3_tiled.wgsl: 2×2 pixels × 16 (or 8) output channels per invocation, weights
+    /// shared through subgroup broadcasts. Needs `Features::SUBGROUP` with subgroups of ≥ 8
+    /// lanes.
+    Tiled,
+    /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–4:
+    /// `cout` a multiple of 32), Winograd F(4×4, 3×3) in three passes; the other layers run
+    /// [`ConvAlgorithm::Tiled`]. A quarter of the multiplies; same device needs as `Tiled`.
+    Winograd,
+}
+
+impl std::str::FromStr for ConvAlgorithm {
+    type Err = Error;
+
+    /// `auto`, `direct`, `tiled` or `winograd` (the command line's spelling).
+    fn from_str(text: &str) -> Result<Self> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "auto" => Ok(Self::Auto),
+            "direct" => Ok(Self::Direct),
+            "tiled" => Ok(Self::Tiled),
+            "winograd" => Ok(Self::Winograd),
+            other => Err(Error::InvalidInput(format!(
+                "convolution variant {other:?}: expected auto, direct, tiled or winograd"
+            ))),
+        }
+    }
+}
+
+impl ConvAlgorithm {
+    /// The variant a plan runs on a device (never `Auto`), or why the device cannot run it.
+    fn resolve(self, device_has_tiled: bool) -> Result<Self> {
+        match self {
+            Self::Auto if device_has_tiled => Ok(Self::Winograd),
+            Self::Auto => Ok(Self::Direct),
+            Self::Tiled | Self::Winograd if !device_has_tiled => Err(Error::DeviceLimit(format!(
+                "ConvAlgorithm::{self:?} needs a device with Features::SUBGROUP and subgroups of at least 8 lanes"
+            ))),
+            other => Ok(other),
+        }
+    }
+}
+
+/// What a plan is built for besides the frame size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Band limits.
+    pub bands: BandOptions,
+    /// Convolution variant.
+    pub conv: ConvAlgorithm,
+    /// Run the network at half resolution and upsample M, K and B (ARCHITECTURE.md).
+    pub half_resolution: bool,
+}
+
+/// What a dispatch computes: a structured id for profiling and labels, never parsed from text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Step {
+    /// The position tables (once, when the plan is built).
+    PositionTables,
+    /// Pass 1 of the valid-pixel means.
+    PartialSums,
+    /// Pass 2 of the valid-pixel means.
+    Means,
+    /// Normalising and padding the frame into the packed canvas.
+    Pack,
+    /// Half mode: the packed canvas's 2×2 means.
+    Downsample,
+    /// OPM layer `0..=6` (blocks 0–5, then the head).
+    Opm(usize),
+    /// DRM layer `0..=6` (conv1–conv6, then the head).
+    Drm(usize),
+    /// Fusion and crop.
+    Fuse,
+    /// Half mode: upsampling M, K and B, fusion and crop.
+    FuseUpsampled,
+}
+
+impl Step {
+    /// The name reports use, e.g. `opm.blocks.2` or `fuse and crop` (the checkpoint's layer
+    /// names for the network's layers).
+    pub fn name(self) -> String {
+        match self {
+            Self::PositionTables => "position tables".into(),
+            Self::PartialSums => "valid-pixel partial sums".into(),
+            Self::Means => "valid-pixel means".into(),
+            Self::Pack => "normalise and pad".into(),
+            Self::Downsample => "downsample to half resolution".into(),
+            Self::Opm(6) => "opm.head".into(),
+            Self::Opm(layer) => format!("opm.blocks.{layer}"),
+            Self::Drm(6) => "drm.head".into(),
+            Self::Drm(layer) => format!("drm.conv{}", layer + 1),
+            Self::Fuse => "fuse and crop".into(),
+            Self::FuseUpsampled => "upsample, fuse and crop".into(),
+        }
+    }
+}
+
+/// One recorded dispatch.
+#[derive(Clone, Debug)]
+pub struct Dispatch {
+    /// What it computes (profiling groups dispatches by it).
+    #[cfg_attr(not(feature = "profiling"), allow(dead_code))]
+    pub step: Step,
+    /// Its debug label, e.g. `opm.blocks.2 band 1`.
+    pub label: String,
+    /// The pipeline.
+    pub kernel: super::kernels::Kernel,
+    /// Which bind group it uses.
+    pub binding: Binding,
+    /// Dynamic offset of its parameters in the uniform buffer.
+    pub params_offset: u32,
+    /// Workgroup counts.
+    pub workgroups: [u32; 3],
+    /// Multiply-accumulates it performs (for GFLOP/s reports), 0 for non-conv kernels.
+    pub macs: u64,
+}
+
+/// Where a dispatch's bind group comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Binding {
+    /// One of the plan's own bind groups.
+    Plan(GroupId),
+    /// The reduction's bind group for the frame's input resources.
+    InputReduce,
+    /// The packing kernel's bind group for the frame's input resources.
+    InputPack,
+}
+
+/// What a plan was built as: the sizes, bands, kernel variant and memory of the frames it
+/// serves ([`crate::Refiner::plan`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct PlanSummary {
+    /// The frame size.
+    pub size: Size,
+    /// The canvas (both sides multiples of 4).
+    pub canvas: Size,
+    /// The canvas the network runs on (the half canvas at [`Resolution::Half`]).
+    pub network_canvas: Size,
+    /// How the monocular map is read.
+    pub depth_kind: DepthKind,
+    /// OPM output rows per band.
+    pub band_rows: usize,
+    /// Number of OPM bands.
+    pub band_count: usize,
+    /// The convolution variant the OPM runs (never `Auto`).
+    pub conv_algorithm: ConvAlgorithm,
+    /// The network's resolution.
+    pub resolution: Resolution,
+    /// Bytes of every device buffer and texture the plan owns.
+    pub device_bytes: u64,
+    /// Dispatches per frame.
+    pub dispatches: usize,
+    /// Multiply-accumulates per frame.
+    pub macs: u64,
+}
+
+/// Everything needed to refine frames of one size.
+pub(crate) struct Plan {
+    /// The frame size.
+    pub size: Size,
+    /// How the monocular map is read.
+    pub depth_kind: DepthKind,
+    /// Canvases, bands and chunks.
+    pub layout: BandLayout,
+    /// The convolution variant the OPM runs (never `Auto`).
+    pub conv_algorithm: ConvAlgorithm,
+    /// Bytes of all device buffers this plan owns.
+    pub device_bytes: u64,
+    /// Where each frame's results land.
+    pub outputs: RefinedTextures,
+    /// The replayed work of one frame.
+    pub dispatches: Vec<Dispatch>,
+    buffers: PlanBuffers,
+    bind_groups: PlanBindGroups,
+    params: wgpu::Buffer,
+    inputs: InputCache,
+}
+
+/// The device-side things a plan is built from.
+pub struct PlanContext<'a> {
+    /// The counted device.
+    pub res: &'a Resources,
+    /// Its queue (the plan's one setup submission).
+    pub queue: &'a wgpu::Queue,
+    /// The compiled kernels.
+    pub kernels: &'a Kernels,
+    /// The uploaded weights.
+    pub weights: &'a DeviceWeights,
+}
+
+impl Plan {
+    /// Builds the plan for `width×height` frames and computes the position tables once.
+    pub fn new(
+        ctx: &PlanContext<'_>,
+        size: Size,
+        depth_kind: DepthKind,
+        options: PlanOptions,
+    ) -> Result<Self> {
+        let conv_algorithm = options.conv.resolve(ctx.kernels.has_tiled())?;
+        let device_limits = ctx.res.device().limits();
+        let limits = DeviceLimits::of(&device_limits);
+        let layout = BandLayout::new(
+            size,
+            options.half_resolution,
+            &opm_shapes(ctx.weights, conv_algorithm),
+            limits,
+            options.bands,
+            crate::gpu::kernels::reduce::PIXELS_PER_WORKGROUP as u64,
+        )?;
+        let mut alloc = Allocator::new(ctx.res, limits.max_binding);
+        let buffers = PlanBuffers::new(&mut alloc, &layout, ctx.weights)?;
+        let outputs = alloc.outputs(layout.frame);
+
+        let mut emit = Emitter::new(
+            ParamsArena::new(&device_limits),
+            &layout,
+            ctx.weights,
+            conv_algorithm,
+        );
+        let position_tables = emit.position_tables();
+        let resample = emit.frame_inputs(depth_kind);
+        emit.opm();
+        emit.drm();
+        emit.fusion(resample);
+        let Emitter {
+            params, dispatches, ..
+        } = emit;
+        let params = params.upload(&mut alloc, ctx.queue)?;
+        let bind_groups = PlanBindGroups::new(
+            ctx.res,
+            ctx.kernels,
+            ctx.weights,
+            &buffers,
+            &outputs,
+            &params,
+        );
+        if ctx.weights.config.position_channels_per_axis > 0 {
+            compute_position_tables(ctx, &bind_groups, &position_tables);
+        }
+        Ok(Self {
+            size,
+            depth_kind,
+            layout,
+            conv_algorithm,
+            device_bytes: alloc.bytes,
+            outputs,
+            dispatches,
+            buffers,
+            bind_groups,
+            params,
+            inputs: InputCache::default(),
+        })
+    }
+
+    /// Records the frame's work into one compute pass of the caller's encoder.
+    pub fn encode(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+    ) -> Result<()> {
+        self.record(
+            res,
+            kernels,
+            encoder,
+            frame,
+            Recording::Range(0..self.dispatches.len()),
+        )
+    }
+
+    #[cfg(feature = "profiling")]
+    /// Records only dispatches `range` (in one compute pass). Replaying every dispatch in order,
+    /// each range in its own submission, computes the same frame; src/bench/ times layers
+    /// this way on adapters whose timestamps do not wait for the work (lavapipe).
+    pub fn encode_range(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        range: std::ops::Range<usize>,
+    ) -> Result<()> {
+        self.record(res, kernels, encoder, frame, Recording::Range(range))
+    }
+
+    #[cfg(feature = "profiling")]
+    /// Like [`Plan::encode`], but one compute pass per dispatch, with timestamps `2i` and
+    /// `2i + 1` of `queries` written at the start and end of dispatch `i` (for src/bench/;
+    /// needs `Features::TIMESTAMP_QUERY` and `2 · dispatches.len()` queries).
+    pub fn encode_timed(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        queries: &wgpu::QuerySet,
+    ) -> Result<()> {
+        self.record(res, kernels, encoder, frame, Recording::Timed(queries))
+    }
+
+    fn check_frame(&self, frame: &GpuFrame<'_>) -> Result<()> {
+        frame.validate()?;
+        let size = self.size;
+        if (frame.width, frame.height, frame.depth_kind)
+            == (size.width, size.height, self.depth_kind)
+        {
+            return Ok(());
+        }
+        Err(Error::InvalidInput(format!(
+            "the plan is for {}×{} {:?} frames, got {}×{} {:?}",
+            size.width, size.height, self.depth_kind, frame.width, frame.height, frame.depth_kind
+        )))
+    }
+
+    fn record(
+        &mut self,
+        res: &Resources,
+        kernels: &Kernels,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &GpuFrame<'_>,
+        recording: Recording<'_>,
+    ) -> Result<()> {
+        self.check_frame(frame)?;
+        let textures = frame.maps_are_textures()?;
+        let inputs = self
+            .inputs
+            .groups(res, kernels, &self.buffers, &self.params, frame, textures);
+        let work = |pass: &mut wgpu::ComputePass<'_>, dispatch: &Dispatch| {
+            let (kernel, group) = match dispatch.binding {
+                Binding::Plan(id) => (dispatch.kernel, self.bind_groups.get(id)),
+                Binding::InputReduce => (dispatch.kernel.for_inputs(textures), &inputs.reduce),
+                Binding::InputPack => (dispatch.kernel.for_inputs(textures), &inputs.pack),
+            };
+            pass.set_pipeline(kernels.pipeline(kernel));
+            pass.set_bind_group(0, group, &[dispatch.params_offset]);
+            let [x, y, z] = dispatch.workgroups;
+            pass.dispatch_workgroups(x, y, z);
+        };
+        match recording {
+            Recording::Range(range) => {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("dgor.refine"),
+                    timestamp_writes: None,
+                });
+                for dispatch in &self.dispatches[range] {
+                    work(&mut pass, dispatch);
+                }
+            }
+            Recording::Timed(query_set) => {
+                for (i, dispatch) in self.dispatches.iter().enumerate() {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some(&dispatch.label),
+                        timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
+                            query_set,
+                            beginning_of_pass_write_index: Some(2 * i as u32),
+                            end_of_pass_write_index: Some(2 * i as u32 + 1),
+                        }),
+                    });
+                    work(&mut pass, dispatch);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Total multiply-accumulates of one frame.
+    pub fn macs(&self) -> u64 {
+        self.dispatches.iter().map(|d| d.macs).sum()
+    }
+
+    /// What the plan was built as.
+    pub fn summary(&self) -> PlanSummary {
+        let layout = &self.layout;
+        PlanSummary {
+            size: self.size,
+            canvas: layout.canvas,
+            network_canvas: layout.network,
+            depth_kind: self.depth_kind,
+            band_rows: layout.band_rows,
+            band_count: layout.band_count,
+            conv_algorithm: self.conv_algorithm,
+            resolution: if layout.half_resolution {
+                Resolution::Half
+            } else {
+                Resolution::Full
+            },
+            device_bytes: self.device_bytes,
+            dispatches: self.dispatches.len(),
+            macs: self.macs(),
+        }
+    }
+}
+
+/// What [`Plan::record`] records.
+enum Recording<'a> {
+    /// These dispatches, in one compute pass.
+    Range(std::ops::Range<usize>),
+    /// Every dispatch in its own pass between two timestamps (only profiling records this).
+    #[cfg_attr(not(feature = "profiling"), allow(dead_code))]
+    Timed(&'a wgpu::QuerySet),
+}
+
+/// What the band layout needs of each OPM layer in a plan running `conv`. Which layers can run
+/// as Winograd is decided where their weights are packed (gpu/weights.rs).
+fn opm_shapes(weights: &DeviceWeights, conv: ConvAlgorithm) -> Vec<OpmShape> {
+    weights
+        .opm
+        .iter()
+        .map(|slot| OpmShape {
+            cin_groups: slot.cin_groups,
+            cout_groups: slot.cout_groups,
+            winograd: conv == ConvAlgorithm::Winograd && slot.winograd_weight_offset.is_some(),
+        })
+        .collect()
+}
+
+/// Runs the position-table dispatch in a submission of its own (the plan's one submit).
+fn compute_position_tables(ctx: &PlanContext<'_>, groups: &PlanBindGroups, dispatch: &Dispatch) {
+    let mut encoder = ctx
+        .res
+        .device()
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("dgor.plan.setup"),
+        });
+    {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("dgor.plan.position"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(ctx.kernels.pipeline(dispatch.kernel));
+        pass.set_bind_group(0, groups.get(GroupId::Position), &[dispatch.params_offset]);
+        let [x, y, z] = dispatch.workgroups;
+        pass.dispatch_workgroups(x, y, z);
+    }
+    ctx.queue.submit([encoder.finish()]);
+}

@@ -42,6 +42,12 @@ fn is_valid(v: f32) -> bool {
     return exponent != 0x7f800000u && v > 0.0;
 }
 
+// The weight the fusion puts on the stereo value (MODEL.md §4.3): the network's M where the
+// stereo input is valid, 0 where it has none (s = 0 after normalisation).
+fn stereo_weight(m: f32, s: f32) -> f32 {
+    return select(0.0, m, s > 0.0);
+}
+
 // The fusion (paper eqs. 1–2) at one pixel: the aligned inverse depth d̂ = K·d + B and the
 // refined disparity ŝ = M·s + (1 − M)·d̂, returned as (ŝ, d̂), both still normalised by μS.
 fn fuse_pixel(m: f32, s: f32, d: f32, k: f32, b: f32) -> vec2<f32> {

@@ -27,7 +27,7 @@ fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
     let d = frame[canvas * 2u].w;
     let sm = frame[canvas * 2u + 1u];
     let kb = scale_shift[canvas];
-    let m = sm.y;
+    let m = stereo_weight(sm.y, sm.x);
     let fused = fuse_pixel(m, sm.x, d, kb.x, kb.y);
     let xy = id.xy;
     textureStore(refined_disparity, xy, vec4<f32>(stats.x * fused.x, 0.0, 0.0, 1.0));

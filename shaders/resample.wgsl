@@ -84,7 +84,7 @@ fn fuse_upsampled(@builtin(global_invocation_id) id: vec3<u32>) {
     let canvas = id.y * params.canvas_width + id.x;
     let d = frame[canvas * 2u].w;
     let s = frame[canvas * 2u + 1u].x;
-    let m = v.x;
+    let m = stereo_weight(v.x, s);
     let fused = fuse_pixel(m, s, d, v.y, v.z);
     let xy = id.xy;
     textureStore(refined_disparity, xy, vec4<f32>(stats.x * fused.x, 0.0, 0.0, 1.0));

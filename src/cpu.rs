@@ -67,6 +67,8 @@ pub struct Trace {
     pub mask_logit: Tensor,
     /// M = σ(logit), the weight on the stereo disparity.
     pub mask: Tensor,
+    /// The weight the fusion uses: M where the stereo input is valid, 0 where `s = 0` (§4.3).
+    pub stereo_weight: Tensor,
     /// conv2(conv1(x)) `[12, Hp/2, Wp/2]`.
     pub drm_pre: Tensor,
     /// conv4(conv3(pre)) `[12, Hp/4, Wp/4]`.
@@ -81,7 +83,7 @@ pub struct Trace {
     pub shift: Tensor,
     /// d̂ = K·d + B.
     pub refined_inverse_depth_normalized: Tensor,
-    /// ŝ = M·s + (1−M)·d̂.
+    /// ŝ = W·s + (1−W)·d̂ with W = `stereo_weight`.
     pub refined_disparity_normalized: Tensor,
     /// The cropped outputs.
     pub refined: Refined,
@@ -146,9 +148,16 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     // §4.3 fusion.
     let mut refined_inverse_depth_normalized = Tensor::zeros(1, hp, wp);
     let mut refined_disparity_normalized = Tensor::zeros(1, hp, wp);
+    let mut stereo_weight = Tensor::zeros(1, hp, wp);
     for p in 0..hp * wp {
         let dh = scale.data[p] as f64 * d.data[p] as f64 + shift.data[p] as f64;
-        let m = mask.data[p] as f64;
+        // a pixel without a stereo value is never trusted
+        let m = if s.data[p] > 0.0 {
+            mask.data[p] as f64
+        } else {
+            0.0
+        };
+        stereo_weight.data[p] = m as f32;
         refined_inverse_depth_normalized.data[p] = dh as f32;
         refined_disparity_normalized.data[p] = (m * s.data[p] as f64 + (1.0 - m) * dh) as f32;
     }
@@ -165,7 +174,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         width: w,
         height: h,
         refined_disparity: crop(&refined_disparity_normalized, &|v| mu_s * v),
-        occlusion: crop(&mask, &|m| 1.0 - m),
+        occlusion: crop(&stereo_weight, &|m| 1.0 - m),
         refined_inverse_depth: crop(&refined_inverse_depth_normalized, &|v| mu_s * v),
     };
     Ok(Trace {
@@ -176,6 +185,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         d,
         mask_logit,
         mask,
+        stereo_weight,
         drm_pre,
         drm_low,
         drm_post,

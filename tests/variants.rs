@@ -392,6 +392,8 @@ fn refine_half(weights: &Weights, frame: &Frame<'_>) -> Refined {
     for y in 0..h {
         for x in 0..w {
             let (mm, kk, bb) = (up(&m, y, x), up(&k, y, x), up(&b, y, x));
+            // MODEL.md §4.3: a pixel without a stereo value is never trusted
+            let mm = if s.at(0, y, x) > 0.0 { mm } else { 0.0 };
             let dh = kk * d.at(0, y, x) + bb;
             let sh = mm * s.at(0, y, x) + (1.0 - mm) * dh;
             out.refined_disparity.push((mu_s * sh) as f32);

@@ -35,7 +35,7 @@ CASES = (
 # Tensors of a case file (§8) in addition to the raw inputs.
 OUTPUT_KEYS = (
     "mu_s", "mu_d", "image_normalized", "position_map", "s", "d", "mask_logit", "mask",
-    "drm_pre", "drm_low", "drm_post", "drm_up", "scale", "shift",
+    "stereo_weight", "drm_pre", "drm_low", "drm_post", "drm_up", "scale", "shift",
     "refined_inverse_depth_normalized", "refined_disparity_normalized",
     "refined_disparity", "occlusion", "refined_inverse_depth",
 )

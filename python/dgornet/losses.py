@@ -139,7 +139,7 @@ def semi_supervised_loss(out: dict, batch: dict, use_ofd: bool = True,
     if mask_from_bce_only:
         # M learns only "is the stereo right" from the mask terms; the disparity terms train
         # the DRM through (1 − M)·D̂ but cannot buy a lower L1 by averaging good stereo with D̂
-        m = out["mask"].detach()
+        m = out["stereo_weight"].detach()
         s_hat = mu * (m * batch["s"] + (1 - m) * out["refined_inverse_depth_normalized"])
     terms = {
         "l1_disparity": masked_l1(s_hat, batch["gt"], batch["gt_valid"]),

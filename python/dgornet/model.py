@@ -114,10 +114,13 @@ class DGORNet(nn.Module):
         kb = out.pop("kb")
         scale, shift = kb[:, 0:1], kb[:, 1:2]
         inv = scale * d + shift
-        disp = mask * s + (1 - mask) * inv
+        # MODEL.md §4.3: a pixel without a stereo value (s = 0) is never trusted
+        weight = torch.where(s > 0, mask, torch.zeros_like(mask))
+        disp = weight * s + (1 - weight) * inv
         out.update(
             mask_logit=logit,
             mask=mask,
+            stereo_weight=weight,
             scale=scale,
             shift=shift,
             refined_inverse_depth_normalized=inv,

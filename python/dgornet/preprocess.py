@@ -16,8 +16,8 @@ DEFAULT_IMAGE_MEAN = (0.5339, 0.3666, 0.4537)
 DEFAULT_IMAGE_STD = (0.2006, 0.1978, 0.2128)
 DEPTH_KINDS = ("depth", "inverse")
 # Network outputs with one channel; `refine` returns them as `[Hp, Wp]` planes (MODEL.md §8).
-SINGLE_PLANE = ("mask_logit", "mask", "scale", "shift", "refined_inverse_depth_normalized",
-                "refined_disparity_normalized")
+SINGLE_PLANE = ("mask_logit", "mask", "stereo_weight", "scale", "shift",
+                "refined_inverse_depth_normalized", "refined_disparity_normalized")
 
 
 def canvas_size(h: int, w: int) -> tuple[int, int]:
@@ -155,6 +155,6 @@ def refine(model: DGORNet, rgb, disparity, depth, depth_kind="depth",
     h, w = np.shape(disparity)
     mu_s = res["mu_s"][0]
     res["refined_disparity"] = mu_s * crop(res["refined_disparity_normalized"], h, w)
-    res["occlusion"] = 1.0 - crop(res["mask"], h, w)
+    res["occlusion"] = 1.0 - crop(res["stereo_weight"], h, w)
     res["refined_inverse_depth"] = mu_s * crop(res["refined_inverse_depth_normalized"], h, w)
     return res

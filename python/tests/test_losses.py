@@ -91,7 +91,8 @@ def _fusion_batch():
     inv = torch.rand(2 * b, 1, h, w, requires_grad=True)
     s = torch.rand(2 * b, 1, h, w)
     m = torch.sigmoid(logit)
-    out = {"mask_logit": logit, "mask": m, "refined_inverse_depth_normalized": inv,
+    out = {"mask_logit": logit, "mask": m, "stereo_weight": m,
+           "refined_inverse_depth_normalized": inv,
            "refined_disparity_normalized": m * s + (1 - m) * inv}
     batch = {"mu_s": torch.full((2 * b,), 10.0), "gt": 10 * torch.rand(2 * b, 1, h, w),
              "gt_valid": torch.ones(2 * b, 1, h, w, dtype=torch.bool), "s": s,

@@ -68,11 +68,12 @@ def test_forward_canvas_shapes_and_fusion():
     pos = torch.randn(b, 8, hp, wp, dtype=torch.float64)
     d = torch.rand(b, 1, hp, wp, dtype=torch.float64)
     s = torch.rand(b, 1, hp, wp, dtype=torch.float64)
+    s[:, :, 0, :] = 0.0  # a row of holes: the fusion must take d̂ alone there (§4.3)
     with torch.no_grad():
         out = model.forward_canvas(x, pos, d, s)
     shapes = {k: tuple(v.shape) for k, v in out.items()}
     assert shapes == {
-        "mask_logit": (b, 1, hp, wp), "mask": (b, 1, hp, wp),
+        "mask_logit": (b, 1, hp, wp), "mask": (b, 1, hp, wp), "stereo_weight": (b, 1, hp, wp),
         "drm_pre": (b, 12, hp // 2, wp // 2), "drm_low": (b, 12, hp // 4, wp // 4),
         "drm_post": (b, 12, hp // 2, wp // 2), "drm_up": (b, 6, hp, wp),
         "scale": (b, 1, hp, wp), "shift": (b, 1, hp, wp),
@@ -80,9 +81,14 @@ def test_forward_canvas_shapes_and_fusion():
         "refined_disparity_normalized": (b, 1, hp, wp),
     }
     m, k, bb = out["mask"], out["scale"], out["shift"]
+    w = torch.where(s > 0, m, torch.zeros_like(m))
+    torch.testing.assert_close(out["stereo_weight"], w)
+    assert (out["stereo_weight"][:, :, 0, :] == 0).all() and (m[:, :, 0, :] > 0).all()
     torch.testing.assert_close(out["refined_inverse_depth_normalized"], k * d + bb)
     torch.testing.assert_close(out["refined_disparity_normalized"],
-                               m * s + (1 - m) * (k * d + bb))
+                               w * s + (1 - w) * (k * d + bb))
+    torch.testing.assert_close(out["refined_disparity_normalized"][:, :, 0, :],
+                               (k * d + bb)[:, :, 0, :])
 
 
 def test_forward_canvas_rejects_unpadded():

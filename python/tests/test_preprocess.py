@@ -106,7 +106,11 @@ def test_refine_crops_outputs(model):
                                mu_s * res["refined_disparity_normalized"][:h, :w])
     np.testing.assert_allclose(res["refined_inverse_depth"],
                                mu_s * res["refined_inverse_depth_normalized"][:h, :w])
-    np.testing.assert_allclose(res["occlusion"], 1 - res["mask"][:h, :w])
+    np.testing.assert_allclose(res["occlusion"], 1 - res["mask"][:h, :w])  # every s valid
+    disp[2, 3] = np.nan                                   # a hole: never trusted (§4.3)
+    res = pp.refine(model, rgb, disp, depth)
+    assert res["occlusion"][2, 3] == 1.0 and res["mask"][2, 3] < 1.0
+    assert res["refined_disparity"][2, 3] == pytest.approx(res["refined_inverse_depth"][2, 3])
     assert res["mu_d"][0] == pytest.approx(np.mean(1 / depth))
 
 

@@ -19,7 +19,7 @@ use safetensors::SafeTensors;
 
 /// The intermediates of docs/MODEL.md §8 that a case file stores besides its inputs, in the
 /// order the network produces them.
-pub const INTERMEDIATES: [&str; 19] = [
+pub const INTERMEDIATES: [&str; 20] = [
     "mu_s",
     "mu_d",
     "image_normalized",
@@ -28,6 +28,7 @@ pub const INTERMEDIATES: [&str; 19] = [
     "d",
     "mask_logit",
     "mask",
+    "stereo_weight",
     "drm_pre",
     "drm_low",
     "drm_post",

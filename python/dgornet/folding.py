@@ -51,9 +51,10 @@ def folded_forward_canvas(model: DGORNet, x, pos, d, s) -> dict[str, torch.Tenso
     kb = drm.head(up)
     scale, shift = kb[:, 0:1], kb[:, 1:2]
     inv = scale * d + shift
+    weight = torch.where(s > 0, mask, torch.zeros_like(mask))  # MODEL.md §4.3
     return {
-        "mask_logit": logit, "mask": mask, "drm_pre": pre, "drm_low": low, "drm_post": post,
-        "drm_up": up, "scale": scale, "shift": shift,
+        "mask_logit": logit, "mask": mask, "stereo_weight": weight, "drm_pre": pre,
+        "drm_low": low, "drm_post": post, "drm_up": up, "scale": scale, "shift": shift,
         "refined_inverse_depth_normalized": inv,
-        "refined_disparity_normalized": mask * s + (1 - mask) * inv,
+        "refined_disparity_normalized": weight * s + (1 - weight) * inv,
     }

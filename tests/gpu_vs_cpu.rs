@@ -118,3 +118,44 @@ fn position_map_can_be_disabled() {
     ));
     assert!(e <= 1e-3, "max|err| {e:e} > 1e-3");
 }
+
+/// MODEL.md §4.3: where the stereo input is invalid (NaN, ±Inf, ≤ 0) the fusion weight is 0, so
+/// the refined disparity is the refined inverse depth and the occlusion is 1 — on the GPU and
+/// in the CPU reference. Tolerance: 1e-5 relative on the disparity, 1e-6 on the occlusion.
+#[test]
+fn pixels_without_stereo_are_never_trusted() {
+    let Some(ctx) = gpu() else { return };
+    let weights = Weights::random(ModelConfig::default(), 3);
+    let mut refiner = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
+        .expect("refiner");
+    let data = RandomFrame::new(37, 29, 11);
+    let frame = data.frame(DepthKind::Depth);
+    let holes: Vec<usize> = (0..data.disparity.len())
+        .filter(|&i| !(data.disparity[i].is_finite() && data.disparity[i] > 0.0))
+        .collect();
+    assert!(
+        holes.len() > 20,
+        "the random frame has holes ({})",
+        holes.len()
+    );
+    let gpu_out = refiner.refine(&frame).expect("gpu refine");
+    let cpu_out = cpu::refine(&weights, &frame).expect("cpu refine");
+    for (name, out) in [("gpu", &gpu_out), ("cpu", &cpu_out)] {
+        let mut worst = (0.0f64, 0.0f64);
+        for &i in &holes {
+            let (s, d) = (
+                out.refined_disparity[i] as f64,
+                out.refined_inverse_depth[i] as f64,
+            );
+            worst.0 = worst.0.max((s - d).abs() / d.abs().max(1.0));
+            worst.1 = worst.1.max((out.occlusion[i] as f64 - 1.0).abs());
+        }
+        report(&format!(
+            "{name}: {} holes, max |ŝ − d̂| / |d̂| {:.2e}, max |occlusion − 1| {:.2e}",
+            holes.len(),
+            worst.0,
+            worst.1
+        ));
+        assert!(worst.0 <= 1e-5 && worst.1 <= 1e-6, "{name}: {worst:?}");
+    }
+}

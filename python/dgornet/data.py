@@ -71,6 +71,7 @@ class FrameStore:
                 self.s_holes[i], self.mu_s_holes[i] = normalise_by_mean(self.coarse_holes[i],
                                                                         "disparity")
         self._pos = {}
+        self._network = {}   # frame index -> {holes: (coarse, s, μS)}, see network_coarse
 
     def __len__(self):
         return self.coarse.shape[0]
@@ -79,15 +80,14 @@ class FrameStore:
         """(coarse px, s, μS) of frame i's simulated stereo-network map (cached, seeded by i)."""
         from .synthdata import dense_network_coarse
 
-        cache = self.__dict__.setdefault("_net", {})
-        if i not in cache:
+        if i not in self._network:
             filled, with_holes = dense_network_coarse(np.random.default_rng([7, i]), self.gt[i],
                                                       self.occlusion[i])
-            cache[i] = {}
+            self._network[i] = {}
             for key, c in ((False, filled), (True, with_holes)):
                 s, mu = normalise_by_mean(c, "disparity")
-                cache[i][key] = (c, s.astype(np.float32), mu)
-        return cache[i][holes]
+                self._network[i][key] = (c, s.astype(np.float32), mu)
+        return self._network[i][holes]
 
     def dense_label(self, i: int) -> bool:
         return self.occlusion is not None and bool(self.gt_valid[i].all())

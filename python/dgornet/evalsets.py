@@ -126,17 +126,6 @@ def samples_set(seeds) -> tuple[dict, dict]:
 
 # -------------------------------------------------------------------------------- layered
 
-def _photo_rgb(name: str) -> np.ndarray:
-    import skimage.data
-
-    a = getattr(skimage.data, name)().astype(np.float64)
-    if a.max() > 1.5:
-        a /= 255.0
-    if a.ndim == 2:
-        a = np.stack([a] * 3, -1)
-    return np.clip(a[..., :3], 0, 1)
-
-
 def _shape_mask(rng, uu, vv, cx, cy, size) -> np.ndarray:
     """A random cut-out: ellipse, rotated rectangle or star-ish polygon, centred at (cx, cy)."""
     kind = rng.integers(3)
@@ -157,6 +146,8 @@ def _shape_mask(rng, uu, vv, cx, cy, size) -> np.ndarray:
 
 def layered_frame(rng: np.random.Generator, h: int, w: int) -> dict:
     """One out-of-family frame: photo cut-outs on planes at different depths."""
+    import cv2
+
     f = 300.0 * w / 320.0 * rng.uniform(0.8, 1.25)
     b = rng.uniform(4.0, 9.0)
     z_back = rng.uniform(90.0, 220.0)
@@ -170,7 +161,7 @@ def layered_frame(rng: np.random.Generator, h: int, w: int) -> dict:
         return z0 * (1 + slope[0] * (uu - cx) / w + slope[1] * (vv - cy) / h)
 
     def textured(name, zoom):
-        ph = _photo_rgb(name)
+        ph = sd._photo(name, colour=True)
         ph = sd._resize(ph, int(ph.shape[0] * zoom), int(ph.shape[1] * zoom))
         ox, oy = rng.uniform(0, ph.shape[1]), rng.uniform(0, ph.shape[0])
         return sd._bilinear(ph, uu + ox, vv + oy)
@@ -188,24 +179,11 @@ def layered_frame(rng: np.random.Generator, h: int, w: int) -> dict:
             continue
         layers.append(dict(mask=m, depth=plane(z0, rng.uniform(-0.15, 0.15, 2)),
                            attr=textured(names[(i + 1) % len(names)], rng.uniform(0.6, 1.5))))
-    zstack = np.stack([np.where(lay["mask"], lay["depth"], np.inf) for lay in layers])
-    front = np.argmin(zstack, 0)
-    zl = np.take_along_axis(zstack, front[None], 0)[0][:, :w]
-    attr = np.stack([lay["attr"] for lay in layers])
-    left = np.take_along_axis(attr, front[None, ..., None], 0)[0][:, :w]
-    right, zr = sd.forward_warp_right(layers, f, b, w)
-    holes = ~np.isfinite(zr)
-    if holes.any():
-        idx = np.where(~holes, np.arange(w)[None, :], 0)
-        np.maximum.accumulate(idx, axis=1, out=idx)
-        right = right[np.arange(h)[:, None], idx]
-        zr = zr[np.arange(h)[:, None], idx]
+    _, zl, left = sd.front_layer(layers)
+    zl, left = zl[:, :w], left[:, :w]
+    right, zr = sd.right_view(layers, f, b, w)
     disp = f * b / zl
-    ur = np.round(np.arange(w)[None, :] - disp).astype(np.int64)
-    zr_at = zr[np.arange(h)[:, None], np.clip(ur, 0, w - 1)]
-    occ = (ur < 0) | (zr_at < zl * 0.985)
-    import cv2
-
+    occ = sd.left_occlusion(disp, zl, zr)
     imgs = []
     for im in (left, right):
         im = cv2.GaussianBlur(im.astype(np.float32), (0, 0), 0.6).astype(np.float64)

@@ -65,11 +65,13 @@ class Accumulator:
         self.fb = fb
         self.s = {r: np.zeros(4) for r in REGIONS}  # n, sum|e|, n_bad3, sum (dZ)^2
 
-    def add(self, pred, gt, valid, occ, lrc):
+    def add(self, pred, gt, valid, occ, lrc, fb: float | None = None):
+        """Pool one frame; `fb` (focal px × baseline mm) overrides the constructor's for it."""
+        fb = self.fb if fb is None else fb
         pred = np.asarray(pred, np.float64)
         gt = np.asarray(gt, np.float64)
         err = np.abs(pred - gt)
-        dz = self.fb / np.maximum(pred, MIN_DISP) - self.fb / np.maximum(gt, 1e-6)
+        dz = fb / np.maximum(pred, MIN_DISP) - fb / np.maximum(gt, 1e-6)
         # occluded pixels split: the match leaves the right image (left border band), or a
         # nearer surface (an instrument) hides it
         out = np.round(np.arange(gt.shape[-1])[None, :] - gt) < 0
@@ -112,9 +114,9 @@ def evaluate(store, models: dict):
             if k.endswith(":occlusion"):
                 continue
             acc = accs.setdefault(k, Accumulator(float(store.fb[i])))
-            acc.fb = float(store.fb[i])
             before = {r: acc.s[r][:2].copy() for r in REGIONS}
-            acc.add(v, store.gt[i], store.gt_valid[i], store.occlusion[i], store.lrc[i])
+            acc.add(v, store.gt[i], store.gt_valid[i], store.occlusion[i], store.lrc[i],
+                    float(store.fb[i]))
             per_frame.setdefault(k, []).append(
                 {r: (acc.s[r][:2] - before[r]).tolist() for r in REGIONS})
         keep[i] = pr

@@ -91,12 +91,15 @@ def search_range(max_disparity: float) -> int:
 
 # ---------------------------------------------------------------------------------- textures
 
-def _photo(name: str) -> np.ndarray:
+def _photo(name: str, colour: bool = False) -> np.ndarray:
+    """A scikit-image photograph in [0, 1]: luminance `[h,w]`, or RGB `[h,w,3]` with `colour`."""
     import skimage.data
 
     a = getattr(skimage.data, name)().astype(np.float64)
     if a.max() > 1.5:
         a /= 255.0
+    if colour:
+        return np.clip(a[..., :3] if a.ndim == 3 else np.stack([a] * 3, -1), 0, 1)
     if a.ndim == 3:
         a = a[..., :3] @ np.array([0.3, 0.5, 0.2])
     return a
@@ -430,6 +433,37 @@ def forward_warp_right(layers, f, b, w_out):
     return out_a.reshape(h, w_out, C), out_z.reshape(h, w_out)
 
 
+def front_layer(layers) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(index, depth, attributes) of the front-most layer at each grid pixel (the left view)."""
+    zstack = np.stack([np.where(lay["mask"], lay["depth"], np.inf) for lay in layers])
+    front = np.argmin(zstack, 0)
+    z = np.take_along_axis(zstack, front[None], 0)[0]
+    attr = np.stack([lay["attr"] for lay in layers])
+    return front, z, np.take_along_axis(attr, front[None, ..., None], 0)[0]
+
+
+def right_view(layers, f, b, w_out) -> tuple[np.ndarray, np.ndarray]:
+    """`forward_warp_right`, with back-facing slivers filled from the nearest covered pixel
+    on their left."""
+    a_r, zr = forward_warp_right(layers, f, b, w_out)
+    holes = ~np.isfinite(zr)
+    if holes.any():
+        h = zr.shape[0]
+        idx = np.where(~holes, np.arange(w_out)[None, :], 0)
+        np.maximum.accumulate(idx, axis=1, out=idx)
+        a_r = a_r[np.arange(h)[:, None], idx]
+        zr = zr[np.arange(h)[:, None], idx]
+    return a_r, zr
+
+
+def left_occlusion(disp: np.ndarray, zl: np.ndarray, zr: np.ndarray) -> np.ndarray:
+    """Left pixels whose match is out of the right frame or hidden behind something nearer."""
+    h, w = disp.shape
+    ur = np.round(np.arange(w)[None, :] - disp).astype(np.int64)
+    zr_at = zr[np.arange(h)[:, None], np.clip(ur, 0, w - 1)]
+    return (ur < 0) | (zr_at < zl * 0.985)
+
+
 def render_frame(scene: Scene, t: float, rng: np.random.Generator):
     """Render one stereo frame. Returns a dict with left/right float images, GT maps and the
     per-pixel layer info needed for flow."""
@@ -465,30 +499,14 @@ def render_frame(scene: Scene, t: float, rng: np.random.Generator):
                            attr=np.concatenate([dLi, sLi[..., None], dRi, sRi[..., None]], -1),
                            kind=i + 1))
         ins_info.append((m, s, cn))
-    # left view: front-most layer
-    zstack = np.stack([np.where(l["mask"], l["depth"], np.inf) for l in layers])
-    front = np.argmin(zstack, 0)
-    zl = np.take_along_axis(zstack, front[None], 0)[0]
-    attr = np.stack([l["attr"] for l in layers])
-    a_l = np.take_along_axis(attr, front[None, ..., None], 0)[0]
+    front, zl, a_l = front_layer(layers)
     left = a_l[..., 0:3] + a_l[..., 3:4]
     specular = a_l[..., 3]
-    # right view
-    a_r, zr = forward_warp_right(layers, f, b, w)
-    holes = ~np.isfinite(zr)
-    if holes.any():  # back-facing slivers: nearest filled neighbour along the row
-        idx = np.where(~holes, np.arange(w)[None, :], 0)
-        np.maximum.accumulate(idx, axis=1, out=idx)
-        a_r = a_r[np.arange(h)[:, None], idx]
-        zr = zr[np.arange(h)[:, None], idx]
+    a_r, zr = right_view(layers, f, b, w)
     right = a_r[..., 4:7] + a_r[..., 7:8]
     zl, left, front, specular = zl[:, :w], left[:, :w], front[:, :w], specular[:, :w]
     disp = f * b / zl
-    # occlusion: left pixel's match is out of frame or hidden behind something nearer
-    ur = np.round(np.arange(w)[None, :] - disp).astype(np.int64)
-    out = ur < 0
-    zr_at = zr[np.arange(h)[:, None], np.clip(ur, 0, w - 1)]
-    occ = out | (zr_at < zl * 0.985)
+    occ = left_occlusion(disp, zl, zr)
     # camera: vignetting, haze (smoke), optical blur, exposure clip, sensor noise
     r2 = ((uu[:, :w] - scene.cx) ** 2 + (vv[:, :w] - scene.cy) ** 2) / (scene.cx ** 2 + scene.cy ** 2)
     vignette = (1.0 - scene.vignette * r2)[..., None]
@@ -678,7 +696,8 @@ def dense_network_coarse(rng: np.random.Generator, gt: np.ndarray, occlusion: np
     occ_fat = occlusion & smear
     coarse = np.where(occ_fat, fat, coarse)
     # the rest of the occluded band: interpolated background-ish guesses
-    coarse = np.where(occlusion & ~smear, gt + rng.uniform(-0.3, 0.3) * gt * smooth_random(rng, h, w, 6), coarse)
+    guess = gt + rng.uniform(-0.3, 0.3) * gt * smooth_random(rng, h, w, 6)
+    coarse = np.where(occlusion & ~smear, guess, coarse)
     blobs = smooth_random(rng, h, w, int(rng.integers(8, 16))) > rng.uniform(0.9, 1.2)
     coarse = np.where(blobs, coarse + rng.choice([-1, 1]) * rng.uniform(4, 15), coarse)
     coarse = np.maximum(coarse, 0.5).astype(np.float32)

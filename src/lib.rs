@@ -91,7 +91,7 @@ pub mod default_weights;
 mod error;
 mod frame;
 pub mod gpu;
-#[cfg(feature = "cli")]
+#[cfg(feature = "io")]
 pub mod io;
 pub mod metrics;
 pub mod model;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of the project: the Rust suite (CPU reference, GPU engine on whatever Vulkan
-# adapter is present — lavapipe on a plain CPU) and the Python reference's pytest suite.
+# adapter is present — lavapipe on a plain CPU), the Python reference's pytest suite, and the
+# Python binding (built with `pip install ./bindings/python`) against the CLI and the fixtures.
 #
 #   DGOR_REQUIRE_GPU=1  make GPU tests fail instead of skip when no adapter exists (CI sets it)
 #   DGOR_VENV=DIR       where the Python venv lives (default ~/.cache/dgor-gpu/venv)
@@ -13,5 +14,9 @@ if [ "${DGOR_SKIP_PYTHON:-0}" != 1 ]; then
   venv=${DGOR_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv}
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
   "$venv/bin/pip" install -q -r python/requirements.txt
-  "$venv/bin/python" -m pytest -q python/
+  # The two packages as a user installs them: the reference (`import dgornet`, no build step)
+  # and the binding (`import dgor_gpu`, built by maturin with cargo into target/).
+  "$venv/bin/pip" install -q --no-deps ./python
+  "$venv/bin/pip" install -q ./bindings/python
+  "$venv/bin/python" -m pytest -q python/ bindings/python/tests
 fi

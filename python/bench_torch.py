@@ -1,15 +1,20 @@
-"""Time the PyTorch reference (python/dgornet/model.py) next to dgor-gpu, at the same sizes.
+"""Time the PyTorch reference (python/dgornet/model.py) next to dgor-gpu, interleaved.
 
-    /opt/dgorpy/bin/python python/bench_torch.py                       # PyTorch only
-    /opt/dgorpy/bin/python python/bench_torch.py --with-dgor           # both, one run
+    ~/.cache/dgor-gpu/venv/bin/python python/bench_torch.py                  # PyTorch only
+    ~/.cache/dgor-gpu/venv/bin/python python/bench_torch.py --with-dgor      # both, interleaved
 
 PyTorch runs `DGORNet.forward_canvas` (network + fusion on the padded canvas, eval mode,
-float32, inference_mode) on the CPU with `--threads` threads (default 2) and on CUDA when
-present. With `--with-dgor`, each size first runs dgor-gpu's measurement
-(`cargo test --release --test perf_report -- --ignored`, lavapipe by default through
-`LP_NUM_THREADS=--threads`) for every `--variants` entry and then PyTorch, so all see the same
-machine load, and the script prints size × (dgor-gpu ms, PyTorch CPU ms, ratio = PyTorch /
-dgor-gpu; above 1 means dgor-gpu is faster).
+inference_mode) on the CPU with `--threads` threads (default 2), in float32 and under
+`torch.autocast("cpu", dtype=torch.bfloat16)`, and on CUDA when present. dgor-gpu runs
+`cargo test --release --test perf_report -- --ignored` (lavapipe by default, with
+`LP_NUM_THREADS=--threads`): `Refiner::refine` end to end (upload, GPU work, readback) and the
+GPU-resident frame (`Refiner::encode` into the caller's encoder, no transfers).
+
+The machine a CPU benchmark runs on is noisy, so the sizes are measured in `--rounds` rounds
+(default 5), each round dgor-gpu, then PyTorch float32, then PyTorch bf16, so that every
+engine sees the same load; every round's numbers are printed, and the table gives the medians
+over the rounds and the median of the per-round ratios (PyTorch ms / dgor-gpu ms: above 1 means
+dgor-gpu is faster). The load average is printed before and after each size.
 """
 
 from __future__ import annotations
@@ -33,7 +38,10 @@ def parse_size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def time_torch(model, device: str, width: int, height: int, repeats: int, warmup: int) -> list[float]:
+def time_torch(model, device: str, width: int, height: int, repeats: int, warmup: int,
+               bf16: bool = False) -> list[float]:
+    import contextlib
+
     import torch
 
     hp, wp = 4 * -(-height // 4), 4 * -(-width // 4)
@@ -45,7 +53,8 @@ def time_torch(model, device: str, width: int, height: int, repeats: int, warmup
 
     x, pos, d, s = t(3), t(2 * n), t(1) + 0.5, t(1) + 0.5
     times = []
-    with torch.inference_mode():
+    autocast = torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
+    with torch.inference_mode(), autocast:
         for i in range(warmup + repeats):
             if device == "cuda":
                 torch.cuda.synchronize()
@@ -82,20 +91,32 @@ def run_dgor(width: int, height: int, frames: int, threads: int, conv: str, scal
     return json.loads(lines[-1])
 
 
+def load() -> str:
+    try:
+        return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "?"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="320x256,640x512,1280x1024")
     ap.add_argument("--threads", type=int, default=2, help="PyTorch CPU threads (and LP_NUM_THREADS)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds per size")
+    ap.add_argument("--repeats", type=int, default=3, help="timed PyTorch passes per round")
     ap.add_argument("--warmup", type=int, default=1)
-    ap.add_argument("--with-dgor", action="store_true", help="also run dgor-gpu per size")
-    ap.add_argument("--dgor-frames", type=int, default=3)
-    ap.add_argument("--variants", default="auto:1",
-                    help="dgor-gpu variants CONV:SCALE, comma-separated (CONV auto|direct|tiled|winograd, "
-                         "SCALE 1|2); the first is the one the ratio column uses")
+    ap.add_argument("--with-dgor", action="store_true", help="also run dgor-gpu in every round")
+    ap.add_argument("--dgor-frames", type=int, default=3, help="timed dgor-gpu frames per round")
+    ap.add_argument("--conv", default="auto", help="dgor-gpu kernels: auto|direct|tiled|winograd")
+    ap.add_argument("--scale", type=int, default=1, help="dgor-gpu resolution divisor (2 = half)")
+    ap.add_argument("--no-bf16", action="store_true", help="skip PyTorch's bf16 autocast")
+    ap.add_argument("--bf16-limit", type=float, default=8.0,
+                    help="after one bf16 pass slower than this many fp32 passes (no native bf16 "
+                         "on the CPU), report that pass and stop timing bf16 at that size")
     ap.add_argument("--no-cuda", action="store_true")
-    ap.add_argument("--layer-sizes", default="320x256,640x512",
-                    help="sizes at which dgor-gpu also times each layer (one extra frame)")
+    ap.add_argument("--layer-sizes", default="640x512",
+                    help="sizes at which dgor-gpu also times each layer (last round, one frame)")
+    ap.add_argument("--json", type=Path, help="write every round's numbers here")
     args = ap.parse_args()
 
     import torch
@@ -105,60 +126,89 @@ def main() -> None:
     torch.manual_seed(0)
     model = DGORNet().eval()
     cuda = torch.cuda.is_available() and not args.no_cuda
-    print(f"torch {torch.__version__}, CPU threads {torch.get_num_threads()}, CUDA {'yes: ' + torch.cuda.get_device_name() if cuda else 'no'}")
-    try:
-        print("load average:", " ".join(f"{v:.2f}" for v in os.getloadavg()))
-    except OSError:
-        pass
+    capability = getattr(torch.backends.cpu, "get_cpu_capability", lambda: "?")()
+    print(f"torch {torch.__version__}, CPU capability {capability}, CPU threads "
+          f"{torch.get_num_threads()}, CUDA {'yes: ' + torch.cuda.get_device_name() if cuda else 'no'}")
+    print("load average:", load(), flush=True)
 
-    rows = []
+    med = statistics.median
+    results = []
     for size in args.sizes.split(","):
         w, h = parse_size(size)
-        layers = size in args.layer_sizes.split(",")
-        variants = {}
-        if args.with_dgor:
-            for v in args.variants.split(","):
-                conv, scale = v.split(":")
-                variants[v] = run_dgor(w, h, args.dgor_frames, args.threads, conv, int(scale),
-                                       layers and not variants)
-        dgor = next(iter(variants.values()), None)
-        cpu_ms = statistics.median(time_torch(model, "cpu", w, h, args.repeats, args.warmup))
+        per_layer = size in args.layer_sizes.split(",")
+        rounds = []
+        bf16_on = not args.no_bf16
+        load_before = load()
+        for r in range(args.rounds):
+            row = {"round": r}
+            if args.with_dgor:
+                d = run_dgor(w, h, args.dgor_frames, args.threads, args.conv, args.scale,
+                             per_layer and r == args.rounds - 1)
+                row.update(dgor_ms=d["median_ms"], dgor_gpu_ms=d["gpu_frame_ms"],
+                           encode_ms=d["encode_ms"], fma_peak=d["fma_peak_gflops"],
+                           adapter=d["adapter"], layers=d["layers"])
+            row["fp32_ms"] = med(time_torch(model, "cpu", w, h, args.repeats, args.warmup))
+            if bf16_on:
+                first = time_torch(model, "cpu", w, h, 1, 0, bf16=True)[0]
+                if first > args.bf16_limit * row["fp32_ms"]:
+                    row["bf16_ms"] = first
+                    row["bf16_note"] = "one pass, no native bf16"
+                    bf16_on = False
+                else:
+                    row["bf16_ms"] = med(time_torch(model, "cpu", w, h, args.repeats, 0, bf16=True))
+            rounds.append(row)
+            print(f"{w}x{h} round {r + 1}: " + (
+                f"dgor-gpu {row['dgor_ms']:.0f} ms (GPU-resident {row['dgor_gpu_ms']:.0f}, encode "
+                f"{row['encode_ms']:.3f} ms, FMA peak {row['fma_peak']:.1f} GFLOP/s), "
+                if args.with_dgor else "") + f"PyTorch fp32 {row['fp32_ms']:.0f} ms" +
+                (f", bf16 {row['bf16_ms']:.0f} ms" if "bf16_ms" in row else "") +
+                (f" ({row['bf16_note']})" if "bf16_note" in row else ""), flush=True)
         cuda_ms = None
         if cuda:
-            cuda_ms = statistics.median(time_torch(model.to("cuda"), "cuda", w, h, 20, 3))
+            cuda_ms = med(time_torch(model.to("cuda"), "cuda", w, h, 20, 3))
             model.to("cpu")
-        rows.append((w, h, dgor, cpu_ms, cuda_ms, variants))
-        print(f"{w}x{h}: PyTorch CPU {cpu_ms:.1f} ms" + (f", CUDA {cuda_ms:.2f} ms" if cuda_ms else "")
-              + "".join(f", dgor-gpu {k} {v['median_ms']:.1f} ms (GPU-resident {v['gpu_frame_ms']:.1f} ms,"
-                        f" FMA peak then {v['fma_peak_gflops']:.1f} GFLOP/s)" for k, v in variants.items()),
-              flush=True)
+        results.append({"width": w, "height": h, "rounds": rounds, "cuda_ms": cuda_ms,
+                        "load_before": load_before, "load_after": load()})
 
     print()
-    names = list(rows[0][5]) if rows else []
-    header = "| size | " + "".join(f"dgor-gpu {n} ms | " for n in names) + "PyTorch CPU ms | " + \
-        "".join(f"ratio {n} (PyTorch / dgor) | " for n in names)
-    if cuda:
-        header += "PyTorch CUDA ms |"
-    print(header.rstrip())
-    print("|" + "---|" * (header.count("|") - 1))
-    for w, h, dgor, cpu_ms, cuda_ms, variants in rows:
-        line = f"| {w}×{h} | " + "".join(f"{v['median_ms']:.1f} | " for v in variants.values())
-        line += f"{cpu_ms:.1f} | " + "".join(f"{cpu_ms / v['median_ms']:.3f} | " for v in variants.values())
+    dgor = args.with_dgor
+    header = ("| size | " + ("dgor-gpu ms (end to end) | dgor-gpu GPU-resident ms | " if dgor else "")
+              + "PyTorch fp32 ms | PyTorch bf16 ms | " + ("ratio fp32 | ratio bf16 | " if dgor else "")
+              + "rounds | load before → after |" + (" PyTorch CUDA ms |" if cuda else ""))
+    print(header)
+    print("|---" * (header.count("|") - 1) + "|")
+    for res in results:
+        rs = res["rounds"]
+        fp32 = med(x["fp32_ms"] for x in rs)
+        bf = [x["bf16_ms"] for x in rs if "bf16_ms" in x]
+        bf_text = f"{med(bf):.0f}" + (" (1 pass)" if any("bf16_note" in x for x in rs) else "") if bf else "—"
+        line = f"| {res['width']}×{res['height']} | "
+        if dgor:
+            line += f"{med(x['dgor_ms'] for x in rs):.0f} | {med(x['dgor_gpu_ms'] for x in rs):.0f} | "
+        line += f"{fp32:.0f} | {bf_text} | "
+        if dgor:
+            ratio = med(x["fp32_ms"] / x["dgor_ms"] for x in rs)
+            rb = [x["bf16_ms"] / x["dgor_ms"] for x in rs if "bf16_ms" in x]
+            line += f"{ratio:.2f} | " + (f"{med(rb):.2f}" if rb else "—") + " | "
+        line += f"{len(rs)} | {res['load_before']} → {res['load_after']} |"
         if cuda:
-            line += f"{cuda_ms:.2f} |"
-        print(line.rstrip())
-    if rows and rows[0][2]:
-        d = rows[0][2]
-        print(f"\ndgor-gpu adapter: {d['adapter']}; first variant: conv {d['conv']}, "
-              f"half resolution {d['half_resolution']}")
-        for w, h, dgor, _, _, _ in rows:
-            print(f"\nper layer at {w}×{h} (GFLOP/s, fraction of FMA peak):")
-            if not dgor["layers"]:
+            line += f" {res['cuda_ms']:.2f} |"
+        print(line)
+    if dgor and results:
+        print(f"\ndgor-gpu adapter: {results[0]['rounds'][0]['adapter']}; conv {args.conv}, "
+              f"resolution divisor {args.scale}")
+        for res in results:
+            last = res["rounds"][-1]
+            if not last.get("layers"):
                 continue
-            for l in dgor["layers"]:
+            print(f"\nper layer at {res['width']}×{res['height']} (last round; GFLOP/s, fraction "
+                  f"of the FMA peak {last['fma_peak']:.1f} GFLOP/s):")
+            for l in last["layers"]:
                 if l["macs"]:
-                    print(f"  {l['name']:<14} {l['kernel']:<22} {l['ms']:>10.1f} ms {l['gflops']:>7.2f} GFLOP/s "
-                          f"{100 * l['gflops'] / dgor['fma_peak_gflops']:>5.1f}% of {dgor['fma_peak_gflops']:.1f}")
+                    print(f"  {l['name']:<16} {l['kernel']:<22} {l['ms']:>9.1f} ms {l['gflops']:>7.2f} "
+                          f"GFLOP/s {100 * l['gflops'] / last['fma_peak']:>5.1f}%")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

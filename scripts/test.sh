@@ -6,10 +6,17 @@
 #   DGOR_REQUIRE_GPU=1  make GPU tests fail instead of skip when no adapter exists (CI sets it)
 #   DGOR_VENV=DIR       where the Python venv lives (default ~/.cache/dgor-gpu/venv)
 #   DGOR_SKIP_PYTHON=1  run only the Rust tests
+#   DGOR_SKIP_WIDE=1    skip the second, 512-bit lavapipe run of the kernel variants
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-vulkan.sh
 cargo test --release
+# Every kernel variant against the golden fixtures at 16-lane subgroups too (llvmpipe's 512-bit
+# mode, which the CLI picks on AVX-512 CPUs), whatever width the run above used. On a CPU without
+# AVX-512 llvmpipe emulates the width: slower, so only this test runs twice.
+if [ "${DGOR_SKIP_WIDE:-0}" != 1 ]; then
+  LP_NATIVE_VECTOR_WIDTH=512 cargo test --release --test variants -- every_variant_matches_golden_fixtures
+fi
 if [ "${DGOR_SKIP_PYTHON:-0}" != 1 ]; then
   venv=${DGOR_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv}
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"

@@ -101,6 +101,7 @@ pub mod weights;
 
 pub use error::{Error, Result};
 pub use frame::{DepthKind, Frame, Refined, Size};
+pub use gpu::lavapipe;
 pub use gpu::{
     create_device, AdapterSelection, BandOptions, ConvAlgorithm, GpuContext, GpuFrame, GpuMap,
     OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution,

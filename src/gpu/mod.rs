@@ -6,6 +6,7 @@
 mod device;
 mod gpu_frame;
 pub(crate) mod kernels;
+pub mod lavapipe;
 pub(crate) mod plan;
 pub(crate) mod readback;
 mod refiner;

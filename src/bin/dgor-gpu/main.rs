@@ -24,6 +24,8 @@ use args::{Cli, Command};
 fn main() -> ExitCode {
     // clap exits with code 2 on usage errors and 0 for --help/--version.
     let cli = Cli::parse();
+    // Before any Vulkan instance: lavapipe reads its vector width once, when it loads.
+    dgor_gpu::lavapipe::prefer_avx512();
     let result = match cli.command {
         Command::Refine(args) if args.left_dir.is_some() => sequence::refine_sequence(&args),
         Command::Refine(args) => refine::refine_frame(&args),

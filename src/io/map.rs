@@ -1,13 +1,16 @@
-//! Single-channel maps (disparity, depth, masks) from OpenEXR, PFM or grey PNG, recognised by
-//! their content; plus the count of invalid samples that the CLI warns about.
+//! Single-channel maps (disparity, depth, masks) from OpenEXR, PFM, TIFF, numpy `.npy` or grey
+//! PNG, recognised by their content, never by their extension; plus the count of invalid samples
+//! that the CLI warns about.
 
 use std::path::Path;
 
 use image::{DynamicImage, ImageFormat};
 
 use super::left::decode_image;
+use super::npy::{decode_npy, looks_like_npy};
 use super::openexr::{decode_exr, looks_like_exr};
 use super::pfm::{decode_pfm, looks_like_pfm};
+use super::tiff_map::{decode_tiff_map, looks_like_tiff};
 use super::{format_error, read_bytes, Limits};
 use crate::Result;
 
@@ -18,7 +21,8 @@ pub struct Map {
     pub width: usize,
     /// Rows.
     pub height: usize,
-    /// The values as stored (PNG: code ÷ scale).
+    /// The values as stored (PNG and integer TIFF: code ÷ scale; float64 and float16: the
+    /// nearest f32).
     pub values: Vec<f32>,
     /// The file's format.
     pub format: MapFormat,
@@ -35,6 +39,12 @@ pub enum MapFormat {
     Pfm,
     /// Grey PNG, 8 or 16 bit, with a scale (KITTI stores disparity × 256).
     Png,
+    /// TIFF with one channel: float (16, 32 or 64 bit), or 8/16-bit unsigned codes with a scale
+    /// as for PNG.
+    Tiff,
+    /// numpy `.npy`: float32 or float64, `(H, W)` or `(H, W, 1)`, either byte order and memory
+    /// order.
+    Npy,
 }
 
 impl MapFormat {
@@ -46,6 +56,10 @@ impl MapFormat {
             Some(Self::Pfm)
         } else if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
             Some(Self::Png)
+        } else if looks_like_tiff(bytes) {
+            Some(Self::Tiff)
+        } else if looks_like_npy(bytes) {
+            Some(Self::Npy)
         } else {
             None
         }
@@ -55,8 +69,9 @@ impl MapFormat {
 /// How to read maps.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MapOptions {
-    /// PNG maps hold `value × scale` as integers; `None` refuses PNG maps (the scale is not in
-    /// the file, and guessing it silently would give wrong disparities).
+    /// PNG and integer TIFF maps hold `value × scale` as integers; `None` refuses them (the
+    /// scale is not in the file, and guessing it silently would give wrong disparities). Float
+    /// formats ignore it.
     pub png_scale: Option<f32>,
     /// Size limits.
     pub limits: Limits,
@@ -68,7 +83,7 @@ pub fn read_map(path: &Path, options: &MapOptions) -> Result<Map> {
     decode_map(&bytes, options).map_err(format_error(path))
 }
 
-/// Decodes an OpenEXR, PFM or grey PNG map.
+/// Decodes an OpenEXR, PFM, TIFF, `.npy` or grey PNG map, whichever the content is.
 pub fn decode_map(bytes: &[u8], options: &MapOptions) -> std::result::Result<Map, String> {
     if bytes.is_empty() {
         return Err("file is empty".into());
@@ -110,19 +125,40 @@ pub fn decode_map(bytes: &[u8], options: &MapOptions) -> std::result::Result<Map
                 channel: None,
             })
         }
-        None => Err("not an OpenEXR, PFM or PNG file".into()),
+        Some(MapFormat::Tiff) => {
+            let map = decode_tiff_map(bytes, &options.limits, options.png_scale)?;
+            Ok(Map {
+                width: map.width,
+                height: map.height,
+                values: map.values,
+                format: MapFormat::Tiff,
+                channel: None,
+            })
+        }
+        Some(MapFormat::Npy) => {
+            let map = decode_npy(bytes, &options.limits)?;
+            Ok(Map {
+                width: map.width,
+                height: map.height,
+                values: map.values,
+                format: MapFormat::Npy,
+                channel: None,
+            })
+        }
+        None => Err("not an OpenEXR, PFM, TIFF, .npy or PNG file".into()),
     }
 }
 
-/// Reads a mask: an OpenEXR or PFM map, or a PNG of any colour type; a pixel is in the mask when
-/// its value is finite and greater than zero (PNG: any colour channel non-zero).
+/// Reads a mask: an OpenEXR, PFM, TIFF or `.npy` map, or a PNG of any colour type; a pixel is in
+/// the mask when its value is finite and greater than zero (PNG: any colour channel non-zero).
 pub fn read_mask(path: &Path, limits: &Limits) -> Result<(usize, usize, Vec<bool>)> {
     let bytes = read_bytes(path)?;
     decode_mask(&bytes, limits).map_err(format_error(path))
 }
 
-/// Reads a mask whose set pixels are the non-zero ones (PNG: any colour channel non-zero; OpenEXR
-/// and PFM: any value other than 0 and NaN), e.g. a stereo matcher's left-right-consistency mask.
+/// Reads a mask whose set pixels are the non-zero ones (PNG: any colour channel non-zero; the
+/// other formats: any value other than 0 and NaN), e.g. a stereo matcher's left-right-consistency
+/// mask.
 pub fn read_nonzero_mask(path: &Path, limits: &Limits) -> Result<(usize, usize, Vec<bool>)> {
     let bytes = read_bytes(path)?;
     decode_mask_where(&bytes, limits, |v| v != 0.0 && !v.is_nan()).map_err(format_error(path))
@@ -152,8 +188,9 @@ fn decode_mask_where(
             .collect();
         return Ok((width, height, inside));
     }
+    // Only the sign of a mask matters, so integer TIFF masks need no scale.
     let options = MapOptions {
-        png_scale: None,
+        png_scale: Some(1.0),
         limits: *limits,
     };
     let map = decode_map(bytes, &options)?;
@@ -243,6 +280,9 @@ mod tests {
         assert!(decode_map(b"GIF89a....", &options)
             .unwrap_err()
             .contains("not an OpenEXR"));
+        assert_eq!(MapFormat::sniff(b"II*\0...."), Some(MapFormat::Tiff));
+        assert_eq!(MapFormat::sniff(b"MM\0*...."), Some(MapFormat::Tiff));
+        assert_eq!(MapFormat::sniff(b"\x93NUMPY\x01\0"), Some(MapFormat::Npy));
     }
 
     #[test]

@@ -1,5 +1,6 @@
-//! The file formats of the command line: reading the left image and the disparity and depth maps,
-//! writing the refined maps and the preview, always through a temporary file and a rename.
+//! The file formats of the command line and the bindings: reading the left image and the
+//! disparity and depth maps (OpenEXR, PFM, float TIFF, `.npy`, grey PNG), writing the refined maps
+//! and the preview, always through a temporary file and a rename.
 //!
 //! Every reader checks the image size against [`Limits`] from the header, before it allocates
 //! the pixels, so a corrupt or hostile header cannot make it reserve gigabytes. The `decode_*`
@@ -8,10 +9,12 @@
 
 pub mod left;
 pub mod map;
+pub mod npy;
 pub mod openexr;
 pub mod output;
 pub mod pfm;
 pub mod preview;
+pub mod tiff_map;
 pub mod turbo;
 
 mod font;

@@ -76,10 +76,12 @@ pub struct RefineArgs {
         requires_all = ["disp", "depth"]
     )]
     pub left: Option<PathBuf>,
-    /// Coarse disparity in pixels: OpenEXR, PFM, or 16-bit PNG with --png-scale.
+    /// Coarse disparity in pixels: OpenEXR, PFM, TIFF (float, or 8/16-bit with --png-scale),
+    /// numpy .npy (float32/float64), or 8/16-bit grey PNG with --png-scale.
     #[arg(value_name = "DISP")]
     pub disp: Option<PathBuf>,
-    /// Monocular depth (or inverse depth, see --depth-kind): OpenEXR, PFM or 16-bit PNG.
+    /// Monocular depth (or inverse depth, see --depth-kind): OpenEXR, PFM, TIFF, .npy or grey
+    /// PNG.
     #[arg(value_name = "DEPTH")]
     pub depth: Option<PathBuf>,
     /// Refined disparity: .exr (float32, channel Y) or .pfm [default: <DISP stem>.refined.exr
@@ -129,7 +131,7 @@ pub struct RefineArgs {
     /// What DEPTH holds.
     #[arg(long, value_enum, default_value_t = DepthKind::Depth)]
     pub depth_kind: DepthKind,
-    /// PNG maps store value × S (KITTI disparity: 256); needed for a PNG DISP.
+    /// PNG and integer TIFF maps store value × S (KITTI disparity: 256); needed for such a DISP.
     #[arg(long, value_name = "S")]
     pub png_scale: Option<f32>,
     /// Sequence mode: folder of left images, paired with the other folders by file stem.
@@ -163,7 +165,7 @@ pub struct DevicesArgs {
 
 #[derive(Args)]
 pub struct EvalArgs {
-    /// The disparity to score (e.g. the refined one): OpenEXR, PFM or 16-bit PNG.
+    /// The disparity to score (e.g. the refined one): OpenEXR, PFM, TIFF, .npy or grey PNG.
     #[arg(long, value_name = "P")]
     pub pred: PathBuf,
     /// Ground-truth disparity; NaN, infinite and ≤ 0 pixels are not evaluated.
@@ -172,7 +174,7 @@ pub struct EvalArgs {
     /// Also report the metrics inside this mask (pixels > 0), e.g. the occluded pixels.
     #[arg(long, value_name = "M")]
     pub mask: Option<PathBuf>,
-    /// A stereo left-right-consistency mask (PNG, OpenEXR or PFM; non-zero = consistent): also
+    /// A stereo left-right-consistency mask (PNG, OpenEXR, PFM, TIFF or .npy; non-zero = consistent): also
     /// report the metrics over the consistent and over the inconsistent pixels.
     #[arg(long, value_name = "FILE")]
     pub lrc_mask: Option<PathBuf>,
@@ -188,7 +190,7 @@ pub struct EvalArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// PNG maps store value × S (KITTI: 256); needed for PNG inputs.
+    /// PNG and integer TIFF maps store value × S (KITTI: 256); needed for such inputs.
     #[arg(long, value_name = "S")]
     pub png_scale: Option<f32>,
 }

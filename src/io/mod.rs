@@ -1,12 +1,13 @@
-//! The file formats of the command line and the bindings: reading the left image and the
-//! disparity and depth maps (OpenEXR, PFM, float TIFF, `.npy`, grey PNG), writing the refined maps
-//! and the preview, always through a temporary file and a rename.
+//! The file formats of the command line and the bindings: reading the left image, the disparity
+//! and depth maps (OpenEXR, PFM, float TIFF, `.npy`, grey PNG) and OpenCV's Q matrix, writing the
+//! refined maps and the preview, always through a temporary file and a rename.
 //!
 //! Every reader checks the image size against [`Limits`] from the header, before it allocates
 //! the pixels, so a corrupt or hostile header cannot make it reserve gigabytes. The `decode_*`
 //! functions work on bytes (the fuzz targets call them); the `read_*` functions add the path to
 //! every error.
 
+pub mod calibration;
 pub mod left;
 pub mod map;
 pub mod npy;
@@ -23,6 +24,7 @@ use std::path::Path;
 
 use crate::{Error, Result};
 
+pub use calibration::{decode_q_matrix, read_q_matrix};
 pub use left::{decode_left, read_left, RgbImage};
 pub use map::{decode_map, read_map, read_mask, read_nonzero_mask, Map, MapFormat, MapOptions};
 pub use output::{stage, write_atomic, OutputFormat, PendingWrite};

@@ -118,7 +118,8 @@ pub struct RefineArgs {
     /// Point cloud: principal point row [default: the image centre].
     #[arg(long, value_name = "CY", requires = "focal")]
     pub cy: Option<f64>,
-    /// Point cloud: a file with OpenCV's 4×4 Q matrix (16 numbers, row-major).
+    /// Point cloud: OpenCV's 4×4 Q matrix: a cv2.FileStorage .yml/.xml file (the node Q, or the
+    /// only 4×4 matrix) or 16 numbers, row-major.
     #[arg(long, value_name = "FILE")]
     pub q_matrix: Option<PathBuf>,
     /// A DGORNet checkpoint (safetensors) instead of the embedded weights.

@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use dgor_gpu::io::{encode_preview, extension, stage, OutputFormat, PendingWrite, PreviewInputs};
+use dgor_gpu::io::{
+    encode_preview, extension, read_q_matrix, stage, OutputFormat, PendingWrite, PreviewInputs,
+};
 use dgor_gpu::pointcloud::{write_ply, Reprojection};
 use dgor_gpu::{Refined, Refiner, RefinerOptions};
 
@@ -222,15 +224,8 @@ fn point_cloud_calibration(args: &RefineArgs) -> Result<Option<PlyCalibration>, 
         return Ok(None);
     };
     if let Some(path) = &args.q_matrix {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| input(format!("{}: {e}", path.display())))?;
-        let q = Reprojection::parse_q(&text).ok_or_else(|| {
-            input(format!(
-                "{}: expected 16 numbers (a 4×4 Q matrix, row-major)",
-                path.display()
-            ))
-        })?;
-        return Ok(Some(PlyCalibration::Q(q)));
+        let q = read_q_matrix(path)?;
+        return Ok(Some(PlyCalibration::Q(Reprojection::Q(q))));
     }
     match (args.focal, args.baseline) {
         (Some(f), Some(b)) if f > 0.0 && b > 0.0 && f.is_finite() && b.is_finite() => {

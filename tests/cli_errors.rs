@@ -6,7 +6,7 @@ mod cli_common;
 
 use std::path::{Path, PathBuf};
 
-use cli_common::{assert_fails, data, dgor, listing, write_frame, TestFrame};
+use cli_common::{assert_fails, data, dgor, formats, listing, write_frame, TestFrame};
 use dgor_gpu::io::openexr::encode_exr;
 use dgor_gpu::io::pfm::encode_pfm;
 
@@ -436,6 +436,39 @@ fn bad_output_paths_are_refused_before_any_work() {
         2,
         &["given for two outputs"],
     );
+    c.assert_no_output();
+}
+
+/// A Q matrix that cannot be used is refused, naming the file and why, before any work.
+#[test]
+fn bad_q_matrix_files_are_refused_before_any_work() {
+    let c = case();
+    let ply = c.dir.path().join("cloud.ply");
+    let short = c.file("q.txt", b"1 0 0 -319.5 0 1 0");
+    let no_q = c.file(
+        "no_q.yml",
+        b"%YAML:1.0\n---\nK1: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]\n",
+    );
+    for (file, reason) in [
+        (short, "expected 16 numbers"),
+        (
+            no_q,
+            "no matrix named Q and no 4×4 matrix in this OpenCV YAML file (it has: K1 3×3)",
+        ),
+        (formats("q_ambiguous.yml"), "2 4×4 matrices"),
+        (c.dir.path().join("missing.yml"), "No such file"),
+    ] {
+        assert_fails(
+            c.refine(&c.frame.left, &c.frame.disp, &c.frame.depth)
+                .arg("--ply")
+                .arg(&ply)
+                .arg("--q-matrix")
+                .arg(&file),
+            2,
+            &[&shown(&file), reason],
+        );
+    }
+    assert!(!ply.exists());
     c.assert_no_output();
 }
 

@@ -5,11 +5,16 @@
 //!
 //! The files are in tests/data/io/, made by python/tools/make_io_fixtures.py; every map holds
 //! `1 + 0.25·k` for pixel `k` (row-major, 8×6), exact in f16, f32 and ×256 in u16.
+//!
+//! The field's other formats are in tests/data/formats/, made by
+//! python/tools/make_format_fixtures.py: float TIFF from tifffile and OpenCV, `.npy` from numpy
+//! (both byte orders, both memory orders, f32/f64), and the Q matrix from cv2.FileStorage (YAML
+//! and XML). Those maps are 5×3 and hold `1 + 0.25·(5·row + col)`.
 
 mod cli_common;
 
-use cli_common::{data, dgor, run};
-use dgor_gpu::io::{read_left, read_map, Limits, MapOptions};
+use cli_common::{assert_fails, data, dgor, formats, run};
+use dgor_gpu::io::{read_left, read_map, read_q_matrix, Limits, MapFormat, MapOptions};
 
 const W: usize = 8;
 const H: usize = 6;
@@ -153,5 +158,146 @@ fn eval_reports_a_table_with_mask_coarse_and_depth_rmse() {
     assert!(
         stdout.contains(" 47 "),
         "mask row should count 47 pixels:\n{stdout}"
+    );
+}
+
+/// The pattern of tests/data/formats: `1 + 0.25·(5·row + col)` on 5×3.
+fn formats_pattern() -> Vec<f32> {
+    (0..15).map(|k| 1.0 + 0.25 * k as f32).collect()
+}
+
+#[test]
+fn tiff_maps_from_tifffile_and_opencv_hold_the_pattern() {
+    let mut options = MapOptions::default();
+    for (file, scale) in [
+        ("tiff_f32_tifffile.tif", None),
+        ("tiff_f32_be_tifffile.tif", None),
+        ("tiff_f32_zlib_tifffile.tif", None),
+        ("tiff_f32_tiled_tifffile.tif", None),
+        ("tiff_f32_opencv.tif", None),
+        ("tiff_f32_lzw_opencv.tif", None),
+        ("tiff_f64_tifffile.tif", None),
+        ("tiff_f16_tifffile.tif", None),
+        ("tiff_u16_x256_tifffile.tif", Some(256.0)),
+        ("tiff_u8_x4_tifffile.tif", Some(4.0)),
+    ] {
+        options.png_scale = scale;
+        let map = read_map(&formats(file), &options).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(
+            (map.width, map.height, map.format),
+            (5, 3, MapFormat::Tiff),
+            "{file}"
+        );
+        // Every pattern value is exact in each sample type, so the values are equal.
+        assert_eq!(map.values, formats_pattern(), "{file}");
+    }
+}
+
+#[test]
+fn npy_maps_from_numpy_hold_the_pattern() {
+    let mut files: Vec<String> = Vec::new();
+    for dtype in ["f4", "f8"] {
+        for order in ["le", "be"] {
+            for layout in ["c", "f"] {
+                files.push(format!("npy_{dtype}_{order}_{layout}.npy"));
+            }
+        }
+    }
+    files.extend(["npy_f4_hw1.npy", "npy_f4_v2.npy", "npy_f4_v3.npy"].map(String::from));
+    for file in &files {
+        let map = read_map(&formats(file), &MapOptions::default())
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(
+            (map.width, map.height, map.format),
+            (5, 3, MapFormat::Npy),
+            "{file}"
+        );
+        assert_eq!(map.values, formats_pattern(), "{file}");
+    }
+}
+
+/// The CLI reads them too: each scored against the `.npy` pattern has an EPE of exactly 0.
+#[test]
+fn eval_reads_tiff_and_npy_maps() {
+    for (file, scale) in [
+        ("tiff_f32_opencv.tif", None),
+        ("tiff_u16_x256_tifffile.tif", Some("256")),
+        ("npy_f8_be_f.npy", None),
+    ] {
+        let mut cmd = dgor();
+        cmd.args(["eval", "--json", "--pred"])
+            .arg(formats(file))
+            .arg("--gt")
+            .arg(formats("npy_f4_le_c.npy"));
+        if let Some(s) = scale {
+            cmd.args(["--png-scale", s]);
+        }
+        let (code, stdout, stderr) = run(&mut cmd);
+        assert_eq!(code, 0, "{file}: eval failed: {stderr}");
+        let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        let all = &report["results"]["pred"]["all"];
+        assert_eq!(all["evaluated"], 15, "{file}: {all}");
+        assert_eq!(all["epe_px"].as_f64(), Some(0.0), "{file}: {all}");
+    }
+}
+
+/// Files a map reader must refuse: one `error:` line naming the file and what it holds.
+#[test]
+fn unsupported_tiff_and_npy_maps_are_refused_by_content() {
+    for (file, reason) in [
+        (
+            "tiff_rgb_f32_tifffile.tif",
+            "must have one channel; this one is RGB",
+        ),
+        ("tiff_i16_tifffile.tif", "16-bit signed integers"),
+        ("tiff_u16_x256_tifffile.tif", "needs a scale"),
+        (
+            "tiff_huge_header.tif",
+            "300000×300000, larger than the limit",
+        ),
+        ("npy_i4.npy", "this one is '<i4' (int32)"),
+        ("npy_stack.npy", "shaped (2, 3, 5)"),
+        (
+            "npy_huge_header.npy",
+            "300000×300000, larger than the limit",
+        ),
+    ] {
+        let path = formats(file);
+        assert_fails(
+            dgor()
+                .args(["eval", "--pred"])
+                .arg(&path)
+                .arg("--gt")
+                .arg(formats("npy_f4_le_c.npy")),
+            2,
+            &[&path.display().to_string(), reason],
+        );
+    }
+}
+
+#[test]
+fn q_matrices_from_cv2_file_storage_equal_the_bare_numbers() {
+    let expected = read_q_matrix(&formats("q_bare.txt")).unwrap();
+    assert_eq!(
+        expected[3][2],
+        1.0 / 4.4,
+        "q_bare.txt holds f = 500, B = 4.4"
+    );
+    for file in ["q_opencv.yml", "q_opencv.xml"] {
+        let q = read_q_matrix(&formats(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(q, expected, "{file}");
+    }
+    // No node named Q: the only 4×4 matrix, stored as float32.
+    let as_f32 = |q: [[f64; 4]; 4]| q.map(|row| row.map(|v| v as f32));
+    for file in ["q_unnamed_f32.yml", "q_unnamed_f32.xml"] {
+        let q = read_q_matrix(&formats(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(as_f32(q), as_f32(expected), "{file}");
+    }
+    let err = read_q_matrix(&formats("q_ambiguous.yml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("q_ambiguous.yml") && err.contains("2 4×4 matrices") && err.contains("A, B"),
+        "{err}"
     );
 }

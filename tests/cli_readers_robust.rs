@@ -1,14 +1,14 @@
-//! The readers never panic on damaged files: valid files from tests/data/io (and the embedded
-//! checkpoint) with random bytes overwritten, inserted or cut off. This is the stable-toolchain
+//! The readers never panic on damaged files: valid files from tests/data/io and tests/data/formats
+//! (and the embedded checkpoint) with random bytes overwritten, inserted or cut off. This is the stable-toolchain
 //! companion of the cargo-fuzz targets in fuzz/, small enough to run with every `cargo test`.
 
 mod cli_common;
 
-use cli_common::data;
+use cli_common::{data, formats};
 use dgor_gpu::default_weights::DEFAULT_WEIGHTS;
 use dgor_gpu::io::openexr::decode_exr;
 use dgor_gpu::io::pfm::decode_pfm;
-use dgor_gpu::io::{decode_left, decode_map, Limits, MapOptions};
+use dgor_gpu::io::{decode_left, decode_map, decode_q_matrix, Limits, MapOptions};
 use dgor_gpu::Weights;
 use proptest::prelude::*;
 
@@ -62,6 +62,13 @@ fn files(names: &[&str]) -> Vec<Vec<u8>> {
         .collect()
 }
 
+fn format_files(names: &[&str]) -> Vec<Vec<u8>> {
+    names
+        .iter()
+        .map(|n| std::fs::read(formats(n)).unwrap())
+        .collect()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 
@@ -102,6 +109,35 @@ proptest! {
         let options = MapOptions { png_scale: Some(256.0), limits: LIMITS };
         if let Ok(map) = decode_map(&bytes, &options) {
             prop_assert_eq!(map.values.len(), map.width * map.height);
+        }
+    }
+
+    #[test]
+    fn damaged_tiff_and_npy_maps_never_panic(
+        which in 0usize..9,
+        damages in prop::collection::vec(damage(), 1..6),
+    ) {
+        let originals = format_files(&[
+            "tiff_f32_tifffile.tif", "tiff_f32_be_tifffile.tif", "tiff_f32_zlib_tifffile.tif",
+            "tiff_f32_tiled_tifffile.tif", "tiff_u16_x256_tifffile.tif", "npy_f4_le_c.npy",
+            "npy_f8_be_f.npy", "npy_f4_v3.npy", "tiff_f32_lzw_opencv.tif",
+        ]);
+        let bytes = apply(&originals[which], &damages);
+        let options = MapOptions { png_scale: Some(256.0), limits: LIMITS };
+        if let Ok(map) = decode_map(&bytes, &options) {
+            prop_assert_eq!(map.values.len(), map.width * map.height);
+        }
+    }
+
+    #[test]
+    fn damaged_q_matrix_files_never_panic(
+        which in 0usize..4,
+        damages in prop::collection::vec(damage(), 1..6),
+    ) {
+        let originals = format_files(&["q_opencv.yml", "q_opencv.xml", "q_unnamed_f32.yml", "q_bare.txt"]);
+        let bytes = apply(&originals[which], &damages);
+        if let Ok(q) = decode_q_matrix(&bytes) {
+            prop_assert!(q.iter().flatten().all(|v| v.is_finite()));
         }
     }
 

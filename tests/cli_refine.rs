@@ -9,7 +9,7 @@ mod cli_common;
 
 use std::path::Path;
 
-use cli_common::{data, dgor, gpu_available, listing, root, run, write_frame};
+use cli_common::{data, dgor, formats, gpu_available, listing, root, run, write_frame};
 use dgor_gpu::default_weights::default_weights;
 use dgor_gpu::io::{read_left, read_map, Limits, MapOptions};
 use dgor_gpu::{cpu, DepthKind, Frame, Refined};
@@ -355,6 +355,41 @@ fn refine_writes_a_point_cloud() {
         count * 15,
         "15 bytes per vertex (3 f32 + 3 u8)"
     );
+}
+
+/// `--q-matrix` reads cv2.FileStorage YAML and XML: the point cloud equals the one from the
+/// same Q given as 16 bare numbers, byte for byte.
+#[test]
+fn point_cloud_from_an_opencv_q_matrix() {
+    if !gpu_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let frame = write_frame(dir.path(), 24, 16, |_| {});
+    let cloud = |q: &str| {
+        let ply = dir.path().join(format!("{q}.ply"));
+        let (code, stdout, stderr) = run(dgor()
+            .arg("refine")
+            .arg(&frame.left)
+            .arg(&frame.disp)
+            .arg(&frame.depth)
+            .arg("-o")
+            .arg(dir.path().join(format!("{q}.exr")))
+            .arg("--ply")
+            .arg(&ply)
+            .arg("--q-matrix")
+            .arg(formats(q)));
+        assert_eq!(code, 0, "{q}: stdout:\n{stdout}\nstderr:\n{stderr}");
+        std::fs::read(&ply).unwrap()
+    };
+    let bare = cloud("q_bare.txt");
+    assert!(bare.len() > 200, "a cloud of {} bytes", bare.len());
+    for q in ["q_opencv.yml", "q_opencv.xml"] {
+        assert!(
+            cloud(q) == bare,
+            "{q}: the point cloud differs from q_bare.txt's"
+        );
+    }
 }
 
 /// `--ply` without a calibration is a usage error caught before any work.

@@ -1,4 +1,5 @@
-//! Fuzz target: the left-image reader (PNG, JPEG, TIFF) and the PNG map reader never panic.
+//! Fuzz target: the left-image reader (PNG, JPEG, TIFF) and the map reader behind `decode_map`
+//! (PNG, TIFF and `.npy` maps; OpenEXR and PFM have their own targets) never panic.
 #![no_main]
 
 use dgor_gpu::io::{decode_left, decode_map, Limits, MapOptions};

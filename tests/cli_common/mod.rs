@@ -23,6 +23,20 @@ pub fn data(name: &str) -> PathBuf {
     path
 }
 
+/// `tests/data/formats` of this crate: TIFF, `.npy` and OpenCV calibration files from the real
+/// writers (python/tools/make_format_fixtures.py).
+pub fn formats(name: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/formats")
+        .join(name);
+    assert!(
+        path.is_file(),
+        "{} is missing: run python/tools/make_format_fixtures.py",
+        path.display()
+    );
+    path
+}
+
 /// The repository root.
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -415,6 +415,51 @@ fn point_cloud_needs_a_calibration() {
     assert!(!ply.exists() && !dir.path().join("refined.exr").exists());
 }
 
+/// Headless runs do not print the Vulkan loader's "XDG_RUNTIME_DIR is invalid or not set": the
+/// CLI points the variable at a private 0700 folder under the temp dir when it is unset or not a
+/// folder of ours. Whether or not an adapter exists, stderr must not mention it.
+#[test]
+fn headless_runs_do_not_print_the_xdg_runtime_dir_warning() {
+    let temp = tempfile::tempdir().unwrap();
+    let not_a_folder = temp.path().join("file");
+    std::fs::write(&not_a_folder, b"").unwrap();
+    for value in [None, Some(temp.path().join("missing")), Some(not_a_folder)] {
+        let mut cmd = dgor();
+        cmd.arg("devices").env("TMPDIR", temp.path());
+        match &value {
+            None => cmd.env_remove("XDG_RUNTIME_DIR"),
+            Some(v) => cmd.env("XDG_RUNTIME_DIR", v),
+        };
+        let (_, _, stderr) = run(&mut cmd);
+        assert!(
+            !stderr.contains("XDG_RUNTIME_DIR"),
+            "XDG_RUNTIME_DIR={value:?}: stderr mentions it:\n{stderr}"
+        );
+    }
+    let private: Vec<_> = std::fs::read_dir(temp.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("dgor-gpu-runtime-")
+        })
+        .collect();
+    assert_eq!(private.len(), 1, "one private folder, reused: {private:?}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&private[0]).unwrap().permissions().mode();
+        assert_eq!(
+            mode & 0o777,
+            0o700,
+            "{}: mode {mode:o}",
+            private[0].display()
+        );
+    }
+}
+
 /// `dgor-gpu bench` times a small frame; a malformed size is a usage error.
 #[test]
 fn bench_reports_ms_per_frame() {

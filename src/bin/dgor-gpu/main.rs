@@ -13,6 +13,7 @@ mod common;
 mod devices;
 mod eval;
 mod refine;
+mod runtime_dir;
 mod sequence;
 
 use std::process::ExitCode;
@@ -22,6 +23,7 @@ use clap::Parser;
 use args::{Cli, Command};
 
 fn main() -> ExitCode {
+    runtime_dir::ensure_runtime_dir();
     // clap exits with code 2 on usage errors and 0 for --help/--version.
     let cli = Cli::parse();
     let result = match cli.command {

@@ -1,7 +1,8 @@
 //! Headless stream: refines frames that already live on the GPU through the GPU-resident API
 //! and reports frames/s and the CPU time spent encoding each frame.
 //!
-//! `cargo run --release --example stream -- [--frames N] [--size WxH]`
+//! `cargo run --release --example stream -- [--frames N] [--size WxH]` (`--help` lists them;
+//! a bad value is an error with exit code 2).
 
 use std::time::{Duration, Instant};
 
@@ -169,30 +170,65 @@ pub fn run(
     })
 }
 
+/// The example's arguments, parsed once, up front: a bad value is an error, never a default.
+#[derive(clap::Parser, Debug)]
+#[command(
+    name = "stream",
+    about = "Refines a synthetic stream through the GPU-resident API; reports frames/s and CPU encode time"
+)]
+pub struct Args {
+    /// Frames to time (the first, which builds the plan, comes on top).
+    #[arg(long, value_name = "N", default_value = "20", value_parser = at_least_one)]
+    pub frames: usize,
+    /// Frame size.
+    #[arg(long, value_name = "WxH", default_value = "320x256")]
+    pub size: FrameSize,
+}
+
+/// A frame size given as `WxH`, both sides at least 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameSize {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+}
+
+impl std::str::FromStr for FrameSize {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let (w, h) = text
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("{text:?}: expected WxH, e.g. 320x256"))?;
+        let side = |s: &str| {
+            s.parse::<u32>()
+                .ok()
+                .filter(|&v| v >= 1)
+                .ok_or_else(|| format!("{text:?}: {s:?} is not a whole number ≥ 1"))
+        };
+        Ok(Self {
+            width: side(w)?,
+            height: side(h)?,
+        })
+    }
+}
+
+fn at_least_one(text: &str) -> Result<usize, String> {
+    text.parse::<usize>()
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| format!("{text:?} is not a whole number ≥ 1"))
+}
+
 #[allow(dead_code)]
 fn main() {
-    let mut frames = 20;
-    let (mut width, mut height) = (320u32, 256u32);
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        let value = args.next().unwrap_or_default();
-        match arg.as_str() {
-            "--frames" => frames = value.parse().unwrap_or(frames),
-            "--size" => {
-                if let Some((w, h)) = value.split_once('x') {
-                    width = w.parse().unwrap_or(width);
-                    height = h.parse().unwrap_or(height);
-                }
-            }
-            other => {
-                eprintln!("unknown argument {other}; usage: stream [--frames N] [--size WxH]");
-                std::process::exit(2);
-            }
-        }
-    }
+    // clap exits with code 2 on a bad argument and 0 for --help.
+    let args = <Args as clap::Parser>::parse();
+    let FrameSize { width, height } = args.size;
     let weights = Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)
         .expect("embedded weights are valid");
-    match run(frames, width, height, &weights) {
+    match run(args.frames, width, height, &weights) {
         Ok(r) => println!(
             "{}: {} frames of {width}×{height}: {:.2} frames/s, CPU encode {:.3} ms/frame (median)",
             r.adapter,

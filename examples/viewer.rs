@@ -2,6 +2,7 @@
 //! image, the coarse and refined disparity (turbo, one shared range) and the occlusion.
 //!
 //! `cargo run --release --example viewer -- [--left-dir L --disp-dir D --depth-dir Z] [--size WxH] [--frames N]`
+//! (`--help` lists them; a bad value is an error with exit code 2).
 //!
 //! Without folders it plays a built-in animated scene (a tool sweeping over tissue). Keys:
 //! Space pause/resume, N next frame while paused, 1–4 one panel, 0 all four, Esc quit.
@@ -621,43 +622,87 @@ impl ApplicationHandler for App {
     }
 }
 
-fn main() {
-    let mut args = std::env::args().skip(1);
-    let (mut left, mut disp, mut depth) = (None, None, None);
-    let (mut width, mut height) = (192usize, 160usize);
-    let mut max_frames = None;
-    let mut weights_path = None;
-    while let Some(arg) = args.next() {
-        let mut value = || args.next().unwrap_or_default();
-        match arg.as_str() {
-            "--left-dir" => left = Some(PathBuf::from(value())),
-            "--disp-dir" => disp = Some(PathBuf::from(value())),
-            "--depth-dir" => depth = Some(PathBuf::from(value())),
-            "--weights" => weights_path = Some(PathBuf::from(value())),
-            "--frames" => max_frames = value().parse().ok(),
-            "--size" => {
-                if let Some((w, h)) = value().split_once('x') {
-                    width = w.parse().unwrap_or(width);
-                    height = h.parse().unwrap_or(height);
-                }
-            }
-            other => {
-                eprintln!("unknown argument {other}");
-                std::process::exit(2);
-            }
-        }
+/// The viewer's arguments, parsed once, up front: a bad value is an error, never a default.
+#[derive(clap::Parser, Debug)]
+#[command(
+    name = "viewer",
+    about = "Plays a frame sequence through DGORNet: left | coarse | refined | occlusion"
+)]
+struct Args {
+    /// Folder of left images, paired with the other folders by file stem.
+    #[arg(long, value_name = "DIR", requires_all = ["disp_dir", "depth_dir"])]
+    left_dir: Option<PathBuf>,
+    /// Folder of coarse disparities.
+    #[arg(long, value_name = "DIR", requires_all = ["left_dir", "depth_dir"])]
+    disp_dir: Option<PathBuf>,
+    /// Folder of monocular depths.
+    #[arg(long, value_name = "DIR", requires_all = ["left_dir", "disp_dir"])]
+    depth_dir: Option<PathBuf>,
+    /// Size of the built-in scene (folders bring their own).
+    #[arg(
+        long,
+        value_name = "WxH",
+        default_value = "192x160",
+        conflicts_with = "left_dir"
+    )]
+    size: FrameSize,
+    /// Quit after this many frames [default: run until Esc].
+    #[arg(long, value_name = "N", value_parser = at_least_one)]
+    frames: Option<usize>,
+    /// A DGORNet checkpoint (safetensors) instead of the embedded weights.
+    #[arg(long, value_name = "FILE")]
+    weights: Option<PathBuf>,
+}
+
+/// A frame size given as `WxH`, both sides at least 1.
+#[derive(Clone, Copy, Debug)]
+struct FrameSize {
+    width: usize,
+    height: usize,
+}
+
+impl std::str::FromStr for FrameSize {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let (w, h) = text
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("{text:?}: expected WxH, e.g. 192x160"))?;
+        let side = |s: &str| {
+            s.parse::<usize>()
+                .ok()
+                .filter(|&v| (1..=16384).contains(&v))
+                .ok_or_else(|| format!("{text:?}: {s:?} is not a whole number in 1..=16384"))
+        };
+        Ok(Self {
+            width: side(w)?,
+            height: side(h)?,
+        })
     }
-    let source = match (left, disp, depth) {
-        (Some(l), Some(d), Some(z)) => folder_source(&l, &d, &z).unwrap_or_else(|e| {
+}
+
+fn at_least_one(text: &str) -> Result<usize, String> {
+    text.parse::<usize>()
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| format!("{text:?} is not a whole number ≥ 1"))
+}
+
+fn main() {
+    // clap exits with code 2 on a bad argument and 0 for --help.
+    let args = <Args as clap::Parser>::parse();
+    let source = match (&args.left_dir, &args.disp_dir, &args.depth_dir) {
+        (Some(l), Some(d), Some(z)) => folder_source(l, d, z).unwrap_or_else(|e| {
             eprintln!("error: {e}");
             std::process::exit(2)
         }),
-        (None, None, None) => Source::Synthetic { width, height },
-        _ => {
-            eprintln!("error: give all of --left-dir, --disp-dir and --depth-dir, or none");
-            std::process::exit(2);
-        }
+        _ => Source::Synthetic {
+            width: args.size.width,
+            height: args.size.height,
+        },
     };
+    let max_frames = args.frames;
+    let weights_path = args.weights;
     let weights = match weights_path {
         Some(p) => Weights::from_file(&p),
         None => Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS),

@@ -171,6 +171,31 @@ fn refine_reads_kitti_png_tiff_and_half_exr_and_writes_beside_disp() {
     assert!(e <= 1e-3, "refined disparity max|err| {e:e} > 1e-3 px");
 }
 
+/// A single-channel float32 TIFF.
+fn float_tiff(width: u32, height: u32, values: &[f32]) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    tiff::encoder::TiffEncoder::new(&mut out)
+        .unwrap()
+        .write_image::<tiff::encoder::colortype::Gray32Float>(width, height, values)
+        .unwrap();
+    out.into_inner()
+}
+
+/// A little-endian float32 `.npy` (format 1.0) shaped (height, width).
+fn float_npy(width: usize, height: usize, values: &[f32]) -> Vec<u8> {
+    let mut header =
+        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({height}, {width}), }}");
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header.as_bytes());
+    out.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    out
+}
+
 #[test]
 fn sequences_pair_by_stem_and_continue_skips_finished_frames() {
     if !gpu_available() {
@@ -185,9 +210,12 @@ fn sequences_pair_by_stem_and_continue_skips_finished_frames() {
     let frame = write_frame(scratch.path(), 16, 12, |_| {});
     for stem in ["a", "b"] {
         std::fs::copy(&frame.left, l.join(format!("{stem}.png"))).unwrap();
-        std::fs::copy(&frame.disp, d.join(format!("{stem}.exr"))).unwrap();
-        std::fs::copy(&frame.depth, z.join(format!("{stem}.pfm"))).unwrap();
     }
+    // Frame b holds the same maps as a, as a float TIFF and a .npy.
+    std::fs::copy(&frame.disp, d.join("a.exr")).unwrap();
+    std::fs::copy(&frame.depth, z.join("a.pfm")).unwrap();
+    std::fs::write(d.join("b.tiff"), float_tiff(16, 12, &frame.disparity)).unwrap();
+    std::fs::write(z.join("b.npy"), float_npy(16, 12, &frame.depth_values)).unwrap();
     // A disparity without partners is skipped with a warning.
     std::fs::copy(&frame.disp, d.join("lonely.exr")).unwrap();
     let sequence = |resume: bool| {
@@ -235,7 +263,7 @@ fn sequences_pair_by_stem_and_continue_skips_finished_frames() {
         std::fs::read(o.join("a.refined.exr")).unwrap(),
         b"kept as is"
     );
-    // Both frames are the same, so b's fresh output equals a's first one.
+    // Both frames are the same (b's in TIFF and .npy), so b's fresh output equals a's first one.
     assert_eq!(std::fs::read(o.join("b.refined.exr")).unwrap(), a_before);
 }
 

@@ -14,7 +14,7 @@ use crate::common::{
 };
 
 const LEFT_EXTENSIONS: [&str; 5] = ["png", "jpg", "jpeg", "tif", "tiff"];
-const MAP_EXTENSIONS: [&str; 3] = ["exr", "pfm", "png"];
+const MAP_EXTENSIONS: [&str; 6] = ["exr", "pfm", "tif", "tiff", "npy", "png"];
 
 /// The files of `dir` with one of `extensions`, by stem; two files with one stem are an error.
 fn files_by_stem(dir: &Path, extensions: &[&str]) -> Result<BTreeMap<String, PathBuf>, Failure> {

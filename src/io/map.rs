@@ -30,8 +30,9 @@ pub struct Map {
     pub channel: Option<String>,
 }
 
-/// The formats a map can come in.
+/// The formats a map can come in (more may come: match with a wildcard arm).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum MapFormat {
     /// OpenEXR.
     Exr,

@@ -9,7 +9,7 @@ mod cli_common;
 
 use std::path::Path;
 
-use cli_common::{data, dgor, gpu_available, listing, root, run, write_frame};
+use cli_common::{data, dgor, formats, gpu_available, listing, root, run, write_frame};
 use dgor_gpu::default_weights::default_weights;
 use dgor_gpu::io::{read_left, read_map, Limits, MapOptions};
 use dgor_gpu::{cpu, DepthKind, Frame, Refined};
@@ -171,6 +171,31 @@ fn refine_reads_kitti_png_tiff_and_half_exr_and_writes_beside_disp() {
     assert!(e <= 1e-3, "refined disparity max|err| {e:e} > 1e-3 px");
 }
 
+/// A single-channel float32 TIFF.
+fn float_tiff(width: u32, height: u32, values: &[f32]) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    tiff::encoder::TiffEncoder::new(&mut out)
+        .unwrap()
+        .write_image::<tiff::encoder::colortype::Gray32Float>(width, height, values)
+        .unwrap();
+    out.into_inner()
+}
+
+/// A little-endian float32 `.npy` (format 1.0) shaped (height, width).
+fn float_npy(width: usize, height: usize, values: &[f32]) -> Vec<u8> {
+    let mut header =
+        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({height}, {width}), }}");
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header.as_bytes());
+    out.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    out
+}
+
 #[test]
 fn sequences_pair_by_stem_and_continue_skips_finished_frames() {
     if !gpu_available() {
@@ -185,9 +210,12 @@ fn sequences_pair_by_stem_and_continue_skips_finished_frames() {
     let frame = write_frame(scratch.path(), 16, 12, |_| {});
     for stem in ["a", "b"] {
         std::fs::copy(&frame.left, l.join(format!("{stem}.png"))).unwrap();
-        std::fs::copy(&frame.disp, d.join(format!("{stem}.exr"))).unwrap();
-        std::fs::copy(&frame.depth, z.join(format!("{stem}.pfm"))).unwrap();
     }
+    // Frame b holds the same maps as a, as a float TIFF and a .npy.
+    std::fs::copy(&frame.disp, d.join("a.exr")).unwrap();
+    std::fs::copy(&frame.depth, z.join("a.pfm")).unwrap();
+    std::fs::write(d.join("b.tiff"), float_tiff(16, 12, &frame.disparity)).unwrap();
+    std::fs::write(z.join("b.npy"), float_npy(16, 12, &frame.depth_values)).unwrap();
     // A disparity without partners is skipped with a warning.
     std::fs::copy(&frame.disp, d.join("lonely.exr")).unwrap();
     let sequence = |resume: bool| {
@@ -235,7 +263,7 @@ fn sequences_pair_by_stem_and_continue_skips_finished_frames() {
         std::fs::read(o.join("a.refined.exr")).unwrap(),
         b"kept as is"
     );
-    // Both frames are the same, so b's fresh output equals a's first one.
+    // Both frames are the same (b's in TIFF and .npy), so b's fresh output equals a's first one.
     assert_eq!(std::fs::read(o.join("b.refined.exr")).unwrap(), a_before);
 }
 
@@ -357,6 +385,41 @@ fn refine_writes_a_point_cloud() {
     );
 }
 
+/// `--q-matrix` reads cv2.FileStorage YAML and XML: the point cloud equals the one from the
+/// same Q given as 16 bare numbers, byte for byte.
+#[test]
+fn point_cloud_from_an_opencv_q_matrix() {
+    if !gpu_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let frame = write_frame(dir.path(), 24, 16, |_| {});
+    let cloud = |q: &str| {
+        let ply = dir.path().join(format!("{q}.ply"));
+        let (code, stdout, stderr) = run(dgor()
+            .arg("refine")
+            .arg(&frame.left)
+            .arg(&frame.disp)
+            .arg(&frame.depth)
+            .arg("-o")
+            .arg(dir.path().join(format!("{q}.exr")))
+            .arg("--ply")
+            .arg(&ply)
+            .arg("--q-matrix")
+            .arg(formats(q)));
+        assert_eq!(code, 0, "{q}: stdout:\n{stdout}\nstderr:\n{stderr}");
+        std::fs::read(&ply).unwrap()
+    };
+    let bare = cloud("q_bare.txt");
+    assert!(bare.len() > 200, "a cloud of {} bytes", bare.len());
+    for q in ["q_opencv.yml", "q_opencv.xml"] {
+        assert!(
+            cloud(q) == bare,
+            "{q}: the point cloud differs from q_bare.txt's"
+        );
+    }
+}
+
 /// `--ply` without a calibration is a usage error caught before any work.
 #[test]
 fn point_cloud_needs_a_calibration() {
@@ -378,6 +441,51 @@ fn point_cloud_needs_a_calibration() {
         "{stderr}"
     );
     assert!(!ply.exists() && !dir.path().join("refined.exr").exists());
+}
+
+/// Headless runs do not print the Vulkan loader's "XDG_RUNTIME_DIR is invalid or not set": the
+/// CLI points the variable at a private 0700 folder under the temp dir when it is unset or not a
+/// folder of ours. Whether or not an adapter exists, stderr must not mention it.
+#[test]
+fn headless_runs_do_not_print_the_xdg_runtime_dir_warning() {
+    let temp = tempfile::tempdir().unwrap();
+    let not_a_folder = temp.path().join("file");
+    std::fs::write(&not_a_folder, b"").unwrap();
+    for value in [None, Some(temp.path().join("missing")), Some(not_a_folder)] {
+        let mut cmd = dgor();
+        cmd.arg("devices").env("TMPDIR", temp.path());
+        match &value {
+            None => cmd.env_remove("XDG_RUNTIME_DIR"),
+            Some(v) => cmd.env("XDG_RUNTIME_DIR", v),
+        };
+        let (_, _, stderr) = run(&mut cmd);
+        assert!(
+            !stderr.contains("XDG_RUNTIME_DIR"),
+            "XDG_RUNTIME_DIR={value:?}: stderr mentions it:\n{stderr}"
+        );
+    }
+    let private: Vec<_> = std::fs::read_dir(temp.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("dgor-gpu-runtime-")
+        })
+        .collect();
+    assert_eq!(private.len(), 1, "one private folder, reused: {private:?}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&private[0]).unwrap().permissions().mode();
+        assert_eq!(
+            mode & 0o777,
+            0o700,
+            "{}: mode {mode:o}",
+            private[0].display()
+        );
+    }
 }
 
 /// `dgor-gpu bench` times a small frame; a malformed size is a usage error.

@@ -7,15 +7,16 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use dgor_gpu::Error;
 
-use crate::{DGOR_ERROR_DEVICE, DGOR_ERROR_INPUT};
+use crate::{DGOR_ERROR_DEVICE, DGOR_ERROR_INPUT, DGOR_OK};
 
 /// The hint that ends every "no adapter" message (the CLI says the same).
 const INSTALL_HINT: &str = "without a GPU driver, install the CPU one: \
      `apt-get install mesa-vulkan-drivers libvulkan1`";
 
 thread_local! {
-    /// The message of the last failed call on this thread; empty after a call that succeeded.
-    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+    /// The status and message of the last call on this thread: `DGOR_OK` and an empty message
+    /// after a call that succeeded.
+    static LAST_ERROR: RefCell<(c_int, CString)> = RefCell::new((DGOR_OK, CString::default()));
 }
 
 /// Why a call failed, with the status it returns.
@@ -60,15 +61,21 @@ pub fn is_device_error(error: &Error) -> bool {
     )
 }
 
-/// Replaces this thread's last error (an interior NUL would cut the C string, so it is escaped).
-pub fn set_last_error(message: &str) {
+/// Replaces this thread's last status and message (an interior NUL would cut the C string, so
+/// it is escaped).
+pub fn set_last_error(status: c_int, message: &str) {
     let text = CString::new(message.replace('\0', "\\0")).expect("NULs were escaped");
-    LAST_ERROR.with(|last| *last.borrow_mut() = text);
+    LAST_ERROR.with(|last| *last.borrow_mut() = (status, text));
 }
 
-/// Points at this thread's last error; valid until the next call that replaces it.
+/// Points at this thread's last message; valid until the next call that replaces it.
 pub fn last_error_ptr() -> *const c_char {
-    LAST_ERROR.with(|last| last.borrow().as_ptr())
+    LAST_ERROR.with(|last| last.borrow().1.as_ptr())
+}
+
+/// This thread's last status.
+pub fn last_status() -> c_int {
+    LAST_ERROR.with(|last| last.borrow().0)
 }
 
 /// Runs one entry point's body: clears the last error, catches panics (a panic never unwinds
@@ -76,7 +83,7 @@ pub fn last_error_ptr() -> *const c_char {
 ///
 /// `name` prefixes every message, so a log line says which call failed.
 pub fn guard<T>(name: &str, body: impl FnOnce() -> Result<T, Failure>) -> Result<T, c_int> {
-    set_last_error("");
+    set_last_error(DGOR_OK, "");
     // The body only touches the caller's buffers and a refiner that `dgor_refine` marks unusable
     // after a panic, so observing state a panic left half-updated is ruled out.
     let outcome = catch_unwind(AssertUnwindSafe(body)).unwrap_or_else(|payload| {
@@ -91,7 +98,7 @@ pub fn guard<T>(name: &str, body: impl FnOnce() -> Result<T, Failure>) -> Result
         })
     });
     outcome.map_err(|failure| {
-        set_last_error(&format!("{name}: {}", failure.message));
+        set_last_error(failure.status, &format!("{name}: {}", failure.message));
         failure.status
     })
 }

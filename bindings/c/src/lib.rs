@@ -100,11 +100,20 @@ pub extern "C" fn dgor_version() -> *const c_char {
 /// and the problem; an empty string when that call succeeded. Never NULL.
 ///
 /// The message is thread-local: a failure on one thread never shows on another. The pointer is
-/// valid until the calling thread's next call into this library (other than `dgor_last_error`
-/// and `dgor_version`); copy the text to keep it.
+/// valid until the calling thread's next call into this library (other than `dgor_last_error`,
+/// `dgor_last_status` and `dgor_version`); copy the text to keep it.
 #[no_mangle]
 pub extern "C" fn dgor_last_error() -> *const c_char {
     boundary::last_error_ptr()
+}
+
+/// The status of the last call on the calling thread: `DGOR_OK` (0) when it succeeded,
+/// `DGOR_ERROR_INPUT` (2) or `DGOR_ERROR_DEVICE` (1) when it failed. This is how a NULL from
+/// `dgor_refiner_new` tells a bad checkpoint (2) from a missing adapter or device failure (1),
+/// as the CLI's exit codes do. Thread-local, like `dgor_last_error`.
+#[no_mangle]
+pub extern "C" fn dgor_last_status() -> c_int {
+    boundary::last_status()
 }
 
 /// Creates a refiner: loads the weights, opens a GPU device and compiles the kernels (seconds
@@ -117,8 +126,9 @@ pub extern "C" fn dgor_last_error() -> *const c_char {
 ///   picks the best (the `DGOR_ADAPTER` environment variable if set, else discrete, integrated,
 ///   virtual, then CPU).
 ///
-/// Returns NULL on failure, with the reason in `dgor_last_error()` (an unreadable or invalid
-/// checkpoint, no matching adapter, a device failure). Free the result with
+/// Returns NULL on failure, with the reason in `dgor_last_error()` and the status in
+/// `dgor_last_status()`: 2 for an unreadable or invalid checkpoint or a non-UTF-8 `adapter`,
+/// 1 for no (matching) adapter or a device failure. Free the result with
 /// `dgor_refiner_free`.
 ///
 /// Thread-safe: any thread may create refiners.

@@ -255,6 +255,11 @@ fn a_missing_weights_file_gives_null_and_names_the_file() {
     // SAFETY: a valid C string and NULL.
     let r = unsafe { dgor_refiner_new(path.as_ptr(), null()) };
     assert!(r.is_null());
+    assert_eq!(
+        dgor_last_status(),
+        DGOR_ERROR_INPUT,
+        "a bad checkpoint is an input error"
+    );
     let message = last_error();
     assert!(
         message.starts_with("dgor_refiner_new: loading the weights")
@@ -271,6 +276,7 @@ fn a_corrupt_weights_file_gives_null_and_says_why() {
     // SAFETY: a valid C string and NULL.
     let r = unsafe { dgor_refiner_new(path.as_ptr(), null()) };
     assert!(r.is_null());
+    assert_eq!(dgor_last_status(), DGOR_ERROR_INPUT);
     let message = last_error();
     assert!(
         message.contains(file.path().to_str().unwrap()) && message.contains("safetensors"),
@@ -300,6 +306,7 @@ fn null_refiner_in_the_other_calls() {
         "",
         "a call that succeeds clears the last error"
     );
+    assert_eq!(dgor_last_status(), DGOR_OK);
 }
 
 #[test]
@@ -307,25 +314,31 @@ fn last_error_is_thread_local() {
     let (status, main_message) = refine_args_error(0, 3, |_, _, _| {});
     assert_eq!(status, DGOR_ERROR_INPUT);
     let other = std::thread::spawn(|| {
-        let fresh = last_error();
+        let fresh = (last_error(), dgor_last_status());
         let (_, own) = refine_args_error(4, 3, |_, _, k| *k = 9);
         (fresh, own)
     })
     .join()
     .unwrap();
-    assert_eq!(other.0, "", "a new thread starts without an error");
+    assert_eq!(
+        other.0,
+        (String::new(), DGOR_OK),
+        "a new thread starts without an error"
+    );
     assert!(other.1.contains("depth_kind is 9"), "{}", other.1);
     assert_eq!(
         last_error(),
         main_message,
         "the other thread's failure stays there"
     );
+    assert_eq!(dgor_last_status(), DGOR_ERROR_INPUT);
 }
 
 #[test]
 fn a_panic_becomes_a_device_error_with_a_message() {
     let status = guard("dgor_test", || -> Result<(), Failure> { panic!("boom") });
     assert_eq!(status, Err(DGOR_ERROR_DEVICE));
+    assert_eq!(dgor_last_status(), DGOR_ERROR_DEVICE);
     assert_eq!(last_error(), "dgor_test: internal error (panic): boom");
     let status = guard("dgor_test", || -> Result<(), Failure> {
         panic!("{} formatted", 42)
@@ -497,6 +510,11 @@ fn an_unknown_adapter_gives_null_and_a_device_error_message() {
     // SAFETY: NULL and a valid C string.
     let r = unsafe { dgor_refiner_new(null(), adapter.as_ptr()) };
     assert!(r.is_null());
+    assert_eq!(
+        dgor_last_status(),
+        DGOR_ERROR_DEVICE,
+        "no adapter is a device error"
+    );
     let message = last_error();
     assert!(
         message.starts_with("dgor_refiner_new: opening the device: no usable Vulkan adapter"),

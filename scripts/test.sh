@@ -7,10 +7,19 @@
 #   DGOR_VENV=DIR       where the Python venv lives (default ~/.cache/dgor-gpu/venv)
 #   DGOR_SKIP_PYTHON=1  run only the Rust tests
 #   DGOR_SKIP_WIDE=1    skip the second, 512-bit lavapipe run of the kernel variants
+#   DGOR_SKIP_C=1       leave out the C binding (bindings/c: its unit tests, the header check,
+#                       and examples/c built with cmake and compared with the CLI on the sample)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-vulkan.sh
-cargo test --release
+packages=(-p dgor-gpu)
+if [ "${DGOR_SKIP_C:-0}" != 1 ]; then
+  scripts/setup-c.sh
+  # One cargo invocation for both, so the engine and wgpu are built with one feature set;
+  # bindings/c's example test compares with the target/release/dgor-gpu built here.
+  packages+=(-p dgor-gpu-c)
+fi
+cargo test --release "${packages[@]}"
 # Every kernel variant against the golden fixtures at 16-lane subgroups too (llvmpipe's 512-bit
 # mode, which the CLI picks on AVX-512 CPUs), whatever width the run above used. On a CPU without
 # AVX-512 llvmpipe emulates the width: slower, so only this test runs twice.

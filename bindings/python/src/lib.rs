@@ -41,6 +41,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(devices, module)?)?;
     module.add_function(wrap_pyfunction!(maps::read_map, module)?)?;
     module.add_function(wrap_pyfunction!(maps::read_left, module)?)?;
+    module.add_function(wrap_pyfunction!(maps::read_q_matrix, module)?)?;
     module.add_function(wrap_pyfunction!(maps::write_map, module)?)?;
     module.add_class::<refiner::Refiner>()?;
     module.add_class::<refiner::Refined>()?;

@@ -1,4 +1,5 @@
-//! `read_map`, `read_left` and `write_map`: the CLI's readers and atomic writers, for Python.
+//! `read_map`, `read_left`, `read_q_matrix` and `write_map`: the CLI's readers and atomic
+//! writers, for Python.
 
 use std::path::PathBuf;
 
@@ -39,6 +40,16 @@ pub fn read_left(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyAny>> {
     Ok(PyArray1::from_vec(py, image.rgb)
         .reshape([image.height, image.width, 3])?
         .into_any())
+}
+
+/// Reads OpenCV's 4×4 reprojection matrix `Q` as `float64 [4, 4]`, from what
+/// `cv2.FileStorage(path, cv2.FILE_STORAGE_WRITE).write("Q", Q)` saves (YAML or XML) or from 16
+/// bare numbers, as `dgor-gpu refine --q-matrix` does.
+#[pyfunction]
+pub fn read_q_matrix(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyAny>> {
+    let q = py.detach(|| io::read_q_matrix(&path)).map_err(to_py)?;
+    let values: Vec<f64> = q.iter().flatten().copied().collect();
+    Ok(PyArray1::from_vec(py, values).reshape([4, 4])?.into_any())
 }
 
 /// Writes a `float32`/`float64 [H, W]` map as OpenEXR (`.exr`, 32-bit float) or PFM (`.pfm`),

@@ -17,6 +17,7 @@ from ._native import (
     devices,
     read_left,
     read_map,
+    read_q_matrix,
     write_map,
 )
 
@@ -28,5 +29,6 @@ __all__ = [
     "devices",
     "read_left",
     "read_map",
+    "read_q_matrix",
     "write_map",
 ]

@@ -90,6 +90,11 @@ def read_left(path: _Path) -> npt.NDArray[np.float32]:
     """Reads a left image (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA) as ``float32
     [H, W, 3]`` in [0, 1], exactly as the CLI gives it to the network."""
 
+def read_q_matrix(path: _Path) -> npt.NDArray[np.float64]:
+    """Reads OpenCV's 4x4 reprojection matrix ``Q`` as ``float64 [4, 4]``: a
+    ``cv2.FileStorage`` YAML or XML file holding one ``!!opencv-matrix`` (named ``Q``, or the
+    only 4x4 one), or 16 bare numbers. Raises ``OSError`` or ``ValueError`` naming the file."""
+
 def write_map(path: _Path, array: _Map) -> None:
     """Writes a ``float32``/``float64 [H, W]`` map as OpenEXR (``.exr``, 32-bit float) or PFM
     (``.pfm``), chosen by the extension, through a temporary file renamed into place: a crash

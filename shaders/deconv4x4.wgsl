@@ -3,8 +3,10 @@
 //
 // Output (y, x) receives input (iy, ix) through tap (ky, kx) when y = 2·iy − 1 + ky and
 // x = 2·ix − 1 + kx, so each output pixel has exactly 2×2 contributing taps per channel.
-// Tensors use the layout of conv3x3.wgsl, whole-frame (no bands). One invocation computes one
-// output pixel × 4 output channels.
+// Tensors use the layout of conv3x3.wgsl: a dispatch computes output rows out_row0 ..
+// out_row0 + out_rows; its input binding starts at row in_row0, its output and skip bindings
+// at row out_buf_row0 (row windows of large tensors, ARCHITECTURE.md "Bands"). One invocation
+// computes one output pixel × 4 output channels.
 
 // ConvParams: shaders/common.wgsl.
 
@@ -31,9 +33,9 @@ fn taps(o: u32, n_in: u32) -> vec4<i32> {
 @compute @workgroup_size(8, 8, 1)
 fn deconv4x4(@builtin(global_invocation_id) id: vec3<u32>) {
     let x = id.x;
-    let y = id.y;
+    let y = params.out_row0 + id.y;
     let og = id.z;
-    if x >= params.out_width || y >= params.out_rows || og >= params.cout_groups {
+    if x >= params.out_width || id.y >= params.out_rows || og >= params.cout_groups {
         return;
     }
     var acc = weights[params.bias_offset + og];
@@ -51,7 +53,7 @@ fn deconv4x4(@builtin(global_invocation_id) id: vec3<u32>) {
             if kx < 0 {
                 continue;
             }
-            let pixel = u32(iy) * params.in_width + u32(ix);
+            let pixel = (u32(iy) - params.in_row0) * params.in_width + u32(ix);
             for (var g = 0u; g < params.cin_groups; g++) {
                 let v = input[pixel * params.cin_groups + g];
                 let w = params.weight_offset
@@ -61,7 +63,7 @@ fn deconv4x4(@builtin(global_invocation_id) id: vec3<u32>) {
             }
         }
     }
-    let out_index = (y * params.out_width + x) * params.cout_groups + og;
+    let out_index = ((y - params.out_buf_row0) * params.out_width + x) * params.cout_groups + og;
     if params.skip != 0u {
         acc += skip[out_index];
     }

@@ -1,13 +1,14 @@
 // The mask-weighted fusion (paper eqs. 1–2), the crop back to the frame and the μS rescale:
 // d̂ = K·d + B, ŝ = M·s + (1 − M)·d̂; writes μS·ŝ, 1 − M and μS·d̂ into three H×W R32Float
-// textures the host can sample.
+// textures the host can sample. A dispatch writes frame rows row0 .. row_end and binds the
+// packed frame and K/B from canvas row row0 on (ARCHITECTURE.md "Bands": row windows).
 
 // Keep in sync with `FuseParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct FuseParams {
     width: u32,
-    height: u32,
+    row_end: u32,
     canvas_width: u32,
-    _pad: u32,
+    row0: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: FuseParams;
@@ -20,7 +21,8 @@ struct FuseParams {
 
 @compute @workgroup_size(8, 8, 1)
 fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x >= params.width || id.y >= params.height {
+    let row = params.row0 + id.y;
+    if id.x >= params.width || row >= params.row_end {
         return;
     }
     let canvas = id.y * params.canvas_width + id.x;
@@ -29,7 +31,7 @@ fn fuse(@builtin(global_invocation_id) id: vec3<u32>) {
     let kb = scale_shift[canvas];
     let m = stereo_weight(sm.y, sm.x);
     let fused = fuse_pixel(m, sm.x, d, kb.x, kb.y);
-    let xy = id.xy;
+    let xy = vec2<u32>(id.x, row);
     textureStore(refined_disparity, xy, vec4<f32>(stats.x * fused.x, 0.0, 0.0, 1.0));
     textureStore(occlusion, xy, vec4<f32>(1.0 - m, 0.0, 0.0, 1.0));
     textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * fused.y, 0.0, 0.0, 1.0));

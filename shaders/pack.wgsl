@@ -2,6 +2,8 @@
 //
 // Each canvas pixel gets two vec4: [r g b d] and [s M 0 0] (M is written later by the OPM head).
 // Padded pixels copy the nearest frame pixel to their left/top (docs/MODEL.md §2 step 4).
+// A dispatch packs canvas rows row0 .. row_end into a binding of the frame whose row 0 is canvas
+// row row0 (ARCHITECTURE.md "Bands": row windows).
 // The left image is any float-sampled texture (Rgba8Unorm, Rgba16Float, Rgba32Float …); the
 // maps come from f32 storage buffers (`pack_frame_buffers`) or R32Float textures
 // (`pack_frame_textures`).
@@ -11,11 +13,11 @@ struct PackParams {
     width: u32,
     height: u32,
     canvas_width: u32,
-    canvas_height: u32,
+    row_end: u32,
     depth_is_inverse: u32,
+    row0: u32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
     mean: vec4<f32>,
     std_dev: vec4<f32>,
 }
@@ -31,13 +33,18 @@ struct PackParams {
 
 // is_valid: shaders/common.wgsl.
 
-// The frame pixel a canvas pixel replicates, or none outside the canvas.
+// The canvas row of invocation `id`.
+fn canvas_row(id: vec3<u32>) -> u32 {
+    return params.row0 + id.y;
+}
+
+// The frame pixel a canvas pixel replicates.
 fn source_pixel(id: vec3<u32>) -> vec2<u32> {
-    return vec2<u32>(min(id.x, params.width - 1u), min(id.y, params.height - 1u));
+    return vec2<u32>(min(id.x, params.width - 1u), min(canvas_row(id), params.height - 1u));
 }
 
 fn inside(id: vec3<u32>) -> bool {
-    return id.x < params.canvas_width && id.y < params.canvas_height;
+    return id.x < params.canvas_width && canvas_row(id) < params.row_end;
 }
 
 fn pack(id: vec3<u32>, src: vec2<u32>, raw_s: f32, raw_d: f32) {
@@ -49,6 +56,7 @@ fn pack(id: vec3<u32>, src: vec2<u32>, raw_s: f32, raw_d: f32) {
         let inv = select(1.0 / raw_d, raw_d, params.depth_is_inverse != 0u);
         d = select(0.0, inv / stats.y, is_valid(inv));
     }
+    // Row id.y of the dispatch is row id.y of the bound window.
     let dst = (id.y * params.canvas_width + id.x) * 2u;
     frame[dst] = vec4<f32>(x.xyz, d);
     frame[dst + 1u] = vec4<f32>(s, 0.0, 0.0, 0.0);

@@ -11,7 +11,8 @@ use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
 use dgor_gpu::low_level::supports_tiled;
 use dgor_gpu::{
-    BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Size, Weights,
+    cpu, BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Size,
+    Weights,
 };
 
 fn refiner(bands: BandOptions, weights: &Weights) -> Option<Refiner> {
@@ -92,6 +93,61 @@ fn band_size_follows_the_byte_limit() {
     assert_eq!((plan.band_rows, plan.band_count), (8, 5));
 }
 
+/// Row windows of the whole-canvas buffers (the packed frame, the DRM's activations, K/B; forced
+/// here by `max_window_bytes`, at 4K by the 128 MiB binding limit) change no bit of the output,
+/// and the output stays within the engine tolerance of the CPU reference (1e-3 px, 1e-4
+/// occlusion).
+#[test]
+fn row_windows_equal_whole_buffers_bit_for_bit() {
+    let weights = Weights::random(ModelConfig::default(), 12);
+    let Some(mut whole) = refiner(BandOptions::default(), &weights) else {
+        return;
+    };
+    for (w, h) in [(37, 50), (23, 61), (64, 20)] {
+        let data = RandomFrame::new(w, h, (w * h) as u64 + 1);
+        let frame = data.frame(DepthKind::Depth);
+        let reference = whole.refine(&frame).expect("whole buffers");
+        let whole_dispatches = whole.plan().unwrap().dispatches;
+        let oracle = cpu::refine(&weights, &frame).expect("cpu refine");
+        let canvas_row = 32 * w.next_multiple_of(4) as u64;
+        // A band of 2 rows makes block 0 read 2 + 2·6 + 2 rows of the packed frame.
+        for (window_rows, band_rows) in [(16, 2), (23, 3)] {
+            let options = BandOptions {
+                max_band_rows: Some(band_rows),
+                max_window_bytes: Some(window_rows * canvas_row),
+                ..Default::default()
+            };
+            let banded = refiner(BandOptions { max_window_bytes: None, ..options }, &weights)
+                .unwrap()
+                .prepare(Size::new(w, h), DepthKind::Depth)
+                .expect("bands only");
+            let mut windowed = refiner(options, &weights).unwrap();
+            let out = windowed.refine(&frame).expect("row windows");
+            let plan = windowed.plan().unwrap();
+            let same = [
+                max_abs_diff(&out.refined_disparity, &reference.refined_disparity),
+                max_abs_diff(&out.occlusion, &reference.occlusion),
+                max_abs_diff(&out.refined_inverse_depth, &reference.refined_inverse_depth),
+            ];
+            let e_disp = max_abs_diff(&out.refined_disparity, &oracle.refined_disparity);
+            let e_occ = max_abs_diff(&out.occlusion, &oracle.occlusion);
+            let e_inv = max_abs_diff(&out.refined_inverse_depth, &oracle.refined_inverse_depth);
+            report(&format!(
+                "windows {w}×{h}, ≤ {window_rows} canvas rows a binding, {band_rows}-row bands: {} dispatches (bands only: {}, whole: {whole_dispatches}); vs whole {same:?}; vs cpu disparity {e_disp:.2e} occlusion {e_occ:.2e} inverse depth {e_inv:.2e}",
+                plan.dispatches, banded.dispatches
+            ));
+            assert!(
+                plan.dispatches > banded.dispatches,
+                "windows must split the whole-canvas stages"
+            );
+            assert_eq!(same, [0.0; 3], "{w}×{h}: windows changed the output");
+            assert!(e_disp <= 1e-3, "{w}×{h}: disparity {e_disp:e} > 1e-3");
+            assert!(e_occ <= 1e-4, "{w}×{h}: occlusion {e_occ:e} > 1e-4");
+            assert!(e_inv <= 1e-3, "{w}×{h}: inverse depth {e_inv:e} > 1e-3");
+        }
+    }
+}
+
 /// The bound stated in ARCHITECTURE.md: 2 band buffers + the 2 Winograd scratch buffers +
 /// 144 bytes per canvas pixel + 64 KiB.
 fn memory_bound(band_limit: u64, canvas_pixels: u64) -> u64 {
@@ -152,4 +208,35 @@ fn full_resolution_frame_runs() {
         t.elapsed().as_secs_f64()
     ));
     assert!(out.refined_disparity.iter().all(|v| v.is_finite()));
+}
+
+/// A 3840×2160 frame on lavapipe's 128 MiB bindings: the packed frame (253 MiB) and conv6's
+/// output (253 MiB) are bound in row windows (slow: minutes). `cargo test --release --test bands
+/// -- --ignored a_4k_frame_refines`.
+#[test]
+#[ignore]
+fn a_4k_frame_refines() {
+    let weights = Weights::random(ModelConfig::default(), 4);
+    let Some(ctx) = gpu() else { return };
+    let mut r = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
+        .expect("refiner");
+    let data = RandomFrame::new(3840, 2160, 10);
+    let frame = data.frame(DepthKind::Depth);
+    let t = std::time::Instant::now();
+    let out = r.refine(&frame).expect("3840×2160 refine");
+    let first = t.elapsed().as_secs_f64();
+    let plan = r.plan().unwrap();
+    let limits = ctx.device.limits();
+    report(&format!(
+        "3840×2160 ({:?}): {} bands of {} rows, {} dispatches, {:.1} MiB on the device (bound {:.1} MiB), bindings ≤ {} B; first frame {first:.1} s",
+        plan.conv_algorithm,
+        plan.band_count,
+        plan.band_rows,
+        plan.dispatches,
+        plan.device_bytes as f64 / 1048576.0,
+        memory_bound(limits.max_storage_buffer_binding_size.min(limits.max_buffer_size), plan.canvas.pixels()) as f64 / 1048576.0,
+        limits.max_storage_buffer_binding_size,
+    ));
+    assert!(out.refined_disparity.iter().all(|v| v.is_finite()));
+    assert!(out.occlusion.iter().all(|v| (0.0..=1.0).contains(v)));
 }

@@ -30,10 +30,11 @@ pub fn workgroups(width: usize, height: usize) -> [u32; 3] {
 pub struct FuseParams {
     /// Frame width.
     pub width: u32,
-    /// Frame height.
-    pub height: u32,
+    /// One past the last frame row this dispatch writes.
+    pub row_end: u32,
     /// Canvas width.
     pub canvas_width: u32,
-    /// Padding to 16 bytes.
-    pub _pad: u32,
+    /// The first frame row this dispatch writes, and the first row of the windows of the
+    /// packed frame and K/B it binds (ARCHITECTURE.md "Bands").
+    pub row0: u32,
 }

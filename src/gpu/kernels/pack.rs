@@ -24,7 +24,8 @@ pub const FAMILY: Family = Family {
     ],
 };
 
-/// Workgroups of the packing kernel: one invocation per canvas pixel, 8×8 per workgroup.
+/// Workgroups of the packing kernel: one invocation per canvas pixel of `canvas_height` rows,
+/// 8×8 per workgroup.
 pub fn workgroups(canvas_width: usize, canvas_height: usize) -> [u32; 3] {
     [
         canvas_width.div_ceil(8) as u32,
@@ -44,12 +45,15 @@ pub struct PackParams {
     pub height: u32,
     /// Canvas width (multiple of 4).
     pub canvas_width: u32,
-    /// Canvas height (multiple of 4).
-    pub canvas_height: u32,
+    /// One past the last canvas row this dispatch packs.
+    pub row_end: u32,
     /// Non-zero when the monocular map is already inverse depth.
     pub depth_is_inverse: u32,
+    /// The first canvas row this dispatch packs, and the first row of the packed frame's window
+    /// it binds (ARCHITECTURE.md "Bands").
+    pub row0: u32,
     /// Padding to the vec4 alignment of `mean`.
-    pub _pad: [u32; 3],
+    pub _pad: [u32; 2],
     /// RGB mean (the fourth lane is 0).
     pub mean: [f32; 4],
     /// RGB std (the fourth lane is 1).

@@ -79,17 +79,19 @@ fn check_layout(file: &str, src: &str, struct_name: &str, size: usize, members: 
     );
 }
 
-/// Rust pads with one `[u32; 3]`; WGSL spells it as three scalars `_pad0.._pad2`.
-fn expand_pad(mut members: Vec<(&'static str, usize)>, name: &str) -> Vec<(&'static str, usize)> {
+/// Rust pads with one `[u32; count]`; WGSL spells it as scalars `_pad0`, `_pad1`, ….
+fn expand_pad(
+    mut members: Vec<(&'static str, usize)>,
+    name: &str,
+    count: usize,
+) -> Vec<(&'static str, usize)> {
     let pad = members
         .iter()
         .position(|(n, _)| *n == name)
         .expect("padding member");
     let base = members[pad].1;
-    members.splice(
-        pad..=pad,
-        [("_pad0", base), ("_pad1", base + 4), ("_pad2", base + 8)],
-    );
+    let names = ["_pad0", "_pad1", "_pad2"];
+    members.splice(pad..=pad, (0..count).map(|i| (names[i], base + 4 * i)));
     members
 }
 
@@ -138,13 +140,13 @@ fn uniform_structs_match_rust() {
     let (size, members) = layout!(ReduceParams; pixel_count, depth_is_inverse,
         pixels_per_workgroup, partial_count, width, _pad);
     let reduce = super::reduce::FAMILY;
-    let members = expand_pad(members, "_pad");
+    let members = expand_pad(members, "_pad", 3);
     check_layout(reduce.file, reduce.source, "ReduceParams", size, &members);
 
-    let (size, members) = layout!(PackParams; width, height, canvas_width, canvas_height,
-        depth_is_inverse, _pad, mean, std_dev);
+    let (size, members) = layout!(PackParams; width, height, canvas_width, row_end,
+        depth_is_inverse, row0, _pad, mean, std_dev);
     let pack = super::pack::FAMILY;
-    let members = expand_pad(members, "_pad");
+    let members = expand_pad(members, "_pad", 2);
     check_layout(pack.file, pack.source, "PackParams", size, &members);
 
     let (size, members) = layout!(PositionParams; canvas_height, canvas_width, per_axis, _pad);
@@ -157,7 +159,7 @@ fn uniform_structs_match_rust() {
         &members,
     );
 
-    let (size, members) = layout!(FuseParams; width, height, canvas_width, _pad);
+    let (size, members) = layout!(FuseParams; width, row_end, canvas_width, row0);
     let fuse = super::fuse::FAMILY;
     check_layout(fuse.file, fuse.source, "FuseParams", size, &members);
 
@@ -213,7 +215,7 @@ fn constants_shared_with_the_host_agree() {
 fn the_fma_peak_kernel_validates_and_matches_its_params() {
     use crate::bench::{FmaParams, FMA_PEAK_SOURCE};
     let (size, members) = layout!(FmaParams; iterations, _pad);
-    let members = expand_pad(members, "_pad");
+    let members = expand_pad(members, "_pad", 3);
     check_layout(
         "fma_peak.wgsl",
         FMA_PEAK_SOURCE,

@@ -3,28 +3,28 @@
 
 use bytemuck::Pod;
 
-use super::layout::{BandLayout, GROUP_BYTES};
+use super::layout::BandLayout;
 use crate::frame::Size;
 use crate::gpu::gpu_frame::RefinedTextures;
 use crate::gpu::kernels::PARAMS_BINDING_SIZE;
 use crate::gpu::resources::Resources;
-use crate::gpu::weights::DeviceWeights;
 use crate::{Error, Result};
 
-/// Creates the plan's buffers, refusing any storage binding over the device's limit, and
-/// counts their bytes.
+/// Creates the plan's buffers, refusing any buffer over the device's limit, and counts their
+/// bytes. Bindings are checked by the layout (a buffer larger than one binding is bound in row
+/// windows, windows.rs).
 pub(super) struct Allocator<'a> {
     res: &'a Resources,
-    max_binding: u64,
+    max_buffer: u64,
     /// Bytes of every buffer and texture created so far.
     pub bytes: u64,
 }
 
 impl<'a> Allocator<'a> {
-    pub fn new(res: &'a Resources, max_binding: u64) -> Self {
+    pub fn new(res: &'a Resources, max_buffer: u64) -> Self {
         Self {
             res,
-            max_binding,
+            max_buffer,
             bytes: 0,
         }
     }
@@ -36,10 +36,10 @@ impl<'a> Allocator<'a> {
         usage: wgpu::BufferUsages,
     ) -> Result<wgpu::Buffer> {
         let size = size.max(16).next_multiple_of(16);
-        if usage.contains(wgpu::BufferUsages::STORAGE) && size > self.max_binding {
+        if size > self.max_buffer {
             return Err(Error::DeviceLimit(format!(
-                "frame too large for this adapter: `{label}` needs a {size}-byte storage binding, the adapter allows {}",
-                self.max_binding
+                "frame too large for this adapter: `{label}` needs a {size}-byte buffer, the adapter allows {}",
+                self.max_buffer
             )));
         }
         self.bytes += size;
@@ -85,7 +85,7 @@ impl<'a> Allocator<'a> {
     }
 }
 
-/// The DRM's activations (whole canvas, no bands).
+/// The DRM's activations (whole canvas, bound in row windows where they exceed a binding).
 pub(super) struct DrmBuffers {
     /// conv1's output (half resolution).
     pub conv1: wgpu::Buffer,
@@ -129,60 +129,36 @@ pub(super) struct PlanBuffers {
 
 impl PlanBuffers {
     /// Allocates every buffer `layout` needs.
-    pub fn new(
-        alloc: &mut Allocator<'_>,
-        layout: &BandLayout,
-        weights: &DeviceWeights,
-    ) -> Result<Self> {
-        let network = layout.network;
-        let per_axis = weights.config.position_channels_per_axis;
-        let band_bytes = layout.band_buffer_rows as u64 * layout.row_bytes;
+    pub fn new(alloc: &mut Allocator<'_>, layout: &BandLayout) -> Result<Self> {
+        let mut storage = |label: &str| alloc.storage(label, layout.bytes_of(label));
         Ok(Self {
-            partials: alloc.storage("dgor.reduce.partials", layout.partial_count as u64 * 16)?,
-            stats: alloc.storage("dgor.reduce.stats", 16)?,
-            frame: alloc.storage(
-                "dgor.frame.packed",
-                layout.canvas.pixels() * 2 * GROUP_BYTES,
-            )?,
-            position: alloc.storage(
-                "dgor.position.tables",
-                ((network.height + network.width) * per_axis.max(1) * 4) as u64,
-            )?,
-            half_frame: if layout.half_resolution {
-                Some(alloc.storage("dgor.frame.half", network.pixels() * 2 * GROUP_BYTES)?)
-            } else {
-                None
+            partials: storage("dgor.reduce.partials")?,
+            stats: storage("dgor.reduce.stats")?,
+            frame: storage("dgor.frame.packed")?,
+            position: storage("dgor.position.tables")?,
+            half_frame: match layout.half_resolution {
+                true => Some(storage("dgor.frame.half")?),
+                false => None,
             },
-            band_a: alloc.storage("dgor.opm.band_a", band_bytes)?,
-            band_b: alloc.storage("dgor.opm.band_b", band_bytes)?,
-            winograd_v: alloc.storage("dgor.opm.winograd_v", layout.winograd.v_bytes)?,
-            winograd_m: alloc.storage("dgor.opm.winograd_m", layout.winograd.m_bytes)?,
-            drm: DrmBuffers::new(alloc, network, weights)?,
+            band_a: storage("dgor.opm.band_a")?,
+            band_b: storage("dgor.opm.band_b")?,
+            winograd_v: storage("dgor.opm.winograd_v")?,
+            winograd_m: storage("dgor.opm.winograd_m")?,
+            drm: DrmBuffers {
+                conv1: storage("dgor.drm.conv1")?,
+                pre: storage("dgor.drm.pre")?,
+                conv3: storage("dgor.drm.conv3")?,
+                low: storage("dgor.drm.low")?,
+                post: storage("dgor.drm.post")?,
+                up: storage("dgor.drm.up")?,
+                scale_shift: storage("dgor.drm.scale_shift")?,
+            },
         })
     }
 
     /// The packed canvas the network reads: the half-resolution one in half mode.
     pub fn network_frame(&self) -> &wgpu::Buffer {
         self.half_frame.as_ref().unwrap_or(&self.frame)
-    }
-}
-
-impl DrmBuffers {
-    fn new(alloc: &mut Allocator<'_>, network: Size, weights: &DeviceWeights) -> Result<Self> {
-        let drm = &weights.drm;
-        let half = (network.width / 2 * (network.height / 2)) as u64 * GROUP_BYTES;
-        let quarter = (network.width / 4 * (network.height / 4)) as u64 * GROUP_BYTES;
-        let full = network.pixels() * GROUP_BYTES;
-        let groups = |layer: usize| drm[layer].cout_groups as u64;
-        Ok(Self {
-            conv1: alloc.storage("dgor.drm.conv1", half * groups(0))?,
-            pre: alloc.storage("dgor.drm.pre", half * groups(1))?,
-            conv3: alloc.storage("dgor.drm.conv3", quarter * groups(2))?,
-            low: alloc.storage("dgor.drm.low", quarter * groups(3))?,
-            post: alloc.storage("dgor.drm.post", half * groups(4))?,
-            up: alloc.storage("dgor.drm.up", full * groups(5))?,
-            scale_shift: alloc.storage("dgor.drm.scale_shift", full)?,
-        })
     }
 }
 

@@ -134,24 +134,31 @@ impl<'a> Emitter<'a> {
         let config = &self.weights.config;
         let [r, g, b] = config.image_mean;
         let [r_std, g_std, b_std] = config.image_std;
-        let pack_params = self.params.push(&PackParams {
-            width: frame.width as u32,
-            height: frame.height as u32,
-            canvas_width: canvas.width as u32,
-            canvas_height: canvas.height as u32,
-            depth_is_inverse,
-            _pad: [0; 3],
-            mean: [r, g, b, 0.0],
-            std_dev: [r_std, g_std, b_std, 1.0],
-        });
-        let workgroups = pack::workgroups(canvas.width, canvas.height);
-        let pack = input(
-            Kernel::PackBuffers,
-            Binding::InputPack,
-            pack_params,
-            workgroups,
-        );
-        self.push(Step::Pack, "normalise and pad".into(), pack);
+        let chunks = &self.layout.windows.pack;
+        for (chunk, c) in chunks.iter().enumerate() {
+            // The window starts at the chunk's first row (pack.wgsl has one `row0`).
+            debug_assert_eq!(c.output.start, c.rows.start);
+            let pack_params = self.params.push(&PackParams {
+                width: frame.width as u32,
+                height: frame.height as u32,
+                canvas_width: canvas.width as u32,
+                row_end: c.rows.end as u32,
+                depth_is_inverse,
+                row0: c.rows.start as u32,
+                _pad: [0; 2],
+                mean: [r, g, b, 0.0],
+                std_dev: [r_std, g_std, b_std, 1.0],
+            });
+            let workgroups = pack::workgroups(canvas.width, c.rows.len());
+            let pack = input(
+                Kernel::PackBuffers,
+                Binding::InputPack(chunk),
+                pack_params,
+                workgroups,
+            );
+            let label = chunk_label("normalise and pad", &c.rows, chunks.len());
+            self.push(Step::Pack, label, pack);
+        }
         self.layout.half_resolution.then(|| self.downsample())
     }
 
@@ -187,7 +194,8 @@ impl<'a> Emitter<'a> {
         for band in 0..self.layout.band_count {
             for layer in 0..self.weights.opm.len() {
                 let input_rows = match layer {
-                    0 => 0..self.layout.network.height,
+                    // Block 0 reads (and the head writes) the band's window of the frame.
+                    0 => self.layout.windows.opm[band].clone(),
                     _ => self.layout.layer_rows(band, layer - 1),
                 };
                 let rows = self.layout.layer_rows(band, layer);
@@ -242,7 +250,10 @@ impl<'a> Emitter<'a> {
             out_rows: rows.output.len() as u32,
             out_row0: rows.output.start as u32,
             cout_groups: slot.cout_groups,
-            out_buf_row0: if is_head { 0 } else { rows.output.start as u32 },
+            out_buf_row0: match is_head {
+                true => self.layout.windows.opm[rows.band].start as u32,
+                false => rows.output.start as u32,
+            },
             stride: 1,
             leaky: (!is_head) as u32,
             weight_offset: tiled_weights.unwrap_or(slot.weight_offset),
@@ -259,10 +270,13 @@ impl<'a> Emitter<'a> {
             (false, false) => Kernel::Conv3x3,
         };
         let (kernel, group) = match rows.layer {
-            0 if wide => (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput),
-            0 if tiled_weights.is_some() => (Kernel::Conv3x3TiledOpmInput, GroupId::OpmInput),
-            0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput),
-            _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead),
+            0 if wide => (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput(rows.band)),
+            0 if tiled_weights.is_some() => (
+                Kernel::Conv3x3TiledOpmInput,
+                GroupId::OpmInput(rows.band),
+            ),
+            0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput(rows.band)),
+            _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead(rows.band)),
             layer => (inner, GroupId::OpmFrom(Band::read_by(layer))),
         };
         let out_rows = rows.output.len();
@@ -362,7 +376,8 @@ impl<'a> Emitter<'a> {
     }
 
     /// The DRM on the whole network canvas: conv1 (stride 2) … conv4 at half and quarter
-    /// resolution, two 4×4 deconvolutions back up (the first adds the skip tensor), the head.
+    /// resolution, two 4×4 deconvolutions back up (the first adds the skip tensor), the head;
+    /// each layer one dispatch per row chunk of its output (windows.rs).
     pub fn drm(&mut self) {
         let network = self.layout.network;
         let full = (network.width, network.height);
@@ -381,34 +396,41 @@ impl<'a> Emitter<'a> {
         for (layer, (kernel, input, output, stride, leaky, skip)) in layers.into_iter().enumerate()
         {
             let slot = self.weights.drm[layer];
-            let params = ConvParams {
-                in_width: input.0 as u32,
-                in_height: input.1 as u32,
-                cin_groups: slot.cin_groups,
-                out_width: output.0 as u32,
-                out_rows: output.1 as u32,
-                cout_groups: slot.cout_groups,
-                stride,
-                leaky: leaky as u32,
-                weight_offset: slot.weight_offset,
-                bias_offset: slot.bias_offset,
-                skip: skip as u32,
-                ..Default::default()
-            };
-            let (width, height) = output;
-            let (workgroups, taps) = match kernel {
-                Kernel::Deconv4x4 => (deconv::workgroups(width, height, slot.cout_groups), 4),
-                _ => (direct::workgroups(width, height, slot.cout_groups), 9),
-            };
-            let work = Work {
-                kernel,
-                binding: Binding::Plan(GroupId::Drm(layer)),
-                params_offset: self.params.push(&params),
-                workgroups,
-                macs: macs_per_pixel(&slot, taps) * (width * height) as u64,
-            };
-            let step = Step::Drm(layer);
-            self.push(step, step.name(), work);
+            let chunks = &self.layout.windows.drm[layer];
+            for (chunk, c) in chunks.iter().enumerate() {
+                let params = ConvParams {
+                    in_width: input.0 as u32,
+                    in_height: input.1 as u32,
+                    in_row0: c.input.start as u32,
+                    cin_groups: slot.cin_groups,
+                    out_width: output.0 as u32,
+                    out_rows: c.rows.len() as u32,
+                    out_row0: c.rows.start as u32,
+                    cout_groups: slot.cout_groups,
+                    out_buf_row0: c.output.start as u32,
+                    stride,
+                    leaky: leaky as u32,
+                    weight_offset: slot.weight_offset,
+                    bias_offset: slot.bias_offset,
+                    skip: skip as u32,
+                    ..Default::default()
+                };
+                let (width, rows) = (output.0, c.rows.len());
+                let (workgroups, taps) = match kernel {
+                    Kernel::Deconv4x4 => (deconv::workgroups(width, rows, slot.cout_groups), 4),
+                    _ => (direct::workgroups(width, rows, slot.cout_groups), 9),
+                };
+                let work = Work {
+                    kernel,
+                    binding: Binding::Plan(GroupId::Drm(layer, chunk)),
+                    params_offset: self.params.push(&params),
+                    workgroups,
+                    macs: macs_per_pixel(&slot, taps) * (width * rows) as u64,
+                };
+                let step = Step::Drm(layer);
+                let label = chunk_label(&step.name(), &c.rows, chunks.len());
+                self.push(step, label, work);
+            }
         }
     }
 
@@ -416,26 +438,39 @@ impl<'a> Emitter<'a> {
     /// B with the downsampling's parameters.
     pub fn fusion(&mut self, resample: Option<ResampleSlot>) {
         let (frame, canvas) = (self.layout.frame, self.layout.canvas);
-        let (step, kernel, params_offset) = match resample {
-            Some(ResampleSlot(offset)) => (Step::FuseUpsampled, Kernel::FuseUpsampled, offset),
-            None => {
-                let params = FuseParams {
-                    width: frame.width as u32,
-                    height: frame.height as u32,
-                    canvas_width: canvas.width as u32,
-                    _pad: 0,
-                };
-                (Step::Fuse, Kernel::Fuse, self.params.push(&params))
-            }
-        };
-        let work = Work {
-            kernel,
-            binding: Binding::Plan(GroupId::Fuse),
-            params_offset,
-            workgroups: fuse::workgroups(frame.width, frame.height),
-            macs: 0,
-        };
-        self.push(step, step.name(), work);
+        let chunks = &self.layout.windows.fuse;
+        for (chunk, c) in chunks.iter().enumerate() {
+            let (step, kernel, params_offset) = match resample {
+                Some(ResampleSlot(offset)) => (Step::FuseUpsampled, Kernel::FuseUpsampled, offset),
+                None => {
+                    // The packed frame's and K/B's windows start at the chunk's first row.
+                    debug_assert_eq!((c.input.start, c.output.start), (c.rows.start, c.rows.start));
+                    let params = FuseParams {
+                        width: frame.width as u32,
+                        row_end: c.rows.end as u32,
+                        canvas_width: canvas.width as u32,
+                        row0: c.rows.start as u32,
+                    };
+                    (Step::Fuse, Kernel::Fuse, self.params.push(&params))
+                }
+            };
+            let work = Work {
+                kernel,
+                binding: Binding::Plan(GroupId::Fuse(chunk)),
+                params_offset,
+                workgroups: fuse::workgroups(frame.width, c.rows.len()),
+                macs: 0,
+            };
+            self.push(step, chunk_label(&step.name(), &c.rows, chunks.len()), work);
+        }
+    }
+}
+
+/// A dispatch's label: the step's name, and its rows where the step runs in several chunks.
+fn chunk_label(name: &str, rows: &Range<usize>, chunks: usize) -> String {
+    match chunks {
+        1 => name.into(),
+        _ => format!("{name} rows {}..{}", rows.start, rows.end),
     }
 }
 

@@ -1,7 +1,11 @@
 //! The plan's own bind groups, one per (kernel layout, buffers) pair a dispatch uses, named by
 //! [`GroupId`] so a dispatch says which it binds and the lookup cannot fail.
 
+use std::ops::Range;
+
 use super::buffers::PlanBuffers;
+use super::layout::BandLayout;
+use super::windows::Tensor;
 use crate::gpu::gpu_frame::RefinedTextures;
 use crate::gpu::kernels::{Kernels, PARAMS_BINDING_SIZE};
 use crate::gpu::resources::Resources;
@@ -32,8 +36,9 @@ impl Band {
 pub enum GroupId {
     /// The position-table kernel.
     Position,
-    /// OPM block 0: the packed frame and the position tables into band A.
-    OpmInput,
+    /// OPM block 0 of this band: its window of the packed frame and the position tables into
+    /// band A.
+    OpmInput(usize),
     /// An OPM block reading this band and writing the other.
     OpmFrom(Band),
     /// Winograd input transform of this band into V.
@@ -42,36 +47,38 @@ pub enum GroupId {
     WinogradGemm,
     /// Winograd output transform of M into this band.
     WinogradOutput(Band),
-    /// The OPM head: the last band into lane M of the packed frame.
-    OpmHead,
-    /// DRM layer `0..7` (conv1 … conv6, head).
-    Drm(usize),
+    /// The OPM head of this band: the last band buffer into lane M of its window of the packed
+    /// frame.
+    OpmHead(usize),
+    /// DRM layer `0..7` (conv1 … conv6, head), row chunk `1` (windows.rs).
+    Drm(usize, usize),
     /// Half mode: the packed canvas into its 2×2 means.
     Downsample,
-    /// Fusion into the output textures.
-    Fuse,
+    /// Fusion into the output textures, row chunk `0`.
+    Fuse(usize),
 }
 
-/// The DRM layers' (input, output, extra) buffers in order conv1 … head; `extra` is the skip
-/// tensor of conv5, only a filler for conv6 and the position table otherwise.
-fn drm_bindings(buffers: &PlanBuffers) -> [[&wgpu::Buffer; 3]; 7] {
-    let drm = &buffers.drm;
-    let position = &buffers.position;
-    [
-        [buffers.network_frame(), &drm.conv1, position],
-        [&drm.conv1, &drm.pre, position],
-        [&drm.pre, &drm.conv3, position],
-        [&drm.conv3, &drm.low, position],
-        [&drm.low, &drm.post, &drm.pre],
-        [&drm.post, &drm.up, &drm.pre],
-        [&drm.up, &drm.scale_shift, position],
-    ]
+/// Rows `rows` of `buffer`, a tensor shaped `tensor`: the whole buffer when they are all its
+/// rows (as bound before windows existed), else a window at the rows' offset.
+pub(super) fn rows<'a>(
+    buffer: &'a wgpu::Buffer,
+    tensor: &Tensor,
+    rows: &Range<usize>,
+) -> wgpu::BindingResource<'a> {
+    if *rows == (0..tensor.rows) {
+        return buffer.as_entire_binding();
+    }
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer,
+        offset: rows.start as u64 * tensor.row_bytes,
+        size: wgpu::BufferSize::new(tensor.binding_bytes(rows)),
+    })
 }
 
 /// Every bind group of a plan.
 pub(super) struct PlanBindGroups {
     position: wgpu::BindGroup,
-    opm_input: wgpu::BindGroup,
+    opm_input: Vec<wgpu::BindGroup>,
     a_to_b: wgpu::BindGroup,
     b_to_a: wgpu::BindGroup,
     winograd_input_a: wgpu::BindGroup,
@@ -79,10 +86,10 @@ pub(super) struct PlanBindGroups {
     winograd_gemm: wgpu::BindGroup,
     winograd_output_a: wgpu::BindGroup,
     winograd_output_b: wgpu::BindGroup,
-    opm_head: wgpu::BindGroup,
-    drm: [wgpu::BindGroup; 7],
+    opm_head: Vec<wgpu::BindGroup>,
+    drm: [Vec<wgpu::BindGroup>; 7],
     downsample: Option<wgpu::BindGroup>,
-    fuse: wgpu::BindGroup,
+    fuse: Vec<wgpu::BindGroup>,
 }
 
 /// The params uniform at binding 0, bound at a dynamic offset.
@@ -110,15 +117,22 @@ impl GroupBuilder<'_> {
         layout: &wgpu::BindGroupLayout,
         buffers: &[&wgpu::Buffer],
     ) -> wgpu::BindGroup {
+        let resources = buffers.iter().map(|b| b.as_entire_binding()).collect();
+        self.resources(label, layout, resources)
+    }
+
+    fn resources(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        resources: Vec<wgpu::BindingResource<'_>>,
+    ) -> wgpu::BindGroup {
         let mut entries = vec![params_entry(self.params)];
         entries.extend(
-            buffers
-                .iter()
+            resources
+                .into_iter()
                 .zip(1..)
-                .map(|(buffer, binding)| wgpu::BindGroupEntry {
-                    binding,
-                    resource: buffer.as_entire_binding(),
-                }),
+                .map(|(resource, binding)| wgpu::BindGroupEntry { binding, resource }),
         );
         self.res.bind_group(&wgpu::BindGroupDescriptor {
             label: Some(label),
@@ -133,27 +147,32 @@ impl GroupBuilder<'_> {
         label: &str,
         kernels: &Kernels,
         weights: &DeviceWeights,
-        [input, output, extra]: [&wgpu::Buffer; 3],
+        [input, output, extra]: [wgpu::BindingResource<'_>; 3],
     ) -> wgpu::BindGroup {
         let layout = &kernels.layouts.layer;
-        self.buffers(label, layout, &[&weights.buffer, input, output, extra])
+        let resources = vec![weights.buffer.as_entire_binding(), input, output, extra];
+        self.resources(label, layout, resources)
     }
 }
 
 impl PlanBindGroups {
-    /// Every bind group of a plan over `buffers`, `outputs` and the uploaded `params`.
+    /// Every bind group of a plan over `buffers`, `outputs` and the uploaded `params`, with
+    /// the row windows of `layout`.
     pub fn new(
         res: &Resources,
         kernels: &Kernels,
         weights: &DeviceWeights,
+        layout: &BandLayout,
         buffers: &PlanBuffers,
         outputs: &RefinedTextures,
         params: &wgpu::Buffer,
     ) -> Self {
         let build = GroupBuilder { res, params };
-        let layer = |label: &str, bindings: [&wgpu::Buffer; 3]| {
+        let layer = |label: &str, [input, output, extra]: [&wgpu::Buffer; 3]| {
+            let bindings = [input, output, extra].map(|b| b.as_entire_binding());
             build.layer(label, kernels, weights, bindings)
         };
+        let windows = &layout.windows;
         let (a, b, pos) = (&buffers.band_a, &buffers.band_b, &buffers.position);
         let (v, m) = (&buffers.winograd_v, &buffers.winograd_m);
         // The blocks ping-pong A → B → A …; the head reads what the last block wrote.
@@ -161,18 +180,36 @@ impl PlanBindGroups {
             Band::A => a,
             Band::B => b,
         };
-        let drm_labels = ["conv1", "conv2", "conv3", "conv4", "conv5", "conv6", "head"];
-        let drm = drm_bindings(buffers)
-            .into_iter()
-            .zip(drm_labels)
-            .map(|(bindings, name)| layer(&format!("dgor.bg.drm.{name}"), bindings))
-            .collect::<Vec<_>>()
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("seven DRM layers"));
+        let frame = buffers.network_frame();
+        // One group per band; bands with the same window (all of them, when the packed frame
+        // fits one binding) share it.
+        let mut opm_input: Vec<wgpu::BindGroup> = Vec::new();
+        let mut opm_head: Vec<wgpu::BindGroup> = Vec::new();
+        for (band, window) in windows.opm.iter().enumerate() {
+            if band > 0 && windows.opm[band - 1] == *window {
+                opm_input.push(opm_input[band - 1].clone());
+                opm_head.push(opm_head[band - 1].clone());
+                continue;
+            }
+            let frame_rows = || rows(frame, &windows.network_frame, window);
+            let (input_label, head_label) = (
+                format!("dgor.bg.opm.input.band{band}"),
+                format!("dgor.bg.opm.head.band{band}"),
+            );
+            let input = [frame_rows(), a.as_entire_binding(), pos.as_entire_binding()];
+            opm_input.push(build.layer(&input_label, kernels, weights, input));
+            let head = [
+                head_input.as_entire_binding(),
+                frame_rows(),
+                pos.as_entire_binding(),
+            ];
+            opm_head.push(build.layer(&head_label, kernels, weights, head));
+        }
+        let drm = drm_groups(&build, kernels, weights, layout, buffers);
         let layouts = &kernels.layouts;
         Self {
             position: build.buffers("dgor.bg.position", &layouts.position, &[pos]),
-            opm_input: layer("dgor.bg.opm.input", [buffers.network_frame(), a, pos]),
+            opm_input,
             a_to_b: layer("dgor.bg.opm.a_to_b", [a, b, pos]),
             b_to_a: layer("dgor.bg.opm.b_to_a", [b, a, pos]),
             winograd_input_a: layer("dgor.bg.opm.winograd_input_a", [a, v, pos]),
@@ -180,10 +217,7 @@ impl PlanBindGroups {
             winograd_gemm: layer("dgor.bg.opm.winograd_gemm", [v, m, pos]),
             winograd_output_a: layer("dgor.bg.opm.winograd_output_a", [m, a, pos]),
             winograd_output_b: layer("dgor.bg.opm.winograd_output_b", [m, b, pos]),
-            opm_head: layer(
-                "dgor.bg.opm.head",
-                [head_input, buffers.network_frame(), pos],
-            ),
+            opm_head,
             drm,
             downsample: buffers.half_frame.as_ref().map(|half| {
                 build.buffers(
@@ -192,7 +226,12 @@ impl PlanBindGroups {
                     &[&buffers.frame, half],
                 )
             }),
-            fuse: fuse_group(res, kernels, buffers, outputs, params),
+            fuse: windows
+                .fuse
+                .iter()
+                .enumerate()
+                .map(|(chunk, c)| fuse_group(res, kernels, layout, buffers, outputs, params, (chunk, c)))
+                .collect(),
         }
     }
 
@@ -200,7 +239,7 @@ impl PlanBindGroups {
     pub fn get(&self, id: GroupId) -> &wgpu::BindGroup {
         match id {
             GroupId::Position => &self.position,
-            GroupId::OpmInput => &self.opm_input,
+            GroupId::OpmInput(band) => &self.opm_input[band],
             GroupId::OpmFrom(Band::A) => &self.a_to_b,
             GroupId::OpmFrom(Band::B) => &self.b_to_a,
             GroupId::WinogradInput(Band::A) => &self.winograd_input_a,
@@ -208,36 +247,87 @@ impl PlanBindGroups {
             GroupId::WinogradGemm => &self.winograd_gemm,
             GroupId::WinogradOutput(Band::A) => &self.winograd_output_a,
             GroupId::WinogradOutput(Band::B) => &self.winograd_output_b,
-            GroupId::OpmHead => &self.opm_head,
-            GroupId::Drm(layer) => &self.drm[layer],
+            GroupId::OpmHead(band) => &self.opm_head[band],
+            GroupId::Drm(layer, chunk) => &self.drm[layer][chunk],
             GroupId::Downsample => self
                 .downsample
                 .as_ref()
                 .expect("only half-resolution plans downsample"),
-            GroupId::Fuse => &self.fuse,
+            GroupId::Fuse(chunk) => &self.fuse[chunk],
         }
     }
 }
 
+/// Per DRM layer and row chunk: (input, output, extra) windows; `extra` is conv5's skip
+/// tensor (conv2's output, over conv5's output rows), else the position table as a filler.
+fn drm_groups(
+    build: &GroupBuilder<'_>,
+    kernels: &Kernels,
+    weights: &DeviceWeights,
+    layout: &BandLayout,
+    buffers: &PlanBuffers,
+) -> [Vec<wgpu::BindGroup>; 7] {
+    let windows = &layout.windows;
+    let drm = &buffers.drm;
+    let tensors = &windows.drm_tensors;
+    let outputs = [
+        &drm.conv1,
+        &drm.pre,
+        &drm.conv3,
+        &drm.low,
+        &drm.post,
+        &drm.up,
+        &drm.scale_shift,
+    ];
+    let names = ["conv1", "conv2", "conv3", "conv4", "conv5", "conv6", "head"];
+    std::array::from_fn(|layer| {
+        let (input, input_tensor) = match layer {
+            0 => (buffers.network_frame(), &windows.network_frame),
+            _ => (outputs[layer - 1], &tensors[layer - 1]),
+        };
+        windows.drm[layer]
+            .iter()
+            .enumerate()
+            .map(|(chunk, c)| {
+                let extra = match layer {
+                    4 => rows(&drm.pre, &tensors[1], &c.output),
+                    _ => buffers.position.as_entire_binding(),
+                };
+                let bindings = [
+                    rows(input, input_tensor, &c.input),
+                    rows(outputs[layer], &tensors[layer], &c.output),
+                    extra,
+                ];
+                let label = format!("dgor.bg.drm.{}.chunk{chunk}", names[layer]);
+                build.layer(&label, kernels, weights, bindings)
+            })
+            .collect()
+    })
+}
+
 /// Fusion reads stats, the packed frame and K/B (and in half mode the half frame, binding 7)
-/// and writes the three output textures (bindings 4–6).
+/// and writes the three output textures (bindings 4–6); chunk `c` binds its rows.
 fn fuse_group(
     res: &Resources,
     kernels: &Kernels,
+    layout: &BandLayout,
     buffers: &PlanBuffers,
     outputs: &RefinedTextures,
     params: &wgpu::Buffer,
+    (chunk, c): (usize, &super::windows::Chunk),
 ) -> wgpu::BindGroup {
+    let windows = &layout.windows;
     let mut entries = vec![params_entry(params)];
-    let inputs = [&buffers.stats, &buffers.frame, &buffers.drm.scale_shift];
+    let inputs = [
+        buffers.stats.as_entire_binding(),
+        rows(&buffers.frame, &windows.frame, &c.input),
+        rows(&buffers.drm.scale_shift, &windows.drm_tensors[6], &c.output),
+    ];
     entries.extend(
         inputs
             .into_iter()
             .zip(1..)
-            .map(|(buffer, binding)| wgpu::BindGroupEntry {
-                binding,
-                resource: buffer.as_entire_binding(),
-            }),
+            .map(|(resource, binding)| wgpu::BindGroupEntry { binding, resource }),
     );
     entries.extend(outputs.all().into_iter().zip(4..).map(|(output, binding)| {
         wgpu::BindGroupEntry {
@@ -257,7 +347,7 @@ fn fuse_group(
         &kernels.layouts.fuse
     };
     res.bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("dgor.bg.fuse"),
+        label: Some(&format!("dgor.bg.fuse.chunk{chunk}")),
         layout,
         entries: &entries,
     })

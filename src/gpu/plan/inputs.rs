@@ -7,7 +7,8 @@
 //! that reuses or rotates a few frame textures thus creates no bind group per frame.
 
 use super::buffers::PlanBuffers;
-use super::groups::params_entry;
+use super::groups::{params_entry, rows};
+use super::layout::BandLayout;
 use crate::gpu::gpu_frame::{GpuFrame, GpuMap};
 use crate::gpu::kernels::Kernels;
 use crate::gpu::resources::Resources;
@@ -52,8 +53,8 @@ pub(super) struct InputGroups {
     key: InputKey,
     /// The mean reduction's bind group.
     pub reduce: wgpu::BindGroup,
-    /// The packing kernel's bind group.
-    pub pack: wgpu::BindGroup,
+    /// The packing kernel's bind groups, one per row chunk of the packed frame.
+    pub pack: Vec<wgpu::BindGroup>,
 }
 
 /// The most recently used input sets' bind groups.
@@ -68,7 +69,7 @@ impl InputCache {
         &mut self,
         res: &Resources,
         kernels: &Kernels,
-        buffers: &PlanBuffers,
+        plan: (&BandLayout, &PlanBuffers),
         params: &wgpu::Buffer,
         frame: &GpuFrame<'_>,
         textures: bool,
@@ -84,7 +85,7 @@ impl InputCache {
         if self.entries.len() == INPUT_CACHE {
             self.entries.remove(0);
         }
-        let groups = build(res, kernels, buffers, params, key, textures);
+        let groups = build(res, kernels, plan, params, key, textures);
         self.entries.push(groups);
         self.entries.last().expect("just pushed")
     }
@@ -93,7 +94,7 @@ impl InputCache {
 fn build(
     res: &Resources,
     kernels: &Kernels,
-    buffers: &PlanBuffers,
+    (layout, buffers): (&BandLayout, &PlanBuffers),
     params: &wgpu::Buffer,
     key: InputKey,
     textures: bool,
@@ -117,17 +118,25 @@ fn build(
             entry(reduce_maps + 1, key.depth.resource()),
         ],
     });
-    let pack = res.bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("dgor.bg.pack"),
-        layout: pack_layout,
-        entries: &[
-            params_entry(params),
-            entry(1, buffers.stats.as_entire_binding()),
-            entry(2, wgpu::BindingResource::TextureView(&key.left)),
-            entry(3, buffers.frame.as_entire_binding()),
-            entry(pack_maps, key.disparity.resource()),
-            entry(pack_maps + 1, key.depth.resource()),
-        ],
-    });
+    let windows = &layout.windows;
+    let pack = windows
+        .pack
+        .iter()
+        .enumerate()
+        .map(|(chunk, c)| {
+            res.bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&format!("dgor.bg.pack.chunk{chunk}")),
+                layout: pack_layout,
+                entries: &[
+                    params_entry(params),
+                    entry(1, buffers.stats.as_entire_binding()),
+                    entry(2, wgpu::BindingResource::TextureView(&key.left)),
+                    entry(3, rows(&buffers.frame, &windows.frame, &c.output)),
+                    entry(pack_maps, key.disparity.resource()),
+                    entry(pack_maps + 1, key.depth.resource()),
+                ],
+            })
+        })
+        .collect();
     InputGroups { key, reduce, pack }
 }

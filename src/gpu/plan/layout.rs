@@ -4,6 +4,7 @@
 
 use std::ops::Range;
 
+use super::windows::{FrameWindows, WindowInputs, WindowLimits};
 use super::BandOptions;
 use crate::frame::Size;
 use crate::gpu::kernels::winograd::{GEMM_TILES, TILE as WINOGRAD_TILE};
@@ -19,8 +20,12 @@ pub const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
 /// The device limits a layout respects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct DeviceLimits {
-    /// Largest storage binding (and buffer) in bytes.
+    /// Largest storage binding in bytes (no larger than a buffer).
     pub max_binding: u64,
+    /// Largest buffer in bytes.
+    pub max_buffer: u64,
+    /// Alignment of a storage binding's offset in bytes.
+    pub offset_alignment: u64,
     /// Workgroups per dispatch dimension.
     pub max_workgroups: usize,
     /// Largest side of a 2-D texture.
@@ -34,6 +39,8 @@ impl DeviceLimits {
             max_binding: limits
                 .max_storage_buffer_binding_size
                 .min(limits.max_buffer_size),
+            max_buffer: limits.max_buffer_size,
+            offset_alignment: limits.min_storage_buffer_offset_alignment as u64,
             max_workgroups: limits.max_compute_workgroups_per_dimension as usize,
             max_texture_side: limits.max_texture_dimension_2d as usize,
         }
@@ -49,6 +56,28 @@ pub(crate) struct OpmShape {
     pub cout_groups: u32,
     /// The layer runs as Winograd in this plan.
     pub winograd: bool,
+}
+
+/// What the layout needs to know of the network.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct NetworkShape {
+    /// The OPM's layers: blocks, then the head.
+    pub opm: Vec<OpmShape>,
+    /// Output channel groups of DRM conv1 … conv6 and the head.
+    pub drm_cout_groups: [u32; 7],
+    /// Position channels per axis.
+    pub position_per_axis: usize,
+}
+
+/// One device buffer of a plan: its size and its largest binding.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BufferNeed {
+    /// The buffer's label.
+    pub label: &'static str,
+    /// Its bytes.
+    pub bytes: u64,
+    /// Bytes of its largest binding (a window of the rows, or the whole buffer).
+    pub largest_binding: u64,
 }
 
 /// The Winograd chunking of one plan: V and M hold one chunk of tile rows.
@@ -89,6 +118,10 @@ pub(crate) struct BandLayout {
     pub partial_count: usize,
     /// The Winograd chunks.
     pub winograd: WinogradLayout,
+    /// The row windows of the whole-canvas buffers.
+    pub windows: FrameWindows,
+    /// Every storage buffer the plan creates.
+    pub buffers: Vec<BufferNeed>,
 }
 
 impl BandLayout {
@@ -97,7 +130,7 @@ impl BandLayout {
     pub fn new(
         frame: Size,
         half_resolution: bool,
-        opm: &[OpmShape],
+        shape: &NetworkShape,
         limits: DeviceLimits,
         options: BandOptions,
         pixels_per_partial: u64,
@@ -108,6 +141,7 @@ impl BandLayout {
                 frame.width, frame.height
             ))
         };
+        let opm = &shape.opm[..];
         let canvas = canvas_size(frame);
         let network = if half_resolution {
             canvas_size(Size::new(canvas.width / 2, canvas.height / 2))
@@ -144,6 +178,68 @@ impl BandLayout {
         }
         let winograd = WinogradLayout::new(network, band_buffer_rows, opm, limits, options)
             .map_err(too_large)?;
+        let band_count = network.height.div_ceil(band_rows);
+        let opm_input_rows: Vec<Range<usize>> = (0..band_count)
+            .map(|band| widen(band_range(band, band_rows, network.height), halo, network.height))
+            .collect();
+        let window_limits = WindowLimits {
+            max_binding: limits
+                .max_binding
+                .min(options.max_window_bytes.unwrap_or(u64::MAX)),
+            alignment: limits.offset_alignment,
+        };
+        let windows = FrameWindows::new(
+            &WindowInputs {
+                frame,
+                canvas,
+                network,
+                half_resolution,
+                drm_cout_groups: shape.drm_cout_groups,
+                opm_input_rows: &opm_input_rows,
+            },
+            &window_limits,
+        )
+        .map_err(too_large)?;
+        let band_bytes = band_buffer_rows as u64 * row_bytes;
+        let whole = |label, bytes| BufferNeed {
+            label,
+            bytes,
+            largest_binding: bytes,
+        };
+        let mut buffers = vec![
+            whole("dgor.reduce.partials", partial_count as u64 * 16),
+            whole("dgor.reduce.stats", 16),
+            whole(
+                "dgor.position.tables",
+                ((network.height + network.width) * shape.position_per_axis.max(1) * 4) as u64,
+            ),
+            whole("dgor.opm.band_a", band_bytes),
+            whole("dgor.opm.band_b", band_bytes),
+            whole("dgor.opm.winograd_v", winograd.v_bytes),
+            whole("dgor.opm.winograd_m", winograd.m_bytes),
+        ];
+        if half_resolution {
+            buffers.push(whole("dgor.frame.half", network.pixels() * 2 * GROUP_BYTES));
+        }
+        buffers.extend(
+            windows
+                .largest_bindings(half_resolution)
+                .into_iter()
+                .map(|(label, bytes, largest_binding)| BufferNeed {
+                    label,
+                    bytes,
+                    largest_binding,
+                }),
+        );
+        if let Some(b) = buffers
+            .iter()
+            .find(|b| b.largest_binding > limits.max_binding || b.bytes > limits.max_buffer)
+        {
+            return Err(too_large(format!(
+                "`{}` is a {}-byte buffer with a {}-byte binding, the adapter allows {}-byte buffers and {}-byte bindings",
+                b.label, b.bytes, b.largest_binding, limits.max_buffer, limits.max_binding
+            )));
+        }
         Ok(Self {
             frame,
             canvas,
@@ -151,26 +247,34 @@ impl BandLayout {
             network,
             halo,
             band_rows,
-            band_count: network.height.div_ceil(band_rows),
+            band_count,
             band_buffer_rows,
             row_bytes,
             partial_count,
             winograd,
+            windows,
+            buffers,
         })
+    }
+
+    /// The bytes `label` was planned with.
+    pub fn bytes_of(&self, label: &str) -> u64 {
+        self.buffers
+            .iter()
+            .find(|b| b.label == label)
+            .map_or_else(|| panic!("no buffer {label}"), |b| b.bytes)
     }
 
     /// Head rows of `band`.
     pub fn band(&self, band: usize) -> Range<usize> {
-        let start = band * self.band_rows;
-        start..(start + self.band_rows).min(self.network.height)
+        band_range(band, self.band_rows, self.network.height)
     }
 
     /// Rows OPM layer `layer` computes in `band`: the band widened by the halo of the layers
     /// still ahead of it, clipped to the canvas.
     pub fn layer_rows(&self, band: usize, layer: usize) -> Range<usize> {
-        let rows = self.band(band);
-        let widen = self.halo - layer.min(self.halo);
-        rows.start.saturating_sub(widen)..(rows.end + widen).min(self.network.height)
+        let by = self.halo - layer.min(self.halo);
+        widen(self.band(band), by, self.network.height)
     }
 
     /// The chunks of output rows a Winograd layer computes `rows` in.
@@ -182,6 +286,17 @@ impl BandLayout {
             .map(|start| start..(start + per_chunk).min(rows.end))
             .collect()
     }
+}
+
+/// Head rows of `band` with bands of `band_rows` rows over `rows` rows.
+fn band_range(band: usize, band_rows: usize, rows: usize) -> Range<usize> {
+    let start = band * band_rows;
+    start..(start + band_rows).min(rows)
+}
+
+/// `rows` widened by `by` on either side, clipped to `0..limit`.
+fn widen(rows: Range<usize>, by: usize, limit: usize) -> Range<usize> {
+    rows.start.saturating_sub(by)..(rows.end + by).min(limit)
 }
 
 /// Head rows per band: every row when a band of the whole canvas fits `band_limit`, else what
@@ -248,10 +363,11 @@ impl WinogradLayout {
 mod tests {
     use super::*;
 
-    /// The default model's OPM: 13 → 16 → 32 → 64 → 128 → 64 → 16 channels, then the head.
-    fn opm(winograd: bool) -> Vec<OpmShape> {
+    /// The default model: OPM 13 → 16 → 32 → 64 → 128 → 64 → 16 channels, then the head;
+    /// DRM 12 channels, 6 after conv6, K/B.
+    fn opm(winograd: bool) -> NetworkShape {
         let channels = [(4, 4), (4, 8), (8, 16), (16, 32), (32, 16), (16, 4), (4, 1)];
-        channels
+        let opm = channels
             .iter()
             .enumerate()
             .map(|(layer, &(cin_groups, cout_groups))| OpmShape {
@@ -259,12 +375,21 @@ mod tests {
                 cout_groups,
                 winograd: winograd && (1..=4).contains(&layer),
             })
-            .collect()
+            .collect();
+        NetworkShape {
+            opm,
+            drm_cout_groups: [3, 3, 3, 3, 3, 2, 1],
+            position_per_axis: 4,
+        }
     }
 
+    /// lavapipe: 128 MiB bindings, buffers capped by wgpu at 2 GiB − 1 on Mesa; the common
+    /// 256-byte offset alignment (the strictest windows see).
     fn lavapipe() -> DeviceLimits {
         DeviceLimits {
             max_binding: 128 << 20,
+            max_buffer: i32::MAX as u64,
+            offset_alignment: 256,
             max_workgroups: 65535,
             max_texture_side: 16384,
         }
@@ -380,6 +505,119 @@ mod tests {
         let err = layout(16385, 1, BandOptions::default()).unwrap_err();
         assert!(
             matches!(&err, Error::DeviceLimit(m) if m.contains("16384 pixels per side")),
+            "{err}"
+        );
+    }
+
+    /// The bound of ARCHITECTURE.md "Bands" for a plan: two band buffers, two Winograd scratch
+    /// buffers, 144 bytes per canvas pixel and 64 KiB.
+    fn memory_bound(limits: DeviceLimits, canvas: Size) -> u64 {
+        let band = limits.max_binding;
+        2 * band + 2 * band.min(WINOGRAD_SCRATCH_BYTES) + 144 * canvas.pixels() + (64 << 10)
+    }
+
+    #[test]
+    fn a_4k_frame_plans_within_128_mib_bindings_and_the_memory_bound() {
+        for (winograd, half) in [(true, false), (false, false)] {
+            let frame = Size::new(3840, 2160);
+            let l = BandLayout::new(
+                frame,
+                half,
+                &opm(winograd),
+                lavapipe(),
+                BandOptions::default(),
+                4096,
+            )
+            .unwrap_or_else(|e| panic!("winograd {winograd} half {half}: {e}"));
+            let limit = lavapipe().max_binding;
+            println!("3840×2160 (winograd {winograd}, half {half}), bindings ≤ {limit} B:");
+            for b in &l.buffers {
+                println!(
+                    "  {:<24} {:>10} B  largest binding {:>10} B{}",
+                    b.label,
+                    b.bytes,
+                    b.largest_binding,
+                    if b.bytes > limit { "  (windowed)" } else { "" }
+                );
+                assert!(b.largest_binding <= limit, "{b:?}");
+            }
+            // The two over 128 MiB whole: the packed canvas and conv6's output (32 B a pixel).
+            let windowed: Vec<_> = l
+                .buffers
+                .iter()
+                .filter(|b| b.bytes > limit)
+                .map(|b| b.label)
+                .collect();
+            assert_eq!(windowed, ["dgor.frame.packed", "dgor.drm.up"]);
+            let textures = 3 * 4 * frame.pixels();
+            let total = l.buffers.iter().map(|b| b.bytes).sum::<u64>() + textures;
+            let bound = memory_bound(lavapipe(), l.canvas);
+            println!(
+                "  {} bands of {} rows; {:.1} MiB of buffers and textures, bound {:.1} MiB",
+                l.band_count,
+                l.band_rows,
+                total as f64 / 1048576.0,
+                bound as f64 / 1048576.0
+            );
+            assert!(total <= bound, "{total} > {bound}");
+        }
+        // Half-resolution mode binds the full-resolution packed frame whole (not windowed).
+        let err = BandLayout::new(
+            Size::new(3840, 2160),
+            true,
+            &opm(true),
+            lavapipe(),
+            BandOptions::default(),
+            4096,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&err, Error::DeviceLimit(m) if m.contains("half-resolution mode binds the packed canvas whole")),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn windowed_buffers_leave_the_bands_alone() {
+        // 64 columns: 2 KiB rows of the packed frame, 16 of them a binding; 2-row bands make
+        // block 0 read 2 + 2·6 + 2 rows.
+        let options = BandOptions {
+            max_window_bytes: Some(32 << 10),
+            max_band_rows: Some(2),
+            ..Default::default()
+        };
+        let l = layout(64, 40, options).unwrap();
+        let whole = layout(
+            64,
+            40,
+            BandOptions {
+                max_band_rows: Some(2),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!((l.band_rows, l.band_count), (whole.band_rows, whole.band_count));
+        assert!(l.windows.pack.len() > 1 && l.windows.fuse.len() > 1);
+        assert!(l.windows.drm.iter().all(|chunks| chunks.len() > 1));
+        for b in &l.buffers {
+            let windowed = b.label.starts_with("dgor.drm") || b.label == "dgor.frame.packed";
+            assert!(!windowed || b.largest_binding <= 32 << 10, "{b:?}");
+        }
+    }
+
+    #[test]
+    fn buffers_over_the_largest_buffer_are_device_errors() {
+        // Bindings are windows, but each buffer is still one buffer.
+        let small = DeviceLimits {
+            max_binding: 1 << 20,
+            max_buffer: 1 << 20,
+            ..lavapipe()
+        };
+        let frame = Size::new(64, 4096);
+        let err = BandLayout::new(frame, false, &opm(false), small, Default::default(), 4096)
+            .unwrap_err();
+        assert!(
+            matches!(&err, Error::DeviceLimit(m) if m.contains("dgor.frame.packed")),
             "{err}"
         );
     }

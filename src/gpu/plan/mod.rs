@@ -15,12 +15,13 @@ mod emit;
 mod groups;
 mod inputs;
 pub(crate) mod layout;
+mod windows;
 
 use buffers::{Allocator, ParamsArena, PlanBuffers};
 use emit::Emitter;
 use groups::PlanBindGroups;
 use inputs::InputCache;
-use layout::{BandLayout, DeviceLimits, OpmShape};
+use layout::{BandLayout, DeviceLimits, NetworkShape, OpmShape};
 
 pub use groups::GroupId;
 pub use layout::WINOGRAD_SCRATCH_BYTES;
@@ -43,6 +44,10 @@ pub struct BandOptions {
     /// Upper bound on the tile rows (4 output rows each) of one Winograd chunk (tests force
     /// several chunks per band with it).
     pub max_winograd_tile_rows: Option<usize>,
+    /// Upper bound on one binding of a whole-canvas buffer (the packed frame, the DRM's
+    /// activations, K/B) in bytes; the device's binding limit applies regardless. Larger buffers
+    /// are bound in row windows, one dispatch each (tests force windows with it).
+    pub max_window_bytes: Option<u64>,
 }
 
 /// How the OPM's wide 3×3 convolutions are computed (the small DRM layers always run direct).
@@ -178,8 +183,8 @@ pub enum Binding {
     Plan(GroupId),
     /// The reduction's bind group for the frame's input resources.
     InputReduce,
-    /// The packing kernel's bind group for the frame's input resources.
-    InputPack,
+    /// The packing kernel's bind group for the frame's input resources, row chunk `0`.
+    InputPack(usize),
 }
 
 /// What a plan was built as: the sizes, bands, kernel variant and memory of the frames it
@@ -259,13 +264,13 @@ impl Plan {
         let layout = BandLayout::new(
             size,
             options.half_resolution,
-            &opm_shapes(ctx.weights, conv_algorithm),
+            &network_shape(ctx.weights, conv_algorithm),
             limits,
             options.bands,
             crate::gpu::kernels::reduce::PIXELS_PER_WORKGROUP as u64,
         )?;
-        let mut alloc = Allocator::new(ctx.res, limits.max_binding);
-        let buffers = PlanBuffers::new(&mut alloc, &layout, ctx.weights)?;
+        let mut alloc = Allocator::new(ctx.res, limits.max_buffer);
+        let buffers = PlanBuffers::new(&mut alloc, &layout)?;
         let outputs = alloc.outputs(layout.frame);
 
         let mut emit = Emitter::new(
@@ -287,6 +292,7 @@ impl Plan {
             ctx.res,
             ctx.kernels,
             ctx.weights,
+            &layout,
             &buffers,
             &outputs,
             &params,
@@ -380,14 +386,21 @@ impl Plan {
     ) -> Result<()> {
         self.check_frame(frame)?;
         let textures = frame.maps_are_textures()?;
-        let inputs = self
-            .inputs
-            .groups(res, kernels, &self.buffers, &self.params, frame, textures);
+        let inputs = self.inputs.groups(
+            res,
+            kernels,
+            (&self.layout, &self.buffers),
+            &self.params,
+            frame,
+            textures,
+        );
         let work = |pass: &mut wgpu::ComputePass<'_>, dispatch: &Dispatch| {
             let (kernel, group) = match dispatch.binding {
                 Binding::Plan(id) => (dispatch.kernel, self.bind_groups.get(id)),
                 Binding::InputReduce => (dispatch.kernel.for_inputs(textures), &inputs.reduce),
-                Binding::InputPack => (dispatch.kernel.for_inputs(textures), &inputs.pack),
+                Binding::InputPack(chunk) => {
+                    (dispatch.kernel.for_inputs(textures), &inputs.pack[chunk])
+                }
             };
             pass.set_pipeline(kernels.pipeline(kernel));
             pass.set_bind_group(0, group, &[dispatch.params_offset]);
@@ -458,10 +471,10 @@ enum Recording<'a> {
     Timed(&'a wgpu::QuerySet),
 }
 
-/// What the band layout needs of each OPM layer in a plan running `conv`. Which layers can run
+/// What the band layout needs of the network in a plan running `conv`. Which layers can run
 /// as Winograd is decided where their weights are packed (gpu/weights.rs).
-fn opm_shapes(weights: &DeviceWeights, conv: ConvAlgorithm) -> Vec<OpmShape> {
-    weights
+fn network_shape(weights: &DeviceWeights, conv: ConvAlgorithm) -> NetworkShape {
+    let opm = weights
         .opm
         .iter()
         .map(|slot| OpmShape {
@@ -469,7 +482,16 @@ fn opm_shapes(weights: &DeviceWeights, conv: ConvAlgorithm) -> Vec<OpmShape> {
             cout_groups: slot.cout_groups,
             winograd: conv == ConvAlgorithm::Winograd && slot.winograd_weight_offset.is_some(),
         })
-        .collect()
+        .collect();
+    let mut drm_cout_groups = [1; 7];
+    for (groups, slot) in drm_cout_groups.iter_mut().zip(&weights.drm) {
+        *groups = slot.cout_groups;
+    }
+    NetworkShape {
+        opm,
+        drm_cout_groups,
+        position_per_axis: weights.config.position_channels_per_axis,
+    }
 }
 
 /// Runs the position-table dispatch in a submission of its own (the plan's one submit).

@@ -11,8 +11,7 @@ use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
 use dgor_gpu::low_level::supports_tiled;
 use dgor_gpu::{
-    cpu, BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Size,
-    Weights,
+    cpu, BandOptions, ConvAlgorithm, DepthKind, ModelConfig, Refiner, RefinerOptions, Size, Weights,
 };
 
 fn refiner(bands: BandOptions, weights: &Weights) -> Option<Refiner> {
@@ -117,10 +116,16 @@ fn row_windows_equal_whole_buffers_bit_for_bit() {
                 max_window_bytes: Some(window_rows * canvas_row),
                 ..Default::default()
             };
-            let banded = refiner(BandOptions { max_window_bytes: None, ..options }, &weights)
-                .unwrap()
-                .prepare(Size::new(w, h), DepthKind::Depth)
-                .expect("bands only");
+            let banded = refiner(
+                BandOptions {
+                    max_window_bytes: None,
+                    ..options
+                },
+                &weights,
+            )
+            .unwrap()
+            .prepare(Size::new(w, h), DepthKind::Depth)
+            .expect("bands only");
             let mut windowed = refiner(options, &weights).unwrap();
             let out = windowed.refine(&frame).expect("row windows");
             let plan = windowed.plan().unwrap();
@@ -136,10 +141,19 @@ fn row_windows_equal_whole_buffers_bit_for_bit() {
                 "windows {w}×{h}, ≤ {window_rows} canvas rows a binding, {band_rows}-row bands: {} dispatches (bands only: {}, whole: {whole_dispatches}); vs whole {same:?}; vs cpu disparity {e_disp:.2e} occlusion {e_occ:.2e} inverse depth {e_inv:.2e}",
                 plan.dispatches, banded.dispatches
             ));
-            assert!(
-                plan.dispatches > banded.dispatches,
-                "windows must split the whole-canvas stages"
-            );
+            // Windows split the whole-canvas stages when the canvas is taller than a window
+            // (64×20 fits 23 rows whole: there the plan must be the bands-only one).
+            if h.next_multiple_of(4) > window_rows as usize {
+                assert!(
+                    plan.dispatches > banded.dispatches,
+                    "windows must split the whole-canvas stages"
+                );
+            } else {
+                assert_eq!(
+                    plan.dispatches, banded.dispatches,
+                    "a canvas that fits is bound whole"
+                );
+            }
             assert_eq!(same, [0.0; 3], "{w}×{h}: windows changed the output");
             assert!(e_disp <= 1e-3, "{w}×{h}: disparity {e_disp:e} > 1e-3");
             assert!(e_occ <= 1e-4, "{w}×{h}: occlusion {e_occ:e} > 1e-4");

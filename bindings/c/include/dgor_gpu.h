@@ -51,6 +51,16 @@ extern "C" {
 // Thread-safe.
 const char *dgor_version(void);
 
+// Lets Mesa's lavapipe use AVX-512 on CPUs that have it: sets `LP_NATIVE_VECTOR_WIDTH=512`
+// unless the variable is already set. Returns 1 when it set it, 0 otherwise. Changes nothing on
+// a GPU driver.
+//
+// Optional, and only useful before the first `dgor_refiner_new` (or any other Vulkan instance)
+// in the process, since Mesa reads the variable when the driver loads; call it at the start of
+// `main`, before other threads start, as it changes the process environment. The `dgor-gpu`
+// CLI does the same.
+int dgor_prefer_avx512(void);
+
 // The message of the last failed call on the calling thread, as one line naming the function
 // and the problem; an empty string when that call succeeded. Never NULL.
 //

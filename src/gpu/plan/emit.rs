@@ -271,10 +271,9 @@ impl<'a> Emitter<'a> {
         };
         let (kernel, group) = match rows.layer {
             0 if wide => (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput(rows.band)),
-            0 if tiled_weights.is_some() => (
-                Kernel::Conv3x3TiledOpmInput,
-                GroupId::OpmInput(rows.band),
-            ),
+            0 if tiled_weights.is_some() => {
+                (Kernel::Conv3x3TiledOpmInput, GroupId::OpmInput(rows.band))
+            }
             0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput(rows.band)),
             _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead(rows.band)),
             layer => (inner, GroupId::OpmFrom(Band::read_by(layer))),
@@ -444,7 +443,10 @@ impl<'a> Emitter<'a> {
                 Some(ResampleSlot(offset)) => (Step::FuseUpsampled, Kernel::FuseUpsampled, offset),
                 None => {
                     // The packed frame's and K/B's windows start at the chunk's first row.
-                    debug_assert_eq!((c.input.start, c.output.start), (c.rows.start, c.rows.start));
+                    debug_assert_eq!(
+                        (c.input.start, c.output.start),
+                        (c.rows.start, c.rows.start)
+                    );
                     let params = FuseParams {
                         width: frame.width as u32,
                         row_end: c.rows.end as u32,

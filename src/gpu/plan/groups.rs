@@ -230,7 +230,9 @@ impl PlanBindGroups {
                 .fuse
                 .iter()
                 .enumerate()
-                .map(|(chunk, c)| fuse_group(res, kernels, layout, buffers, outputs, params, (chunk, c)))
+                .map(|(chunk, c)| {
+                    fuse_group(res, kernels, layout, buffers, outputs, params, (chunk, c))
+                })
                 .collect(),
         }
     }

@@ -180,7 +180,13 @@ impl BandLayout {
             .map_err(too_large)?;
         let band_count = network.height.div_ceil(band_rows);
         let opm_input_rows: Vec<Range<usize>> = (0..band_count)
-            .map(|band| widen(band_range(band, band_rows, network.height), halo, network.height))
+            .map(|band| {
+                widen(
+                    band_range(band, band_rows, network.height),
+                    halo,
+                    network.height,
+                )
+            })
             .collect();
         let window_limits = WindowLimits {
             max_binding: limits
@@ -221,16 +227,13 @@ impl BandLayout {
         if half_resolution {
             buffers.push(whole("dgor.frame.half", network.pixels() * 2 * GROUP_BYTES));
         }
-        buffers.extend(
-            windows
-                .largest_bindings(half_resolution)
-                .into_iter()
-                .map(|(label, bytes, largest_binding)| BufferNeed {
-                    label,
-                    bytes,
-                    largest_binding,
-                }),
-        );
+        buffers.extend(windows.largest_bindings(half_resolution).into_iter().map(
+            |(label, bytes, largest_binding)| BufferNeed {
+                label,
+                bytes,
+                largest_binding,
+            },
+        ));
         if let Some(b) = buffers
             .iter()
             .find(|b| b.largest_binding > limits.max_binding || b.bytes > limits.max_buffer)
@@ -596,9 +599,30 @@ mod tests {
             },
         )
         .unwrap();
-        assert_eq!((l.band_rows, l.band_count), (whole.band_rows, whole.band_count));
+        assert_eq!(
+            (l.band_rows, l.band_count),
+            (whole.band_rows, whole.band_count)
+        );
         assert!(l.windows.pack.len() > 1 && l.windows.fuse.len() > 1);
-        assert!(l.windows.drm.iter().all(|chunks| chunks.len() > 1));
+        // A DRM layer is split exactly when its input or output exceeds one binding; the
+        // quarter-resolution layers here fit whole.
+        let w = &l.windows;
+        for (layer, chunks) in w.drm.iter().enumerate() {
+            let input = if layer == 0 {
+                &w.network_frame
+            } else {
+                &w.drm_tensors[layer - 1]
+            };
+            let over = input.bytes() > 32 << 10 || w.drm_tensors[layer].bytes() > 32 << 10;
+            assert_eq!(
+                chunks.len() > 1,
+                over,
+                "DRM layer {layer}: {} chunks",
+                chunks.len()
+            );
+        }
+        assert!(w.drm.iter().any(|chunks| chunks.len() > 1));
+        assert!(w.drm.iter().any(|chunks| chunks.len() == 1));
         for b in &l.buffers {
             let windowed = b.label.starts_with("dgor.drm") || b.label == "dgor.frame.packed";
             assert!(!windowed || b.largest_binding <= 32 << 10, "{b:?}");

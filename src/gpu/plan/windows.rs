@@ -365,7 +365,11 @@ impl FrameWindows {
             if layer == 6 {
                 windows.extend(self.fuse.iter().map(|c| &c.output));
             }
-            list.push((label, tensor.bytes(), most(tensor, &mut windows.into_iter())));
+            list.push((
+                label,
+                tensor.bytes(),
+                most(tensor, &mut windows.into_iter()),
+            ));
         }
         list
     }
@@ -398,11 +402,41 @@ mod tests {
     #[test]
     fn buffers_that_fit_are_bound_whole_in_one_dispatch() {
         let w = windows(40, 52, 128 << 20).unwrap();
-        assert_eq!(w.pack, [Chunk { rows: 0..52, input: 0..0, output: 0..52 }]);
-        assert_eq!(w.opm, [0..52]);
-        assert_eq!(w.drm[0], [Chunk { rows: 0..26, input: 0..52, output: 0..26 }]);
-        assert_eq!(w.drm[4], [Chunk { rows: 0..26, input: 0..13, output: 0..26 }]);
-        assert_eq!(w.fuse, [Chunk { rows: 0..52, input: 0..52, output: 0..52 }]);
+        assert_eq!(
+            w.pack,
+            [Chunk {
+                rows: 0..52,
+                input: 0..0,
+                output: 0..52
+            }]
+        );
+        // One entry per band (52 one-row bands), each the whole canvas.
+        assert_eq!(w.opm.len(), 52);
+        assert!(w.opm.iter().all(|rows| *rows == (0..52)), "{:?}", w.opm);
+        assert_eq!(
+            w.drm[0],
+            [Chunk {
+                rows: 0..26,
+                input: 0..52,
+                output: 0..26
+            }]
+        );
+        assert_eq!(
+            w.drm[4],
+            [Chunk {
+                rows: 0..26,
+                input: 0..13,
+                output: 0..26
+            }]
+        );
+        assert_eq!(
+            w.fuse,
+            [Chunk {
+                rows: 0..52,
+                input: 0..52,
+                output: 0..52
+            }]
+        );
     }
 
     #[test]
@@ -411,12 +445,29 @@ mod tests {
         let limit = 8 << 10;
         let w = windows(64, 40, limit).unwrap();
         for (_, bytes, binding) in w.largest_bindings(false) {
-            assert!(binding <= limit.min(bytes.max(limit)), "{binding} > {limit}");
+            assert!(
+                binding <= limit.min(bytes.max(limit)),
+                "{binding} > {limit}"
+            );
         }
         // Packing and fusion: 4-row chunks, each bound where it starts.
         assert_eq!(w.pack.len(), 10);
-        assert_eq!(w.pack[3], Chunk { rows: 12..16, input: 0..0, output: 12..16 });
-        assert_eq!(w.fuse[9], Chunk { rows: 36..40, input: 36..40, output: 36..40 });
+        assert_eq!(
+            w.pack[3],
+            Chunk {
+                rows: 12..16,
+                input: 0..0,
+                output: 12..16
+            }
+        );
+        assert_eq!(
+            w.fuse[9],
+            Chunk {
+                rows: 36..40,
+                input: 36..40,
+                output: 36..40
+            }
+        );
         for (layer, chunks) in w.drm.iter().enumerate() {
             let rows = w.drm_tensors[layer].rows;
             assert_eq!(chunks.first().unwrap().rows.start, 0);
@@ -425,14 +476,32 @@ mod tests {
                 assert_eq!(pair[0].rows.end, pair[1].rows.start, "layer {layer}");
             }
             for c in chunks {
-                assert!(c.output.start <= c.rows.start && c.output.end == c.rows.end);
+                // The output window covers the rows computed: exactly them when the tensor is
+                // windowed, the whole tensor when it fits one binding.
+                assert!(
+                    c.output.start <= c.rows.start && c.output.end >= c.rows.end,
+                    "{c:?}"
+                );
+                let tensor = &w.drm_tensors[layer];
+                if tensor.bytes() > limit {
+                    assert_eq!(c.output.end, c.rows.end, "layer {layer}: {c:?}");
+                } else {
+                    assert_eq!(c.output, 0..tensor.rows, "layer {layer}: {c:?}");
+                }
             }
         }
         // conv1 (stride 2) output rows 1..2 read input rows 1..5, widened down to row 0
         // (256-byte offsets: rows of 2 KiB start anywhere, so no widening here).
         let conv1 = &w.drm[0];
         assert_eq!(conv1[0].rows, 0..1, "{conv1:?}");
-        assert_eq!(conv1[1], Chunk { rows: 1..2, input: 1..4, output: 1..2 });
+        assert_eq!(
+            conv1[1],
+            Chunk {
+                rows: 1..2,
+                input: 1..4,
+                output: 1..2
+            }
+        );
         // The up-sampling deconvolutions read (y + 1) / 2 and the row above it.
         assert_eq!(input_rows(DrmOp::Deconv, &(4..8), 100), 1..5);
         assert_eq!(input_rows(DrmOp::Deconv, &(0..1), 100), 0..1);

@@ -102,7 +102,7 @@ fn input_rows(op: DrmOp, out: &Range<usize>, in_rows: usize) -> Range<usize> {
             (out.start * stride).saturating_sub(1)..((out.end - 1) * stride + 2).min(in_rows)
         }
         // Output y reads input rows (y + 1) / 2 and the one above (deconv4x4.wgsl `taps`).
-        DrmOp::Deconv => ((out.start + 1) / 2).saturating_sub(1)..(out.end / 2 + 1).min(in_rows),
+        DrmOp::Deconv => out.start.div_ceil(2).saturating_sub(1)..(out.end / 2 + 1).min(in_rows),
     }
 }
 

@@ -22,9 +22,11 @@ fi
 cargo test --release "${packages[@]}"
 # Every kernel variant against the golden fixtures at 16-lane subgroups too (llvmpipe's 512-bit
 # mode, which the CLI picks on AVX-512 CPUs), whatever width the run above used. On a CPU without
-# AVX-512 llvmpipe emulates the width: slower, so only this test runs twice.
+# AVX-512 llvmpipe emulates the width: slower, so only this test runs twice. The same packages as
+# above, so cargo reuses that build (another package set unifies features differently and
+# rebuilds the engine).
 if [ "${DGOR_SKIP_WIDE:-0}" != 1 ]; then
-  LP_NATIVE_VECTOR_WIDTH=512 cargo test --release --test variants -- every_variant_matches_golden_fixtures
+  LP_NATIVE_VECTOR_WIDTH=512 cargo test --release "${packages[@]}" --test variants -- every_variant_matches_golden_fixtures
 fi
 if [ "${DGOR_SKIP_PYTHON:-0}" != 1 ]; then
   venv=${DGOR_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv}

@@ -185,34 +185,8 @@ pub struct Args {
     pub size: FrameSize,
 }
 
-/// A frame size given as `WxH`, both sides at least 1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FrameSize {
-    /// Columns.
-    pub width: u32,
-    /// Rows.
-    pub height: u32,
-}
-
-impl std::str::FromStr for FrameSize {
-    type Err = String;
-
-    fn from_str(text: &str) -> Result<Self, String> {
-        let (w, h) = text
-            .split_once(['x', 'X'])
-            .ok_or_else(|| format!("{text:?}: expected WxH, e.g. 320x256"))?;
-        let side = |s: &str| {
-            s.parse::<u32>()
-                .ok()
-                .filter(|&v| v >= 1)
-                .ok_or_else(|| format!("{text:?}: {s:?} is not a whole number ≥ 1"))
-        };
-        Ok(Self {
-            width: side(w)?,
-            height: side(h)?,
-        })
-    }
-}
+/// A frame size given as `WxH`, both sides at least 1 (`dgor_gpu::Size`'s parser).
+pub type FrameSize = dgor_gpu::Size;
 
 fn at_least_one(text: &str) -> Result<usize, String> {
     text.parse::<usize>()
@@ -225,7 +199,7 @@ fn at_least_one(text: &str) -> Result<usize, String> {
 fn main() {
     // clap exits with code 2 on a bad argument and 0 for --help.
     let args = <Args as clap::Parser>::parse();
-    let FrameSize { width, height } = args.size;
+    let (width, height) = (args.size.width as u32, args.size.height as u32);
     let weights = Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)
         .expect("embedded weights are valid");
     match run(args.frames, width, height, &weights) {

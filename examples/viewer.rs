@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use bytemuck::{Pod, Zeroable};
 use dgor_gpu::gpu::{GpuFrame, GpuMap};
-use dgor_gpu::{DepthKind, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{DepthKind, Refiner, RefinerOptions, Size, Weights};
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, KeyEvent, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, EventLoop};
@@ -643,9 +643,10 @@ struct Args {
         long,
         value_name = "WxH",
         default_value = "192x160",
-        conflicts_with = "left_dir"
+        conflicts_with = "left_dir",
+        value_parser = scene_size
     )]
-    size: FrameSize,
+    size: Size,
     /// Quit after this many frames [default: run until Esc].
     #[arg(long, value_name = "N", value_parser = at_least_one)]
     frames: Option<usize>,
@@ -654,30 +655,12 @@ struct Args {
     weights: Option<PathBuf>,
 }
 
-/// A frame size given as `WxH`, both sides at least 1.
-#[derive(Clone, Copy, Debug)]
-struct FrameSize {
-    width: usize,
-    height: usize,
-}
-
-impl std::str::FromStr for FrameSize {
-    type Err = String;
-
-    fn from_str(text: &str) -> Result<Self, String> {
-        let (w, h) = text
-            .split_once(['x', 'X'])
-            .ok_or_else(|| format!("{text:?}: expected WxH, e.g. 192x160"))?;
-        let side = |s: &str| {
-            s.parse::<usize>()
-                .ok()
-                .filter(|&v| (1..=16384).contains(&v))
-                .ok_or_else(|| format!("{text:?}: {s:?} is not a whole number in 1..=16384"))
-        };
-        Ok(Self {
-            width: side(w)?,
-            height: side(h)?,
-        })
+/// A frame size given as `WxH` (`dgor_gpu::Size`'s parser), each side at most 16384.
+fn scene_size(text: &str) -> Result<Size, String> {
+    let size: Size = text.parse().map_err(|e: dgor_gpu::Error| e.to_string())?;
+    match size.width.max(size.height) <= 16384 {
+        true => Ok(size),
+        false => Err(format!("{text:?}: each side must be at most 16384")),
     }
 }
 

@@ -50,6 +50,23 @@ impl Size {
     }
 }
 
+impl std::str::FromStr for Size {
+    type Err = Error;
+
+    /// `WxH` (also `WXH`, `W×H`), both sides whole numbers ≥ 1, e.g. `640x512`.
+    fn from_str(text: &str) -> Result<Self> {
+        let invalid = || Error::InvalidInput(format!("{text:?}: expected WxH, e.g. 640x512"));
+        let (w, h) = text.split_once(['x', 'X', '×']).ok_or_else(invalid)?;
+        let side = |s: &str| {
+            s.parse::<usize>()
+                .ok()
+                .filter(|&v| v >= 1)
+                .ok_or_else(invalid)
+        };
+        Ok(Self::new(side(w)?, side(h)?))
+    }
+}
+
 /// One frame: the left image, the coarse disparity and the monocular depth, all `height×width`.
 #[derive(Clone, Copy, Debug)]
 pub struct Frame<'a> {
@@ -124,4 +141,32 @@ pub struct Refined {
 /// True when a disparity or depth sample can be used (finite and positive).
 pub fn is_valid_sample(v: f32) -> bool {
     v.is_finite() && v > 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_as_w_by_h_and_refuse_anything_else() {
+        for text in ["640x512", "640X512", "640×512"] {
+            assert_eq!(text.parse::<Size>().unwrap(), Size::new(640, 512), "{text}");
+        }
+        for bad in [
+            "640",
+            "640x",
+            "x512",
+            "0x512",
+            "640x0",
+            "axb",
+            "-1x2",
+            "640x512x3",
+        ] {
+            let err = bad.parse::<Size>().unwrap_err();
+            assert!(
+                matches!(&err, Error::InvalidInput(m) if m.contains("expected WxH")),
+                "{bad}: {err}"
+            );
+        }
+    }
 }

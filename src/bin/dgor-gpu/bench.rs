@@ -1,18 +1,16 @@
 //! `dgor-gpu bench`: frame, encode and per-layer times of synthetic frames (profiling feature).
 
 use dgor_gpu::bench::{fma_peak_gflops, BenchOptions};
-use dgor_gpu::RefinerOptions;
+use dgor_gpu::{RefinerOptions, Size};
 
 use crate::args::BenchArgs;
 use crate::common::{input, load_weights, open_device, Failure};
 
 pub fn bench(args: &BenchArgs) -> Result<(), Failure> {
-    let (width, height) = args
+    let Size { width, height } = args
         .size
-        .split_once(['x', 'X', '×'])
-        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
-        .filter(|&(w, h)| w > 0 && h > 0)
-        .ok_or_else(|| input(format!("--size {}: expected WxH, e.g. 640x512", args.size)))?;
+        .parse()
+        .map_err(|_| input(format!("--size {}: expected WxH, e.g. 640x512", args.size)))?;
     if args.frames == 0 {
         return Err(input("--frames must be at least 1".to_string()));
     }

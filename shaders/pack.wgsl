@@ -23,7 +23,8 @@ struct PackParams {
 }
 
 @group(0) @binding(0) var<uniform> params: PackParams;
-@group(0) @binding(1) var<storage, read> stats: vec4<f32>;
+// stats[0] = (μS, μD, nS, nD); stats[1] = the depth fit (a, c, σ, state) of reduce.wgsl.
+@group(0) @binding(1) var<storage, read> stats: array<vec4<f32>, 2>;
 @group(0) @binding(2) var left: texture_2d<f32>;
 @group(0) @binding(3) var<storage, read_write> frame: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> disparity_buffer: array<f32>;
@@ -50,11 +51,16 @@ fn inside(id: vec3<u32>) -> bool {
 fn pack(id: vec3<u32>, src: vec2<u32>, raw_s: f32, raw_d: f32) {
     let color = vec4<f32>(textureLoad(left, src, 0).xyz, 0.0);
     let x = (color - params.mean) / params.std_dev;
-    let s = select(0.0, raw_s / stats.x, is_valid(raw_s));
+    let s = select(0.0, raw_s / stats[0].x, is_valid(raw_s));
     var d = 0.0;
     if is_valid(raw_d) {
         let inv = select(1.0 / raw_d, raw_d, params.depth_is_inverse != 0u);
-        d = select(0.0, inv / stats.y, is_valid(inv));
+        d = select(0.0, inv / stats[0].y, is_valid(inv));
+    }
+    // §2 step 3b: a fitted alignment with a positive slope maps valid d to a·(d − 1) + c + 1.
+    let fit = stats[1];
+    if d > 0.0 && fit.w == 1.0 && fit.x > 0.0 {
+        d = fit.x * (d - 1.0) + fit.y + 1.0;
     }
     // Row id.y of the dispatch is row id.y of the bound window.
     let dst = (id.y * params.canvas_width + id.x) * 2u;

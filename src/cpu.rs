@@ -5,7 +5,9 @@
 
 use crate::frame::{is_valid_sample, Frame, Refined};
 use crate::model::{canvas_size, LayerKind, ModelConfig, LEAKY_SLOPE};
-use crate::preprocess::{frame_stats, inverse_depth, position_map, FrameStats};
+use crate::preprocess::{
+    depth_fit, frame_stats, inverse_depth, position_map, DepthFit, FrameStats,
+};
 use crate::weights::{FoldedLayer, Weights};
 use crate::Result;
 
@@ -55,6 +57,8 @@ impl Tensor {
 pub struct Trace {
     /// μS, μD and the invalid counts.
     pub stats: FrameStats,
+    /// §2 step 3b's affine map of `d` (identity without alignment).
+    pub depth_fit: DepthFit,
     /// Padded normalised image `[3, Hp, Wp]`.
     pub image_normalized: Tensor,
     /// `[2N, Hp, Wp]`.
@@ -103,7 +107,8 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     let (hp, wp) = (canvas.height, canvas.width);
     let config = weights.config();
 
-    let (image_normalized, s, d) = normalise_and_pad(config, frame, &stats, hp, wp);
+    let fit = depth_fit(frame, &stats, config.depth_alignment);
+    let (image_normalized, s, d) = normalise_and_pad(config, frame, &stats, fit, hp, wp);
     let n_pos = 2 * config.position_channels_per_axis;
     let position_map = Tensor {
         channels: n_pos,
@@ -179,6 +184,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     };
     Ok(Trace {
         stats,
+        depth_fit: fit,
         image_normalized,
         position_map,
         s,
@@ -198,12 +204,13 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     })
 }
 
-/// docs/MODEL.md §2 steps 1–4: the image, `s` and `d` normalised at the frame's size, then
-/// replicate-padded right and bottom to the `hp×wp` canvas.
+/// docs/MODEL.md §2 steps 1–4: the image, `s` and `d` normalised at the frame's size (`d`
+/// aligned by `fit`, step 3b), then replicate-padded right and bottom to the `hp×wp` canvas.
 fn normalise_and_pad(
     config: &ModelConfig,
     frame: &Frame<'_>,
     stats: &FrameStats,
+    fit: DepthFit,
     hp: usize,
     wp: usize,
 ) -> (Tensor, Tensor, Tensor) {
@@ -227,7 +234,7 @@ fn normalise_and_pad(
                 0.0
             };
             d.data[dst] = inverse_depth(frame.depth[src], frame.depth_kind)
-                .map_or(0.0, |v| (v / stats.mu_d) as f32);
+                .map_or(0.0, |v| fit.apply(v / stats.mu_d) as f32);
         }
     }
     (image_normalized, s, d)

@@ -106,7 +106,7 @@ pub use gpu::{
     create_device, AdapterSelection, BandOptions, ConvAlgorithm, GpuContext, GpuFrame, GpuMap,
     OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution,
 };
-pub use model::ModelConfig;
+pub use model::{DepthAlignment, ModelConfig};
 pub use weights::Weights;
 
 /// Engine internals that tests and tools may inspect; not part of the stable surface.

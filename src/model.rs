@@ -24,6 +24,27 @@ pub const DEFAULT_IMAGE_STD: [f32; 3] = [0.2006, 0.1978, 0.2128];
 /// Default number of position-map channels per axis (N).
 pub const DEFAULT_POSITION_CHANNELS_PER_AXIS: usize = 4;
 
+/// How the monocular input is aligned to the stereo before the network (docs/MODEL.md §2
+/// step 3b; checkpoint key `dgornet.depth_alignment`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DepthAlignment {
+    /// `d` is the mean-normalised inverse depth (format version 1).
+    #[default]
+    None,
+    /// `d ← a·d + c`, a robust affine fit of `d` to `s` (format version 2).
+    RobustAffine,
+}
+
+impl DepthAlignment {
+    /// The metadata value (`"none"`, `"robust-affine"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::RobustAffine => "robust-affine",
+        }
+    }
+}
+
 /// Settings a checkpoint carries in its metadata (docs/MODEL.md §6.2).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelConfig {
@@ -33,6 +54,8 @@ pub struct ModelConfig {
     pub image_std: [f32; 3],
     /// N: sine-embedding channels per axis (even; 0 disables the position map).
     pub position_channels_per_axis: usize,
+    /// §2 step 3b.
+    pub depth_alignment: DepthAlignment,
 }
 
 impl Default for ModelConfig {
@@ -41,6 +64,7 @@ impl Default for ModelConfig {
             image_mean: DEFAULT_IMAGE_MEAN,
             image_std: DEFAULT_IMAGE_STD,
             position_channels_per_axis: DEFAULT_POSITION_CHANNELS_PER_AXIS,
+            depth_alignment: DepthAlignment::None,
         }
     }
 }

@@ -10,11 +10,15 @@ use std::path::Path;
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 
-use crate::model::{drm_layers, opm_layers, LayerKind, LayerSpec, ModelConfig, BN_EPS};
+use crate::model::{
+    drm_layers, opm_layers, DepthAlignment, LayerKind, LayerSpec, ModelConfig, BN_EPS,
+};
 use crate::{Error, Result};
 
-/// The format version this crate reads (`dgornet.version`).
+/// The format version a checkpoint without `dgornet.version` is taken to be.
 pub const FORMAT_VERSION: &str = "1";
+/// The format versions this crate reads: 2 adds `dgornet.depth_alignment` (MODEL.md §6.2).
+pub const FORMAT_VERSIONS: [&str; 2] = ["1", "2"];
 
 /// One layer with BatchNorm folded in: `conv(weight) + bias`, then the spec's activation.
 #[derive(Clone, Debug)]
@@ -180,18 +184,41 @@ fn parse_metadata(
     warnings: &mut Vec<String>,
 ) -> Result<ModelConfig> {
     let mut config = ModelConfig::default();
-    match meta.get("dgornet.version") {
-        None => warnings.push(format!(
-            "checkpoint has no `dgornet.version` metadata; assuming format {FORMAT_VERSION}"
-        )),
-        Some(v) if v.trim() == FORMAT_VERSION => {}
+    let version = match meta.get("dgornet.version") {
+        None => {
+            warnings.push(format!(
+                "checkpoint has no `dgornet.version` metadata; assuming format {FORMAT_VERSION}"
+            ));
+            FORMAT_VERSION
+        }
+        Some(v) if FORMAT_VERSIONS.contains(&v.trim()) => v.trim(),
         Some(v) => {
             return Err(Error::Metadata {
                 key: "dgornet.version".into(),
                 reason: format!(
-                    "format version {v:?} is not supported (this build reads {FORMAT_VERSION:?})"
+                    "format version {v:?} is not supported (this build reads {FORMAT_VERSIONS:?})"
                 ),
             })
+        }
+    };
+    if let Some(v) = meta.get("dgornet.depth_alignment") {
+        let bad = |reason: String| Error::Metadata {
+            key: "dgornet.depth_alignment".into(),
+            reason,
+        };
+        config.depth_alignment = match v.trim() {
+            "none" => DepthAlignment::None,
+            "robust-affine" => DepthAlignment::RobustAffine,
+            _ => {
+                return Err(bad(format!(
+                    "expected \"none\" or \"robust-affine\", got {v:?}"
+                )))
+            }
+        };
+        if config.depth_alignment != DepthAlignment::None && version != "2" {
+            return Err(bad(format!(
+                "{v:?} needs format version \"2\" (`dgornet.version` is {version:?})"
+            )));
         }
     }
     if let Some(v) = meta.get("dgornet.image_mean") {
@@ -219,8 +246,9 @@ fn parse_metadata(
             });
         }
     }
-    const KNOWN: [&str; 9] = [
+    const KNOWN: [&str; 10] = [
         "dgornet.version",
+        "dgornet.depth_alignment",
         "dgornet.image_mean",
         "dgornet.image_std",
         "dgornet.position_channels_per_axis",

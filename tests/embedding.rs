@@ -8,7 +8,7 @@ mod common;
 use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
 use dgor_gpu::low_level::read_f32;
-use dgor_gpu::{DepthKind, Error, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{DepthAlignment, DepthKind, Error, ModelConfig, Refiner, RefinerOptions, Weights};
 use dgor_gpu::{GpuFrame, GpuMap, RefinedTextures, Size};
 use wgpu::util::DeviceExt;
 
@@ -206,11 +206,22 @@ fn run_gpu(
 #[test]
 fn gpu_resident_path_matches_cpu_path_and_allocates_nothing_after_the_first_frame() {
     let Some(ctx) = gpu() else { return };
+    // Both checkpoint formats: the depth-aligning one reads the maps in six more passes.
+    for depth_alignment in [DepthAlignment::None, DepthAlignment::RobustAffine] {
+        let config = ModelConfig {
+            depth_alignment,
+            ..ModelConfig::default()
+        };
+        gpu_resident_path_case(ctx, config);
+    }
+}
+
+fn gpu_resident_path_case(ctx: &dgor_gpu::gpu::GpuContext, config: ModelConfig) {
     let (device, queue) = (&ctx.device, &ctx.queue);
-    let weights = Weights::random(ModelConfig::default(), 42);
+    let weights = Weights::random(config.clone(), 42);
     let mut refiner = Refiner::new(device, queue, &weights, RefinerOptions::default()).unwrap();
     // Pixel values already quantised to 8 bits, so the Rgba8Unorm texture holds them exactly.
-    let mut data = RandomFrame::new(45, 38, 42);
+    let mut data = RandomFrame::new(45, 38, 42).with_correlated_depth(0.02, 0.1, 42);
     data.rgb
         .iter_mut()
         .for_each(|v| *v = (*v * 255.0).round() / 255.0);
@@ -239,8 +250,9 @@ fn gpu_resident_path_matches_cpu_path_and_allocates_nothing_after_the_first_fram
         for ((name, gpu_values), cpu_values) in names.iter().zip(&first).zip(cpu) {
             let e = max_abs_diff(gpu_values, cpu_values);
             report(&format!(
-                "GPU-resident ({}) vs CPU path, {name}: max|err| {e:.2e} (tol 1e-5)",
-                if textures { "textures" } else { "buffers" }
+                "GPU-resident ({}, alignment {}) vs CPU path, {name}: max|err| {e:.2e} (tol 1e-5)",
+                if textures { "textures" } else { "buffers" },
+                config.depth_alignment.as_str()
             ));
             assert!(e <= 1e-5, "{name}: {e:e}");
         }

@@ -1,7 +1,9 @@
 //! The CPU reference against the golden fixtures of docs/MODEL.md §8.
 //!
 //! Expected: every intermediate and output of every `tests/fixtures/case_*.safetensors`
-//! matches `dgor_gpu::cpu::trace` to max abs error ≤ 1e-4 (MODEL.md §8). The fixtures are
+//! (and of every `aligned_*.safetensors`, for the same tensors read as a depth-aligning
+//! version-2 checkpoint; those cases also store the fit of §2 step 3b) matches `dgor_gpu::cpu::trace` to max abs error ≤ 1e-4
+//! (MODEL.md §8). The fixtures are
 //! float64 computations stored as float32, so the floor is float32 rounding (≈ 1e-6 here).
 //!
 //! Reporting: there is one test that walks every case file on disk (so a new fixture is
@@ -25,7 +27,7 @@ const TOLERANCE: f64 = 1e-4;
 const MIN_CASES: usize = 3;
 
 /// Our value of the §8 tensor `name`, with the shape the golden file must have.
-fn ours<'t>(t: &'t Trace, name: &str, scalar: &'t mut [f32; 1]) -> (Vec<usize>, &'t [f32]) {
+fn ours<'t>(t: &'t Trace, name: &str, scalar: &'t mut [f32; 2]) -> (Vec<usize>, &'t [f32]) {
     let plane = |x: &'t Tensor| (vec![x.height, x.width], &x.data[..]);
     let planes = |x: &'t Tensor| (vec![x.channels, x.height, x.width], &x.data[..]);
     let (h, w) = (t.refined.height, t.refined.width);
@@ -36,7 +38,11 @@ fn ours<'t>(t: &'t Trace, name: &str, scalar: &'t mut [f32; 1]) -> (Vec<usize>, 
             } else {
                 t.stats.mu_d
             } as f32;
-            (vec![1], &scalar[..])
+            (vec![1], &scalar[..1])
+        }
+        "depth_alignment" => {
+            *scalar = [t.depth_fit.slope as f32, t.depth_fit.offset as f32];
+            (vec![2], &scalar[..])
         }
         "image_normalized" => planes(&t.image_normalized),
         "position_map" => planes(&t.position_map),
@@ -61,7 +67,7 @@ fn ours<'t>(t: &'t Trace, name: &str, scalar: &'t mut [f32; 1]) -> (Vec<usize>, 
 }
 
 /// Runs one case; returns the per-tensor comparisons or the reasons it could not compare.
-fn check_case(weights: &Weights, case: &Case) -> Vec<Result<Comparison, String>> {
+fn check_case(weights: &Weights, case: &Case, extra: &[&str]) -> Vec<Result<Comparison, String>> {
     let frame = case.frame();
     let t = trace(weights, &frame)
         .unwrap_or_else(|e| panic!("cpu::trace failed on {}: {e}", case.path.display()));
@@ -75,8 +81,9 @@ fn check_case(weights: &Weights, case: &Case) -> Vec<Result<Comparison, String>>
     );
     INTERMEDIATES
         .iter()
+        .chain(extra)
         .map(|&name| {
-            let mut scalar = [0.0f32];
+            let mut scalar = [0.0f32; 2];
             let (shape, data) = ours(&t, name, &mut scalar);
             compare(case, name, Some(&shape), data)
         })
@@ -85,10 +92,21 @@ fn check_case(weights: &Weights, case: &Case) -> Vec<Result<Comparison, String>>
 
 #[test]
 fn cpu_reference_matches_every_golden_fixture() {
-    let weights_path = common::weights_path();
-    let cases = common::case_paths(MIN_CASES);
-    let weights = Weights::from_file(&weights_path)
-        .unwrap_or_else(|e| panic!("loading {}: {e}", weights_path.display()));
+    let mut failures = Vec::new();
+    for (name, weights, cases, extra) in common::fixture_sets(MIN_CASES) {
+        report(&format!("golden_cpu: {name}"));
+        failures.extend(check_set(&weights, &cases, extra));
+    }
+    assert!(
+        failures.is_empty(),
+        "{} tensor(s) over tolerance:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+/// One checkpoint and its cases; returns the failures.
+fn check_set(weights: &Weights, cases: &[std::path::PathBuf], extra: &[&str]) -> Vec<String> {
     assert_eq!(
         weights.config().position_channels_per_axis,
         4,
@@ -104,11 +122,11 @@ fn cpu_reference_matches_every_golden_fixture() {
     );
 
     let mut failures = Vec::new();
-    for path in &cases {
+    for path in cases {
         let case = Case::load(path);
         let (h, w) = case.size();
         let mut worst: Option<Comparison> = None;
-        for result in check_case(&weights, &case) {
+        for result in check_case(weights, &case, extra) {
             match result {
                 Err(msg) => {
                     report(&format!("golden_cpu {:>14} ERROR {msg}", case.name));
@@ -145,16 +163,11 @@ fn cpu_reference_matches_every_golden_fixture() {
                  {:.3e} (in {}), tolerance {TOLERANCE:e}",
                 case.name,
                 case.depth_kind(),
-                INTERMEDIATES.len(),
+                INTERMEDIATES.len() + extra.len(),
                 wst.max_abs_error,
                 wst.name
             ));
         }
     }
-    assert!(
-        failures.is_empty(),
-        "{} tensor(s) over tolerance:\n{}",
-        failures.len(),
-        failures.join("\n")
-    );
+    failures
 }

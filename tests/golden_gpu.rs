@@ -1,22 +1,34 @@
-//! The GPU engine against the PyTorch golden fixtures.
+//! The GPU engine against the PyTorch golden fixtures (both sets: `case_*` with
+//! `weights.safetensors`, `aligned_*` with its tensors as a depth-aligning checkpoint).
 //!
 //! Tolerances (issue: GPU engine): max abs error ≤ 1e-3 px on refined disparity and refined
 //! inverse depth, ≤ 1e-4 on the occlusion (1 − M).
 
 mod common;
 
-use common::{case_paths, compare, gpu, report, Case};
-use dgor_gpu::{Refiner, RefinerOptions, Weights};
+use common::{compare, fixture_sets, gpu, report, Case};
+use dgor_gpu::{Refiner, RefinerOptions};
 
 #[test]
 fn gpu_matches_golden_fixtures() {
     let Some(ctx) = gpu() else { return };
-    let weights = Weights::from_file(common::weights_path()).expect("fixture weights load");
-    let mut refiner = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
-        .expect("refiner");
     let mut failures = Vec::new();
-    for path in case_paths(3) {
-        let case = Case::load(&path);
+    for (_, weights, cases, _) in fixture_sets(3) {
+        let mut refiner =
+            Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
+                .expect("refiner");
+        check_set(&mut refiner, &cases, &mut failures);
+    }
+    assert!(
+        failures.is_empty(),
+        "over tolerance:\n{}",
+        failures.join("\n")
+    );
+}
+
+fn check_set(refiner: &mut Refiner, cases: &[std::path::PathBuf], failures: &mut Vec<String>) {
+    for path in cases {
+        let case = Case::load(path);
         let frame = case.frame();
         let out = refiner.refine(&frame).expect("refine");
         let checks = [
@@ -37,9 +49,4 @@ fn gpu_matches_golden_fixtures() {
         }
         report(&line);
     }
-    assert!(
-        failures.is_empty(),
-        "over tolerance:\n{}",
-        failures.join("\n")
-    );
 }

@@ -7,7 +7,8 @@ mod common;
 
 use common::random_frame::{max_abs_diff, RandomFrame};
 use common::{gpu, report};
-use dgor_gpu::{cpu, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::preprocess::DepthFit;
+use dgor_gpu::{cpu, DepthAlignment, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights};
 use proptest::prelude::*;
 
 fn check(
@@ -96,6 +97,56 @@ fn gpu_matches_cpu_on_random_sizes_and_weights() {
             |(w, h, seed, inverse)| check(&mut refiner.borrow_mut(), w, h, seed, inverse),
         )
         .unwrap();
+}
+
+/// docs/MODEL.md §2 step 3b on the GPU (the six-moment reductions over several workgroups and
+/// the fit in f32) against the CPU reference's f64 fit, through the whole network, on frames
+/// of 1 to 3 reduction workgroups whose depth follows the disparity with outliers, and on a
+/// frame whose depth is unrelated noise. Tolerances as above: 1e-3 px, 1e-4 occlusion.
+#[test]
+fn depth_alignment_matches_cpu() {
+    let Some(ctx) = gpu() else { return };
+    let config = ModelConfig {
+        depth_alignment: DepthAlignment::RobustAffine,
+        ..ModelConfig::default()
+    };
+    let weights = Weights::random(config, 9);
+    let mut refiner = Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default())
+        .expect("refiner");
+    let frames = [
+        RandomFrame::new(64, 48, 1).with_correlated_depth(0.02, 0.1, 1),
+        RandomFrame::new(131, 67, 2).with_correlated_depth(0.005, 0.3, 2),
+        RandomFrame::new(33, 250, 3).with_correlated_depth(1.0, -1.0, 3),
+        RandomFrame::new(50, 40, 4),
+    ];
+    for (n, data) in frames.iter().enumerate() {
+        for kind in [DepthKind::Depth, DepthKind::InverseDepth] {
+            let frame = data.frame(kind);
+            let trace = cpu::trace(&weights, &frame).expect("cpu");
+            let gpu = refiner.refine(&frame).expect("gpu");
+            let reference = &trace.refined;
+            let e_disp = max_abs_diff(&gpu.refined_disparity, &reference.refined_disparity);
+            let e_occ = max_abs_diff(&gpu.occlusion, &reference.occlusion);
+            let e_inv = max_abs_diff(&gpu.refined_inverse_depth, &reference.refined_inverse_depth);
+            let fit = trace.depth_fit;
+            report(&format!(
+                "aligned gpu vs cpu frame {n} {}×{} {kind:?}: fit a {:.4} c {:.4}, disparity \
+                 {e_disp:.2e} occlusion {e_occ:.2e} inverse depth {e_inv:.2e}",
+                data.width, data.height, fit.slope, fit.offset
+            ));
+            if n < 3 && kind == DepthKind::Depth {
+                assert_ne!(
+                    fit,
+                    DepthFit::IDENTITY,
+                    "frame {n}: a correlated depth is fitted"
+                );
+            }
+            assert!(
+                e_disp <= 1e-3 && e_inv <= 1e-3 && e_occ <= 1e-4,
+                "frame {n} {kind:?}"
+            );
+        }
+    }
 }
 
 #[test]

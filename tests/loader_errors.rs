@@ -8,7 +8,7 @@
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 
-use dgor_gpu::model::{drm_layers, opm_layers, LayerKind, LayerSpec, ModelConfig};
+use dgor_gpu::model::{drm_layers, opm_layers, DepthAlignment, LayerKind, LayerSpec, ModelConfig};
 use dgor_gpu::weights::FoldedLayer;
 use dgor_gpu::{Error, Weights};
 use safetensors::tensor::{Dtype, View};
@@ -555,6 +555,45 @@ fn custom_normalisation_metadata_is_read() {
     assert!(w.warnings().is_empty(), "{:?}", w.warnings());
 }
 
+#[test]
+fn version_2_reads_the_depth_alignment() {
+    let w = Checkpoint::valid()
+        .with_meta("dgornet.version", "2")
+        .with_meta("dgornet.depth_alignment", "robust-affine")
+        .load()
+        .unwrap();
+    assert_eq!(w.config().depth_alignment, DepthAlignment::RobustAffine);
+    assert!(w.warnings().is_empty(), "{:?}", w.warnings());
+    for version in ["1", "2"] {
+        let w = Checkpoint::valid()
+            .with_meta("dgornet.version", version)
+            .with_meta("dgornet.depth_alignment", "none")
+            .load()
+            .unwrap();
+        assert_eq!(w.config().depth_alignment, DepthAlignment::None);
+    }
+    let w = Checkpoint::valid().load().unwrap();
+    assert_eq!(
+        w.config().depth_alignment,
+        DepthAlignment::None,
+        "absent = none"
+    );
+}
+
+#[test]
+fn a_bad_depth_alignment_or_one_a_version_1_file_claims_is_a_metadata_error() {
+    assert_metadata_error(
+        &Checkpoint::valid()
+            .with_meta("dgornet.version", "2")
+            .with_meta("dgornet.depth_alignment", "affine"),
+        "dgornet.depth_alignment",
+    );
+    assert_metadata_error(
+        &Checkpoint::valid().with_meta("dgornet.depth_alignment", "robust-affine"),
+        "dgornet.depth_alignment",
+    );
+}
+
 // ---------------------------------------------------------------------------------------------
 // Tensor errors.
 
@@ -685,7 +724,7 @@ fn assert_metadata_error(ckpt: &Checkpoint, key: &str) {
 #[test]
 fn unsupported_version_is_a_metadata_error() {
     assert_metadata_error(
-        &Checkpoint::valid().with_meta("dgornet.version", "2"),
+        &Checkpoint::valid().with_meta("dgornet.version", "3"),
         "dgornet.version",
     );
     assert_metadata_error(

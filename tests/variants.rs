@@ -13,8 +13,8 @@ use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
 use dgor_gpu::preprocess::position_map;
 use dgor_gpu::weights::FoldedLayer;
 use dgor_gpu::{
-    cpu, BandOptions, ConvAlgorithm, DepthKind, Frame, ModelConfig, Refined, Refiner,
-    RefinerOptions, Resolution, Size, Weights,
+    cpu, BandOptions, ConvAlgorithm, DepthAlignment, DepthKind, Frame, ModelConfig, Refined,
+    Refiner, RefinerOptions, Resolution, Size, Weights,
 };
 
 /// The explicit variants this device runs (Auto resolves to one of them).
@@ -93,8 +93,24 @@ fn every_variant_matches_cpu_whole_and_banded() {
             .enumerate()
         {
             let seed = 100 + i as u64;
-            let weights = Weights::random(ModelConfig::default(), seed);
+            // The depth-kind sizes with the depth alignment of MODEL.md §2 step 3b, whose
+            // full-frame fit the bands' packing reads.
+            let aligned = i % 2 == 0;
+            let config = ModelConfig {
+                depth_alignment: if aligned {
+                    DepthAlignment::RobustAffine
+                } else {
+                    DepthAlignment::None
+                },
+                ..ModelConfig::default()
+            };
+            let weights = Weights::random(config, seed);
             let data = RandomFrame::new(w, h, seed);
+            let data = if aligned {
+                data.with_correlated_depth(0.02, 0.1, seed)
+            } else {
+                data
+            };
             let kind = if i % 2 == 0 {
                 DepthKind::Depth
             } else {

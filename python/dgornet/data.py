@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .preprocess import (DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD, canvas_size, inverse_depth,
-                         normalise_by_mean, normalise_image, position_map)
+from .preprocess import (DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD, align_depth, canvas_size,
+                         inverse_depth, normalise_by_mean, normalise_image, position_map)
 
 
 @dataclass
@@ -72,6 +72,20 @@ class FrameStore:
                                                                         "disparity")
         self._pos = {}
         self._network = {}   # frame index -> {holes: (coarse, s, μS)}, see network_coarse
+        self._aligned = {}   # (frame, stereo variant) -> d after §2 step 3b
+
+    def depth_for(self, i: int, variant, s_full: np.ndarray, depth_alignment: str) -> np.ndarray:
+        """Frame i's normalised inverse depth as the network sees it beside the stereo map
+        `s_full` (one of the frame's stereo variants, named by `variant`): §2 step 3b aligns
+        it to that map, on the full frame as at inference."""
+        if depth_alignment == "none":
+            return self.d[i]
+        key = (i, variant, depth_alignment)
+        if key not in self._aligned:
+            d, _, _ = align_depth(s_full.astype(np.float64), self.d[i].astype(np.float64),
+                                  depth_alignment)
+            self._aligned[key] = d.astype(np.float32)
+        return self._aligned[key]
 
     def __len__(self):
         return self.coarse.shape[0]
@@ -144,7 +158,8 @@ def stereo_weight_target(coarse: np.ndarray, gt: np.ndarray, gt_valid: np.ndarra
 
 def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, crop: tuple,
                n_pos: int, holes_fraction: float = 0.0,
-               mask_target: str = "lrc", network_fraction: float = 0.0) -> dict[str, torch.Tensor]:
+               mask_target: str = "lrc", network_fraction: float = 0.0,
+               depth_alignment: str = "none") -> dict[str, torch.Tensor]:
     """A batch of `pairs` random crop pairs (same crop in frames k−1 and k).
 
     Returns network inputs `x, pos, d, s` and loss targets for 2·pairs crops laid out as
@@ -153,6 +168,7 @@ def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, c
     Stores are drawn in proportion to their number of pairs. A fraction `holes_fraction` of
     the pairs gets the matcher's map with holes (stores that have one); `mask_target` picks
     the target for M ("lrc" or "gt", see `stereo_weight_target`), returned as `lrc`.
+    `depth_alignment` is the model's §2 step 3b, applied per frame and stereo variant.
     """
     if crop is None:
         stores = [s for s in stores if (s.h, s.w) == (stores[0].h, stores[0].w)]
@@ -185,7 +201,8 @@ def make_batch(stores: list[FrameStore], rng: np.random.Generator, pairs: int, c
             coarse = coarse_full[sl]
             rows["x"].append(st.x[i][(slice(None),) + sl])
             rows["pos"].append(st.position(n_pos)[(slice(None),) + sl])
-            rows["d"].append(st.d[i][sl][None])
+            variant = ("network", holes) if network else ("holes" if holes else "filled")
+            rows["d"].append(st.depth_for(i, variant, s_full, depth_alignment)[sl][None])
             rows["s"].append(s_full[sl][None])
             rows["mu_s"].append(np.float32(mu))
             rows["gt"].append(st.gt[i][sl][None])

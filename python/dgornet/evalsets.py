@@ -92,7 +92,7 @@ def synthetic_set(synth_dir) -> tuple[dict, dict]:
                                    occlusion=z["occlusion"][k], lrc=z["lrc"][k],
                                    fb=np.float64(seq["focal_px"] * seq["baseline_mm"])))
                 names.append(f"{seq['file']}:{k}")
-    info = dict(name="synthetic", source=f"dgornet.synthdata --split test --seed {meta['seed']}",
+    info = dict(name="synthetic", source=f"dgornet.synthdata --split {meta.get('split', 'test')} --seed {meta['seed']}",
                 frames=len(frames), width=meta["width"], height=meta["height"],
                 frame_names=names,
                 coarse="matcher output (SGBM/BM configurations), holes inpainted")
@@ -144,7 +144,7 @@ def _shape_mask(rng, uu, vv, cx, cy, size) -> np.ndarray:
     return rad < 0.75 + 0.25 * np.cos(k * ang + rng.uniform(0, 2 * np.pi))
 
 
-def layered_frame(rng: np.random.Generator, h: int, w: int) -> dict:
+def layered_frame(rng: np.random.Generator, h: int, w: int, photos=LAYERED_PHOTOS) -> dict:
     """One out-of-family frame: photo cut-outs on planes at different depths."""
     import cv2
 
@@ -167,7 +167,7 @@ def layered_frame(rng: np.random.Generator, h: int, w: int) -> dict:
         return sd._bilinear(ph, uu + ox, vv + oy)
 
     layers = []
-    names = list(rng.permutation(LAYERED_PHOTOS))
+    names = list(rng.permutation(photos))
     back_z = plane(z_back, rng.uniform(-0.3, 0.3, 2))
     layers.append(dict(mask=np.ones((h, wx), bool), depth=back_z,
                        attr=textured(names[0], rng.uniform(0.8, 1.6))))
@@ -197,18 +197,21 @@ def layered_frame(rng: np.random.Generator, h: int, w: int) -> dict:
                 lrc=lrc & (kept > 0), fb=np.float64(f * b), matcher=cfg, layers=len(layers))
 
 
-def layered_set(seed: int, frames: int, h: int = 256, w: int = 320) -> tuple[dict, dict]:
+def layered_set(seed: int, frames: int, h: int = 256, w: int = 320,
+                photos=LAYERED_PHOTOS) -> tuple[dict, dict]:
+    """`frames` layered scenes; `photos` are the test photographs (reported set) or, for a
+    validation set to select checkpoints on, the training ones."""
     import cv2
 
     cv2.setNumThreads(1)
     out, matchers = [], []
     for i in range(frames):
-        fr = layered_frame(np.random.default_rng(seed * 1000 + i), h, w)
+        fr = layered_frame(np.random.default_rng(seed * 1000 + i), h, w, photos)
         matchers.append(fr.pop("matcher"))
         fr.pop("layers")
         out.append(fr)
     info = dict(name="layered", source=f"dgornet.evalsets.layered_set seed {seed}",
-                frames=frames, width=w, height=h, photos=list(LAYERED_PHOTOS),
+                frames=frames, width=w, height=h, photos=list(photos),
                 matchers=matchers,
                 coarse="classical matcher output as it leaves it (0 = no match or LRC-punched)")
     return _stack(out), info
@@ -223,12 +226,17 @@ def main(argv=None) -> None:
     p.add_argument("--sample-frames", type=int, default=16)
     p.add_argument("--layered-frames", type=int, default=16)
     p.add_argument("--seed", type=int, default=31)
+    p.add_argument("--validation", action="store_true",
+                   help="a validation set to select checkpoints on: layered scenes from the "
+                        "training photographs (pass a --split train synthdata directory as "
+                        "--synthetic and another --seed)")
     a = p.parse_args(argv)
     out = Path(a.out)
     if a.synthetic:
         save(out / "synthetic", *synthetic_set(a.synthetic))
     save(out / "samples", *samples_set(range(a.seed * 100, a.seed * 100 + a.sample_frames)))
-    save(out / "layered", *layered_set(a.seed, a.layered_frames))
+    photos = sd.TRAIN_PHOTOS if a.validation else LAYERED_PHOTOS
+    save(out / "layered", *layered_set(a.seed, a.layered_frames, photos=photos))
     for name in ("synthetic", "samples", "layered"):
         if (out / name / "set.json").exists():
             s = load(out / name)

@@ -17,6 +17,8 @@ Methods (all per full frame, pixels pooled over the whole test set):
 - depth aligned: 1/mono after a global least-squares affine fit (a·(1/mono) + c) to the coarse
   disparity on the LRC-consistent pixels of that frame;
 - classical: coarse where LRC-consistent, the aligned depth elsewhere;
+- depth aligned, robust (no mask): 1/mono after MODEL.md §2 step 3b's robust fit to the stereo
+  input as given (no consistency mask), for reference;
 - refined: `dgornet.refine` with the float32 model (docs/MODEL.md pipeline, depth_kind "depth")
   on the stereo input exactly as given (holes stay invalid).
 Metrics over pixels with valid ground truth: EPE = mean |d − d_gt| (px); Bad3 = % of pixels with
@@ -40,7 +42,7 @@ import torch
 
 from . import evalsets
 from .export import load
-from .preprocess import refine
+from .preprocess import align_depth_to_stereo, inverse_depth, normalise_by_mean, refine
 
 REGIONS = ("all", "occluded", "non_occluded", "lrc_consistent", "lrc_inconsistent",
            "occluded_out_of_frame", "occluded_by_foreground")
@@ -95,8 +97,15 @@ def predictions(store, i, models: dict) -> dict:
     coarse, mono, lrc = store.coarse[i], store.mono[i], store.lrc[i]
     filled = store.coarse_filled[i].astype(np.float64)
     aligned = align_depth(mono, filled, lrc)
+    # MODEL.md §2 step 3b alone: the depth fitted robustly to the stereo input as given,
+    # without the consistency mask (what a depth-aligning model starts from)
+    s, mu_s = normalise_by_mean(np.nan_to_num(np.asarray(coarse, np.float64), nan=0.0),
+                                "disparity")
+    d, _ = normalise_by_mean(inverse_depth(mono, "depth"), "inverse depth")
+    a, c = align_depth_to_stereo(s, d)
     out = {"coarse": filled, "depth aligned": aligned,
-           "classical": np.where(lrc, filled, aligned)}
+           "classical": np.where(lrc, filled, aligned),
+           "depth aligned, robust (no mask)": mu_s * (a * d + c)}
     for name, model in models.items():
         res = refine(model, rgb, coarse, mono, "depth")
         out[name] = res["refined_disparity"]
@@ -301,7 +310,8 @@ def main(argv=None) -> None:
         name, path = spec.split("=", 1)
         models[name] = load(path)[0]
     results, keep, per_frame = evaluate(store, models)
-    main_methods = ["coarse", "depth aligned", "classical", a.name]
+    main_methods = ["coarse", "depth aligned", "classical", "depth aligned, robust (no mask)",
+                    a.name]
     abl = [a.name] + [s.split("=", 1)[0] for s in a.ablation]
     txt = [f"### Evaluation set `{store.name}` ({len(store)} frames, {store.w}×{store.h}; "
            f"{store.meta.get('source', '')})", "", table(results, main_methods), "",

@@ -23,10 +23,13 @@ from .model import DGORNet
 from .preprocess import DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD
 
 FORMAT_VERSION = "1"
+# Version 2 adds `depth_alignment` (MODEL.md §2 step 3b); a checkpoint without alignment is
+# written as version 1, so readers that predate it still read it.
+FORMAT_VERSIONS = ("1", "2")
 PREFIX = "dgornet."
 PROVENANCE_KEYS = ("description", "training_data", "commit", "final_losses")
 KNOWN_KEYS = ("version", "image_mean", "image_std", "position_channels_per_axis",
-              "placeholder") + PROVENANCE_KEYS
+              "depth_alignment", "placeholder") + PROVENANCE_KEYS
 
 
 def metadata_strings(model: DGORNet, metadata: dict | None = None) -> dict[str, str]:
@@ -39,18 +42,22 @@ def metadata_strings(model: DGORNet, metadata: dict | None = None) -> dict[str, 
     given = {}
     for key, value in (metadata or {}).items():
         bare = key[len(PREFIX):] if key.startswith(PREFIX) else key
-        if bare not in KNOWN_KEYS or bare in ("version", "position_channels_per_axis"):
+        if bare not in KNOWN_KEYS or bare in ("version", "position_channels_per_axis",
+                                              "depth_alignment"):
             raise ValueError(f"metadata key {key!r} cannot be set (known: {KNOWN_KEYS[2:]})")
         given[bare] = value
     mean = [float(v) for v in given.pop("image_mean", DEFAULT_IMAGE_MEAN)]
     std = [float(v) for v in given.pop("image_std", DEFAULT_IMAGE_STD)]
+    aligned = model.depth_alignment != "none"
     out = {
-        "version": FORMAT_VERSION,
+        "version": "2" if aligned else FORMAT_VERSION,
         "image_mean": json.dumps(mean),
         "image_std": json.dumps(std),
         "position_channels_per_axis": json.dumps(int(model.position_channels_per_axis)),
         "placeholder": "true" if given.pop("placeholder", False) in (True, "true") else "false",
     }
+    if aligned:
+        out["depth_alignment"] = model.depth_alignment
     out.update({k: str(v) for k, v in given.items()})
     parse_metadata({PREFIX + k: v for k, v in out.items()})  # refuse to write what we can't read
     return {PREFIX + k: v for k, v in sorted(out.items())}
@@ -115,8 +122,16 @@ def parse_metadata(meta: dict[str, str]) -> dict:
     version = meta.get(PREFIX + "version")
     if version is None:
         warnings.warn("checkpoint has no dgornet.version; assuming \"1\"")
-    elif version != FORMAT_VERSION:
-        raise ValueError(f"metadata dgornet.version: unsupported {version!r} (expected \"1\")")
+    elif version not in FORMAT_VERSIONS:
+        raise ValueError(f"metadata dgornet.version: unsupported {version!r} "
+                         f"(expected \"1\" or \"2\")")
+    alignment = meta.get(PREFIX + "depth_alignment", "none")
+    if alignment not in ("none", "robust-affine"):
+        raise ValueError(f"metadata dgornet.depth_alignment: expected \"none\" or "
+                         f"\"robust-affine\", got {alignment!r}")
+    if alignment != "none" and version != "2":
+        raise ValueError(f"metadata dgornet.depth_alignment: {alignment!r} needs "
+                         f"dgornet.version \"2\", got {version!r}")
     n = _json(meta, PREFIX + "position_channels_per_axis", 4)
     if isinstance(n, bool) or not isinstance(n, int) or n < 0 or n > 64 or n % 2:
         raise ValueError(f"metadata dgornet.position_channels_per_axis: expected an even JSON "
@@ -129,7 +144,8 @@ def parse_metadata(meta: dict[str, str]) -> dict:
         if key.startswith(PREFIX) and key[len(PREFIX):] not in KNOWN_KEYS:
             warnings.warn(f"unknown metadata key {key!r} ignored")
     return {
-        "version": FORMAT_VERSION,
+        "version": version or FORMAT_VERSION,
+        "depth_alignment": alignment,
         "image_mean": _triple(meta, PREFIX + "image_mean", DEFAULT_IMAGE_MEAN, False),
         "image_std": _triple(meta, PREFIX + "image_std", DEFAULT_IMAGE_STD, True),
         "position_channels_per_axis": n,
@@ -143,7 +159,7 @@ def load(path) -> tuple[DGORNet, dict[str, str]]:
     with safe_open(str(path), framework="pt") as f:
         meta = dict(f.metadata() or {})
     info = parse_metadata(meta)
-    model = DGORNet(info["position_channels_per_axis"])
+    model = DGORNet(info["position_channels_per_axis"], info["depth_alignment"])
     state = {k: (v.float() if v.is_floating_point() else v) for k, v in load_file(str(path)).items()}
     model.load_state_dict(state, strict=True)
     return model.eval(), meta
@@ -162,13 +178,42 @@ def write_placeholder(path, seed: int = 0) -> dict[str, str]:
     })
 
 
+def shift_opm_bias(src, out, delta: float) -> dict[str, str]:
+    """Copy checkpoint `src` to `out` with `delta` added to the OPM head's bias: every logit of
+    M moves by `delta`, as retraining with the trust class weighted e^delta times more would
+    move a calibrated classifier's. The provenance keys are kept, the description says so."""
+    model, meta = load(src)
+    with torch.no_grad():
+        model.opm.head.bias += delta
+    keep = {k[len(PREFIX):]: v for k, v in meta.items()
+            if k.startswith(PREFIX) and k[len(PREFIX):] in PROVENANCE_KEYS + ("image_mean", "image_std")}
+    keep["image_mean"] = json.loads(keep.get("image_mean", json.dumps(DEFAULT_IMAGE_MEAN)))
+    keep["image_std"] = json.loads(keep.get("image_std", json.dumps(DEFAULT_IMAGE_STD)))
+    keep["description"] = (keep.get("description", "") +
+                           f" Then the OPM head bias shifted by {delta:+g} (dgornet.export "
+                           f"--shift-opm-bias).").strip()
+    keep["placeholder"] = meta.get(PREFIX + "placeholder") == "true"
+    return export(model, out, keep)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m dgornet.export", description=__doc__)
-    parser.add_argument("--placeholder", metavar="OUT", required=True,
+    parser.add_argument("--placeholder", metavar="OUT",
                         help="write an untrained, labelled placeholder checkpoint to OUT")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--shift-opm-bias", nargs=3, metavar=("DELTA", "IN", "OUT"),
+                        help="copy IN to OUT with DELTA added to the OPM head's bias")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    if args.shift_opm_bias:
+        delta, src, out = args.shift_opm_bias
+        meta = shift_opm_bias(src, out, float(delta))
+        print(f"wrote {out}")
+        for k, v in meta.items():
+            print(f"  {k} = {v}")
+        return
+    if not args.placeholder:
+        parser.error("give --placeholder OUT or --shift-opm-bias DELTA IN OUT")
     meta = write_placeholder(args.placeholder, args.seed)
     print(f"wrote {args.placeholder}")
     for k, v in meta.items():

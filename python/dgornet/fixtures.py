@@ -32,6 +32,16 @@ CASES = (
     ("37x50", 37, 50, "depth", True),
     ("9x16_inverse", 9, 16, "inverse", True),
 )
+# Cases for the tensors of weights.safetensors read as a version-2 checkpoint with
+# `depth_alignment` = robust-affine (§2 step 3b; the tests rewrite the metadata rather than
+# store a second 1.3 MB file), files `aligned_<name>.safetensors`; 3x5 has fewer than
+# ALIGN_MIN_PIXELS pixels, so its fit is the identity.
+ALIGNED_CASES = (
+    ("16x24", 16, 24, "depth", True),
+    ("9x13_inverse", 9, 13, "inverse", True),
+    ("3x5", 3, 5, "depth", False),
+)
+ALIGNED_SEED = 8
 # Tensors of a case file (§8) in addition to the raw inputs.
 OUTPUT_KEYS = (
     "mu_s", "mu_d", "image_normalized", "position_map", "s", "d", "mask_logit", "mask",
@@ -74,12 +84,25 @@ def generate(out: Path) -> dict[str, dict]:
         tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32) for k in OUTPUT_KEYS})
         save_file(tensors, str(out / f"case_{name}.safetensors"), metadata={"depth_kind": kind})
         stats[name] = case_stats(res)
+    model.depth_alignment = "robust-affine"
+    for index, (name, h, w, kind, with_invalid) in enumerate(ALIGNED_CASES):
+        rng = np.random.default_rng([ALIGNED_SEED, index])
+        inputs = synthetic.frame(rng, h, w, kind, with_invalid)
+        res = refine(model, inputs["rgb"], inputs["disparity"], inputs["depth"], kind)
+        tensors = dict(inputs)
+        tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32)
+                        for k in OUTPUT_KEYS + ("depth_alignment",)})
+        save_file(tensors, str(out / f"aligned_{name}.safetensors"),
+                  metadata={"depth_kind": kind})
+        stats[f"aligned_{name}"] = case_stats(res)
+    model.depth_alignment = "none"
     write_readme(out, stats)
     return stats
 
 
 def write_readme(out: Path, stats: dict[str, dict]) -> None:
-    files = ["weights.safetensors"] + [f"case_{c[0]}.safetensors" for c in CASES]
+    files = (["weights.safetensors"] + [f"case_{c[0]}.safetensors" for c in CASES]
+             + [f"aligned_{c[0]}.safetensors" for c in ALIGNED_CASES])
     lines = [
         "# DGORNet golden fixtures",
         "",
@@ -97,6 +120,11 @@ def write_readme(out: Path, stats: dict[str, dict]) -> None:
         "  `num_batches_tracked` set to a nonzero count; the two heads are rescaled so M is",
         "  spread in (0, 1) and K ≈ 1 ± 0.25, B ≈ 0 ± 0.25 on synthetic frames.",
         "- `case_<name>.safetensors`: one frame each, tensors and metadata as in MODEL.md §8.",
+        "- `aligned_<name>.safetensors`: cases for the tensors of `weights.safetensors` read as a",
+        "  format-version-2 checkpoint with `dgornet.depth_alignment = \"robust-affine\"`",
+        "  (MODEL.md §2 step 3b; the tests rewrite the metadata), numpy seed `[8, case index]`;",
+        "  they also store the fit `depth_alignment` = `[a, c]` (`3x5` has too few pixels:",
+        "  the identity).",
         "  Inputs are smooth random images in [0, 1], disparity ≈ 5..60 px, depth ≈ 40..150",
         "  (inverse depth for `9x16_inverse`), with NaN, +Inf, −Inf, 0 and negative pixels",
         f"  in disparity and depth (except `1x1`); numpy seed `[{CASE_SEED}, case index]`.",
@@ -108,6 +136,8 @@ def write_readme(out: Path, stats: dict[str, dict]) -> None:
         "|---|---|---|---|",
     ]
     lines += [f"| `{n}` | {h}×{w} | {k} | {'yes' if inv else 'no'} |" for n, h, w, k, inv in CASES]
+    lines += [f"| `aligned_{n}` | {h}×{w} | {k} | {'yes' if inv else 'no'} |"
+              for n, h, w, k, inv in ALIGNED_CASES]
     lines += ["", "Statistics on the padded canvas:", "",
               "| case | M min | M max | M mean | M in (0.05, 0.95) | K min | K max | K mean "
               "| B min | B max | B mean |", "|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -15,6 +15,8 @@ from .model import DGORNet
 DEFAULT_IMAGE_MEAN = (0.5339, 0.3666, 0.4537)
 DEFAULT_IMAGE_STD = (0.2006, 0.1978, 0.2128)
 DEPTH_KINDS = ("depth", "inverse")
+# MODEL.md §2 step 3b: "none" (format version 1) or "robust-affine" (version 2).
+DEPTH_ALIGNMENTS = ("none", "robust-affine")
 # Network outputs with one channel; `refine` returns them as `[Hp, Wp]` planes (MODEL.md §8).
 SINGLE_PLANE = ("mask_logit", "mask", "stereo_weight", "scale", "shift",
                 "refined_inverse_depth_normalized", "refined_disparity_normalized")
@@ -73,6 +75,64 @@ def normalise_by_mean(a: np.ndarray, name: str) -> tuple[np.ndarray, float]:
     return out, mu
 
 
+# §2 step 3b, depth alignment (checkpoint `depth_alignment` = "robust-affine").
+ALIGN_PASSES = 4          # one plain least-squares fit, then three reweighted fits
+ALIGN_CAUCHY_WIDTH = 1.0  # residuals are weighted 1 / (1 + (r / (width·σ))²)
+ALIGN_SIGMA_FLOOR = 0.01  # σ never drops below 1 % of the mean disparity (normalised units)
+ALIGN_MIN_PIXELS = 16
+
+
+def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASSES,
+                          width: float = ALIGN_CAUCHY_WIDTH) -> tuple[float, float]:
+    """`(a, c)` of the robust affine fit `s ≈ a·d + c` (MODEL.md §2 step 3b), float64.
+
+    Over the frame's pixels where both s and d are valid (> 0): a least-squares fit, then
+    `passes − 1` fits reweighted by Cauchy weights `1 / (1 + (r / (width·σ))²)` of the previous
+    fit's residuals `r = s − a·d − c`, σ being the previous fit's weighted residual RMS (at least
+    ALIGN_SIGMA_FLOOR). Moments are taken about 1 (s and d have mean 1). Returns (1, 0), no
+    alignment, when fewer than ALIGN_MIN_PIXELS pixels qualify, when a fit is degenerate (the
+    weighted variance of d below 1e-8) or when the final slope is not positive and finite.
+    """
+    s = np.asarray(s, np.float64)
+    d = np.asarray(d, np.float64)
+    m = (s > 0) & (d > 0)
+    if np.count_nonzero(m) < ALIGN_MIN_PIXELS:
+        return 1.0, 0.0
+    ds, dd = s[m] - 1.0, d[m] - 1.0
+    w = np.ones_like(ds)
+    a = c = 0.0
+    for k in range(passes):
+        if k > 0:
+            r = ds - a * dd - c
+            w = 1.0 / (1.0 + (r / (width * sigma)) ** 2)
+        sw = w.sum()
+        md, ms = (w * dd).sum() / sw, (w * ds).sum() / sw
+        vd = (w * dd * dd).sum() / sw - md * md
+        cds = (w * dd * ds).sum() / sw - md * ms
+        vs = (w * ds * ds).sum() / sw - ms * ms
+        if not vd > 1e-8:
+            return 1.0, 0.0
+        a = cds / vd
+        c = ms - a * md          # in the centred coordinates
+        sigma = max(math.sqrt(max(vs - a * cds, 0.0)), ALIGN_SIGMA_FLOOR)
+    # back to s = a·d + c in the uncentred coordinates: s − 1 = a (d − 1) + c_centred
+    c = c + 1.0 - a
+    if not (math.isfinite(a) and math.isfinite(c) and a > 0):
+        return 1.0, 0.0
+    return float(a), float(c)
+
+
+def align_depth(s: np.ndarray, d: np.ndarray, depth_alignment: str) -> tuple[np.ndarray, float, float]:
+    """`(d', a, c)`: §2 step 3b applied to the normalised `d` (`d' = a·d + c` where d is valid,
+    0 elsewhere); with "none", `d' = d`, `a = 1`, `c = 0`."""
+    if depth_alignment not in DEPTH_ALIGNMENTS:
+        raise ValueError(f"depth_alignment must be one of {DEPTH_ALIGNMENTS}, got {depth_alignment!r}")
+    if depth_alignment == "none":
+        return d, 1.0, 0.0
+    a, c = align_depth_to_stereo(s, d)
+    return np.where(d > 0, a * d + c, 0.0), a, c
+
+
 def normalise_image(rgb: np.ndarray, mean, std) -> np.ndarray:
     """`[H, W, 3]` in [0,1] → `[3, H, W]` float64 `(rgb − mean) / std` (§2 step 1)."""
     rgb = np.asarray(rgb, dtype=np.float64)
@@ -97,7 +157,7 @@ def crop(a: np.ndarray, h: int, w: int) -> np.ndarray:
 
 
 def preprocess(rgb, disparity, mono, depth_kind="depth", mean=DEFAULT_IMAGE_MEAN,
-               std=DEFAULT_IMAGE_STD, n=4) -> dict[str, np.ndarray]:
+               std=DEFAULT_IMAGE_STD, n=4, depth_alignment="none") -> dict[str, np.ndarray]:
     """§2 steps 1–5 for one frame; every array float64 on the `Hp×Wp` canvas."""
     disparity = np.asarray(disparity, dtype=np.float64)
     mono = np.asarray(mono, dtype=np.float64)
@@ -111,9 +171,11 @@ def preprocess(rgb, disparity, mono, depth_kind="depth", mean=DEFAULT_IMAGE_MEAN
     x = normalise_image(rgb, mean, std)
     s, mu_s = normalise_by_mean(disparity, "disparity")
     d, mu_d = normalise_by_mean(inverse_depth(mono, depth_kind), "inverse depth")
+    d, a, c = align_depth(s, d, depth_alignment)
     return {
         "mu_s": np.array([mu_s]),
         "mu_d": np.array([mu_d]),
+        "depth_alignment": np.array([a, c]),
         "image_normalized": pad_replicate(x, hp, wp),
         "position_map": position_map(hp, wp, n),
         "s": pad_replicate(s, hp, wp),
@@ -135,7 +197,7 @@ def refine(model: DGORNet, rgb, disparity, depth, depth_kind="depth",
     model.eval()
     try:
         pre = preprocess(rgb, disparity, depth, depth_kind, mean, std,
-                         model.position_channels_per_axis)
+                         model.position_channels_per_axis, model.depth_alignment)
         dtype = next(model.parameters()).dtype
         device = next(model.parameters()).device
 

@@ -85,15 +85,31 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
           checkpoint=None, checkpoint_every: int = 50, resume: bool = False,
           stop_at: int | None = None, network_fraction: float = 0.0,
           mask_weight: float | None = None, mask_from_bce_only: bool = False,
-          mask_pos_weight: float = 1.0) -> tuple[DGORNet, list[dict]]:
+          mask_pos_weight: float = 1.0,
+          depth_alignment: str | None = None,
+          keep_checkpoints: bool = False,
+          reset_drm_head: bool = False,
+          drm_lr_scale: float = 1.0) -> tuple[DGORNet, list[dict]]:
     """Run `steps` optimiser steps; returns the model (eval mode, on the CPU) and the per-step
     log. The batches are drawn on the CPU with numpy (deterministic by `seed`) and moved to
     `device`. With `checkpoint` and `resume`, a run continues where its checkpoint ended;
     `stop_at` ends this call after that many steps of the schedule (a time-boxed part of a run,
-    checkpointed there)."""
+    checkpointed there). `keep_checkpoints` also keeps the weights of every checkpoint as
+    `<checkpoint stem>.step<N>.pt`, to select on a validation set afterwards."""
     model = model if model is not None else init_model(n_pos, seed, plain_init, opm_bias)
+    if depth_alignment is not None:
+        model.depth_alignment = depth_alignment
+    if reset_drm_head and not (resume and checkpoint and Path(checkpoint).exists()):
+        # K = 1, B = 0 everywhere: with §2 step 3b, d̂ starts as the globally aligned depth
+        with torch.no_grad():
+            model.drm.head.weight.zero_()
+            model.drm.head.bias.copy_(torch.tensor([1.0, 0.0]))
     model.to(device).train()
-    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
+    # the DRM may learn more slowly than the OPM (`drm_lr_scale`): its local corrections of
+    # the aligned depth are what generalises worst out of the training domain
+    groups = [dict(params=list(model.opm.parameters()), lr_scale=1.0),
+              dict(params=list(model.drm.parameters()), lr_scale=drm_lr_scale)]
+    opt = torch.optim.AdamW(groups, lr=lr, weight_decay=weight_decay)
     rng = np.random.default_rng(seed)
     log, start = [], 0
     if resume and checkpoint and Path(checkpoint).exists():
@@ -112,10 +128,11 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
         end = steps if stop_at is None else min(stop_at, steps)
         for step in range(start, end):
             for g in opt.param_groups:
-                g["lr"] = lr_at(step, steps, lr, warmup)
+                g["lr"] = lr_at(step, steps, lr, warmup) * g.get("lr_scale", 1.0)
             b = {k: v.to(device) for k, v in make_batch(stores, rng, batch_pairs, crop, n_pos,
                                                         holes_fraction, mask_target,
-                                                        network_fraction).items()}
+                                                        network_fraction,
+                                                        model.depth_alignment).items()}
             with autocast:
                 out = model.forward_canvas(b["x"], b["pos"], b["d"], b["s"])
             out = {k: v.float() for k, v in out.items()}
@@ -132,6 +149,11 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
                 fh.flush()
             if checkpoint and ((step + 1) % checkpoint_every == 0 or step + 1 == end):
                 save_checkpoint(checkpoint, model, opt, step + 1, rng, log)
+                if keep_checkpoints:
+                    kept = Path(checkpoint).with_suffix(f".step{step + 1}.pt")
+                    torch.save(dict(model=model.state_dict(), step=step + 1,
+                                    depth_alignment=model.depth_alignment,
+                                    n_pos=model.position_channels_per_axis), kept)
     finally:
         if fh:
             fh.close()
@@ -204,6 +226,15 @@ def main(argv=None) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--log", default=None, help="JSON-lines training log")
     p.add_argument("--description", default=None)
+    p.add_argument("--drm-lr-scale", type=float, default=1.0,
+                   help="the DRM's learning rate relative to --lr")
+    p.add_argument("--reset-drm-head", action="store_true",
+                   help="start the DRM head at K = 1, B = 0 (with --depth-alignment: d̂ starts "
+                        "as the aligned depth)")
+    p.add_argument("--keep-checkpoints", action="store_true",
+                   help="keep each checkpoint's weights as CHECKPOINT-stem.stepN.pt")
+    p.add_argument("--depth-alignment", choices=("none", "robust-affine"), default=None,
+                   help="MODEL.md §2 step 3b for the trained model (default: --init's, else none)")
     a = p.parse_args(argv)
 
     torch.set_num_threads(a.threads)
@@ -244,7 +275,11 @@ def main(argv=None) -> None:
                        resume=a.resume, stop_at=a.stop_at,
                        network_fraction=a.network_fraction, mask_weight=a.mask_weight,
                        mask_from_bce_only=a.mask_from_bce_only,
-                       mask_pos_weight=a.mask_pos_weight)
+                       mask_pos_weight=a.mask_pos_weight,
+                       depth_alignment=a.depth_alignment,
+                       keep_checkpoints=a.keep_checkpoints,
+                       reset_drm_head=a.reset_drm_head,
+                       drm_lr_scale=a.drm_lr_scale)
     wall = log[-1]["elapsed_s"] if log else time.time() - t0
     final = summarise(log)
     data_desc = "; ".join(
@@ -262,7 +297,8 @@ def main(argv=None) -> None:
                network_fraction=a.network_fraction, mask_weight=a.mask_weight,
                mask_from_bce_only=a.mask_from_bce_only, mask_pos_weight=a.mask_pos_weight,
                mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
-               init=a.init,
+               init=a.init, depth_alignment=model.depth_alignment,
+               reset_drm_head=a.reset_drm_head, drm_lr_scale=a.drm_lr_scale,
                warmup=a.warmup, weight_decay=a.weight_decay, ofd=not a.no_ofd,
                position_channels_per_axis=n_pos, seed=a.seed, device=a.device,
                wall_s=round(wall, 1))

@@ -46,6 +46,20 @@ def test_round_trip(tmp_path, model):
     assert raw["drm.conv6.bn.num_batches_tracked"].shape == ()
 
 
+def test_depth_alignment_round_trips_as_version_2(tmp_path, model):
+    path = tmp_path / "a.safetensors"
+    model.depth_alignment = "robust-affine"
+    meta = export(model, path)
+    assert meta["dgornet.version"] == "2"
+    assert meta["dgornet.depth_alignment"] == "robust-affine"
+    loaded, _ = load(path)
+    assert loaded.depth_alignment == "robust-affine"
+    model.depth_alignment = "none"
+    meta = export(model, path)
+    assert meta["dgornet.version"] == "1" and "dgornet.depth_alignment" not in meta
+    assert load(path)[0].depth_alignment == "none"
+
+
 def test_header_metadata_sorted_and_reproducible(tmp_path, model):
     paths = [tmp_path / f"{i}.safetensors" for i in range(3)]
     for p in paths:
@@ -68,7 +82,9 @@ def test_half_precision_checkpoint_loads(tmp_path, model):
 
 
 @pytest.mark.parametrize("key,value", [
-    ("dgornet.version", "2"),
+    ("dgornet.version", "3"),
+    ("dgornet.depth_alignment", "robust-affine"),   # needs version 2
+    ("dgornet.depth_alignment", "affine"),
     ("dgornet.image_mean", "[0.5, 0.5]"),
     ("dgornet.image_std", "[0.2, 0.0, 0.2]"),
     ("dgornet.position_channels_per_axis", "3"),

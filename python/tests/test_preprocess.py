@@ -121,3 +121,27 @@ def test_refine_without_valid_pixel_raises(model, which):
     inputs[which] = np.array([np.nan, np.inf, -np.inf, 0.0, -1.0] * 3).reshape(h, w)
     with pytest.raises(ValueError, match="no valid pixel"):
         pp.refine(model, np.zeros((h, w, 3)), inputs["disparity"], inputs["depth"])
+
+
+def test_robust_alignment_recovers_the_affine_map_despite_outliers():
+    rng = np.random.default_rng(3)
+    d = rng.uniform(0.5, 1.5, (64, 80))
+    s = 1.7 * d - 0.6 + rng.normal(0, 0.005, d.shape)
+    out = rng.random(d.shape) < 0.25
+    s[out] = rng.uniform(0.2, 2.2, out.sum())
+    s[:3] = 0.0     # holes do not count
+    a, c = pp.align_depth_to_stereo(s, d)
+    assert abs(a - 1.7) < 0.02 and abs(c + 0.6) < 0.02
+    # the plain least-squares fit is pulled off by the outliers
+    a1, c1 = pp.align_depth_to_stereo(s, d, passes=1)
+    assert abs(a1 - 1.7) > 0.1
+
+
+def test_alignment_falls_back_to_the_identity():
+    d = np.linspace(0.5, 1.5, 100).reshape(10, 10)
+    assert pp.align_depth_to_stereo(np.ones((3, 5)), np.ones((3, 5))) == (1.0, 0.0)
+    assert pp.align_depth_to_stereo(d, np.ones_like(d)) == (1.0, 0.0)       # flat depth
+    assert pp.align_depth_to_stereo(2.0 - d, d) == (1.0, 0.0)               # falling fit
+    aligned, a, c = pp.align_depth(2 * d - 0.5, np.where(d > 1.4, 0.0, d), "robust-affine")
+    assert abs(a - 2) < 1e-9 and abs(c + 0.5) < 1e-9
+    assert np.all(aligned[d > 1.4] == 0)          # invalid depth stays 0

@@ -60,9 +60,58 @@ pub fn weights_path() -> PathBuf {
     path
 }
 
+/// The tensors of `weights.safetensors` read as a format-version-2 checkpoint with
+/// `dgornet.depth_alignment = "robust-affine"` (MODEL.md §2 step 3b): the metadata is
+/// rewritten in memory, as `python -m dgornet.fixtures` does when it computes the
+/// `aligned_*` cases.
+pub fn aligned_weights() -> dgor_gpu::Weights {
+    let path = weights_path();
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (_, header) = SafeTensors::read_metadata(&bytes).expect("fixture header");
+    let mut metadata = header.metadata().clone().unwrap_or_default();
+    metadata.insert("dgornet.version".into(), "2".into());
+    metadata.insert("dgornet.depth_alignment".into(), "robust-affine".into());
+    let tensors = SafeTensors::deserialize(&bytes).expect("fixture tensors");
+    let list = tensors.tensors();
+    let rewritten =
+        safetensors::serialize(list.iter().map(|(n, v)| (n.as_str(), v)), Some(metadata))
+            .expect("serialize");
+    dgor_gpu::Weights::from_bytes(&rewritten).expect("aligned fixture weights load")
+}
+
+/// The two fixture sets: (name, weights, its cases, the extra tensors its cases store). The
+/// cases of the depth-aligning weights are `aligned_*.safetensors` and store the fit.
+pub fn fixture_sets(
+    min_cases: usize,
+) -> Vec<(
+    &'static str,
+    dgor_gpu::Weights,
+    Vec<PathBuf>,
+    &'static [&'static str],
+)> {
+    let path = weights_path();
+    let plain = dgor_gpu::Weights::from_file(&path)
+        .unwrap_or_else(|e| panic!("loading {}: {e}", path.display()));
+    vec![
+        ("weights.safetensors", plain, case_paths(min_cases), &[]),
+        (
+            "weights.safetensors as version 2, depth alignment on",
+            aligned_weights(),
+            prefixed_case_paths("aligned_", min_cases),
+            &["depth_alignment"],
+        ),
+    ]
+}
+
 /// Every `tests/fixtures/case_*.safetensors`, sorted; panics when there are fewer than
 /// `min_cases` (the golden tests never skip silently).
 pub fn case_paths(min_cases: usize) -> Vec<PathBuf> {
+    prefixed_case_paths("case_", min_cases)
+}
+
+/// Every `tests/fixtures/<prefix>*.safetensors`, sorted; panics when there are fewer than
+/// `min_cases`.
+pub fn prefixed_case_paths(prefix: &str, min_cases: usize) -> Vec<PathBuf> {
     let dir = fixtures_dir();
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("cannot list {}: {e}", dir.display()))
@@ -70,13 +119,13 @@ pub fn case_paths(min_cases: usize) -> Vec<PathBuf> {
         .filter(|p| {
             p.file_name()
                 .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("case_") && n.ends_with(".safetensors"))
+                .is_some_and(|n| n.starts_with(prefix) && n.ends_with(".safetensors"))
         })
         .collect();
     paths.sort();
     assert!(
         paths.len() >= min_cases,
-        "expected at least {min_cases} case_*.safetensors in {}, found {}",
+        "expected at least {min_cases} {prefix}*.safetensors in {}, found {}",
         dir.display(),
         paths.len()
     );
@@ -143,7 +192,7 @@ impl Case {
         let name = path
             .file_stem()
             .and_then(|s| s.to_str())
-            .and_then(|s| s.strip_prefix("case_"))
+            .map(|s| s.strip_prefix("case_").unwrap_or(s))
             .unwrap_or("?")
             .to_string();
         Self {

@@ -50,6 +50,31 @@ impl RandomFrame {
         }
     }
 
+    /// Makes the valid depth follow the disparity as a monocular network's would: inverse
+    /// depth an affine function of it (slope and offset of the caller's choosing) with 5 %
+    /// noise and 20 % outliers, so the depth alignment of docs/MODEL.md §2 step 3b has a
+    /// well-posed fit. Invalid pixels stay invalid.
+    pub fn with_correlated_depth(mut self, slope: f32, offset: f32, seed: u64) -> Self {
+        let mut rng = Lcg(seed ^ 0xa11e);
+        for (depth, &disparity) in self.depth.iter_mut().zip(&self.disparity) {
+            if !(depth.is_finite() && *depth > 0.0) {
+                continue;
+            }
+            let s = if disparity.is_finite() && disparity > 0.0 {
+                disparity
+            } else {
+                30.0
+            };
+            let inverse = if rng.unit() < 0.2 {
+                (0.5 + 60.0 * rng.unit()) * slope + offset
+            } else {
+                (slope * s + offset) * (0.95 + 0.1 * rng.unit())
+            };
+            *depth = 1.0 / inverse.max(1e-3);
+        }
+        self
+    }
+
     pub fn frame(&self, depth_kind: dgor_gpu::DepthKind) -> dgor_gpu::Frame<'_> {
         dgor_gpu::Frame {
             width: self.width,

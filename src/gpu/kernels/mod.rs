@@ -44,6 +44,14 @@ pub enum Kernel {
     ReduceFinishBuffers,
     /// reduce.wgsl `finish_means` (layout of the texture inputs).
     ReduceFinishTextures,
+    /// reduce.wgsl `align_partials_buffers` (depth alignment, docs/MODEL.md §2 step 3b).
+    AlignPartialBuffers,
+    /// reduce.wgsl `align_partials_textures`.
+    AlignPartialTextures,
+    /// reduce.wgsl `finish_align` (layout of the buffer inputs).
+    AlignFinishBuffers,
+    /// reduce.wgsl `finish_align` (layout of the texture inputs).
+    AlignFinishTextures,
     /// pack.wgsl `pack_frame_buffers`.
     PackBuffers,
     /// pack.wgsl `pack_frame_textures`.
@@ -89,6 +97,8 @@ impl Kernel {
         match (self, textures) {
             (Kernel::ReducePartialBuffers, true) => Kernel::ReducePartialTextures,
             (Kernel::ReduceFinishBuffers, true) => Kernel::ReduceFinishTextures,
+            (Kernel::AlignPartialBuffers, true) => Kernel::AlignPartialTextures,
+            (Kernel::AlignFinishBuffers, true) => Kernel::AlignFinishTextures,
             (Kernel::PackBuffers, true) => Kernel::PackTextures,
             (other, _) => other,
         }

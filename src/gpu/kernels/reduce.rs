@@ -1,5 +1,6 @@
 //! Valid-pixel means (reduce.wgsl, docs/MODEL.md §2): pass 1 writes one partial sum per
-//! workgroup of [`PIXELS_PER_WORKGROUP`] pixels, pass 2 folds them into (μS, μD, nS, nD).
+//! workgroup of [`PIXELS_PER_WORKGROUP`] pixels, pass 2 folds them into (μS, μD, nS, nD); then,
+//! for checkpoints that align the depth (§2 step 3b), the passes of the robust affine fit.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -31,12 +32,39 @@ pub const FAMILY: Family = Family {
             name: "finish_means",
             layout: LayoutKind::ReduceTextures,
         },
+        EntryPoint {
+            kernel: Kernel::AlignPartialBuffers,
+            name: "align_partials_buffers",
+            layout: LayoutKind::ReduceBuffers,
+        },
+        EntryPoint {
+            kernel: Kernel::AlignPartialTextures,
+            name: "align_partials_textures",
+            layout: LayoutKind::ReduceTextures,
+        },
+        EntryPoint {
+            kernel: Kernel::AlignFinishBuffers,
+            name: "finish_align",
+            layout: LayoutKind::ReduceBuffers,
+        },
+        EntryPoint {
+            kernel: Kernel::AlignFinishTextures,
+            name: "finish_align",
+            layout: LayoutKind::ReduceTextures,
+        },
     ],
 };
 
 /// Pixels one workgroup of pass 1 sums (256 invocations × 16); a uniform, so the shader has no
 /// copy of it.
 pub const PIXELS_PER_WORKGROUP: u32 = 4096;
+
+/// Bytes of one workgroup's partial sums: the alignment passes write two vec4 (the six
+/// moments), the means one.
+pub const PARTIAL_BYTES: u64 = 32;
+
+/// Bytes of the stats buffer: (μS, μD, nS, nD) and the depth fit (a, c, σ, state).
+pub const STATS_BYTES: u64 = 32;
 
 /// Parameters of the valid-pixel mean reduction; keep in sync with `ReduceParams` in shaders/reduce.wgsl
 /// (checked by the kernel tests).

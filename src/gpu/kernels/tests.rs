@@ -199,6 +199,23 @@ fn constants_shared_with_the_host_agree() {
         super::winograd::GEMM_TILES as f64,
         "GEMM tiles per workgroup"
     );
+    let reduce = super::reduce::FAMILY;
+    let module = parse(reduce.file, reduce.source);
+    for (name, host) in [
+        ("ALIGN_CAUCHY_WIDTH", crate::preprocess::ALIGN_CAUCHY_WIDTH),
+        ("ALIGN_SIGMA_FLOOR", crate::preprocess::ALIGN_SIGMA_FLOOR),
+        (
+            "ALIGN_MIN_PIXELS",
+            crate::preprocess::ALIGN_MIN_PIXELS as f64,
+        ),
+        ("ALIGN_MIN_VARIANCE", crate::preprocess::ALIGN_MIN_VARIANCE),
+    ] {
+        let wgsl = constant(&module, reduce.file, name);
+        assert!(
+            (wgsl - host).abs() <= 1e-6 * host.abs(),
+            "{name}: {wgsl} in reduce.wgsl, {host} on the host"
+        );
+    }
     for (file, src) in source::all() {
         let module = parse(file, src);
         let slope = constant(&module, file, "LEAKY_SLOPE");

@@ -20,6 +20,8 @@ use crate::gpu::kernels::{
     deconv, direct, fuse, pack, position, resample, tiled, winograd, Kernel,
 };
 use crate::gpu::weights::{DeviceWeights, LayerSlot};
+use crate::model::DepthAlignment;
+use crate::preprocess::ALIGN_PASSES;
 
 /// Multiply-accumulates per output pixel of a layer with `taps` kernel taps.
 fn macs_per_pixel(slot: &LayerSlot, taps: u64) -> u64 {
@@ -131,6 +133,26 @@ impl<'a> Emitter<'a> {
             [1, 1, 1],
         );
         self.push(Step::Means, "valid-pixel means".into(), means);
+        if self.weights.config.depth_alignment == DepthAlignment::RobustAffine {
+            for pass in 0..ALIGN_PASSES {
+                let moments = input(
+                    Kernel::AlignPartialBuffers,
+                    Binding::InputReduce,
+                    reduce,
+                    [partial_count, 1, 1],
+                );
+                let step = Step::AlignMoments(pass);
+                self.push(step, step.name(), moments);
+                let fit = input(
+                    Kernel::AlignFinishBuffers,
+                    Binding::InputReduce,
+                    reduce,
+                    [1, 1, 1],
+                );
+                let step = Step::AlignFit(pass);
+                self.push(step, step.name(), fit);
+            }
+        }
         let config = &self.weights.config;
         let [r, g, b] = config.image_mean;
         let [r_std, g_std, b_std] = config.image_std;

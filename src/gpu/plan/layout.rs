@@ -7,6 +7,7 @@ use std::ops::Range;
 use super::windows::{FrameWindows, WindowInputs, WindowLimits};
 use super::BandOptions;
 use crate::frame::Size;
+use crate::gpu::kernels::reduce::{PARTIAL_BYTES, STATS_BYTES};
 use crate::gpu::kernels::winograd::{GEMM_TILES, TILE as WINOGRAD_TILE};
 use crate::model::canvas_size;
 use crate::{Error, Result};
@@ -213,8 +214,8 @@ impl BandLayout {
             largest_binding: bytes,
         };
         let mut buffers = vec![
-            whole("dgor.reduce.partials", partial_count as u64 * 16),
-            whole("dgor.reduce.stats", 16),
+            whole("dgor.reduce.partials", partial_count as u64 * PARTIAL_BYTES),
+            whole("dgor.reduce.stats", STATS_BYTES),
             whole(
                 "dgor.position.tables",
                 ((network.height + network.width) * shape.position_per_axis.max(1) * 4) as u64,

@@ -122,6 +122,10 @@ pub enum Step {
     PartialSums,
     /// Pass 2 of the valid-pixel means.
     Means,
+    /// Depth alignment (§2 step 3b): the weighted moments of fit `0..ALIGN_PASSES`.
+    AlignMoments(usize),
+    /// Depth alignment: solving fit `0..ALIGN_PASSES`.
+    AlignFit(usize),
     /// Normalising and padding the frame into the packed canvas.
     Pack,
     /// Half mode: the packed canvas's 2×2 means.
@@ -144,6 +148,8 @@ impl Step {
             Self::PositionTables => "position tables".into(),
             Self::PartialSums => "valid-pixel partial sums".into(),
             Self::Means => "valid-pixel means".into(),
+            Self::AlignMoments(pass) => format!("depth alignment moments {pass}"),
+            Self::AlignFit(pass) => format!("depth alignment fit {pass}"),
             Self::Pack => "normalise and pad".into(),
             Self::Downsample => "downsample to half resolution".into(),
             Self::Opm(6) => "opm.head".into(),

@@ -160,6 +160,18 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
     return model.cpu().eval(), log
 
 
+def drop_position_map(model: DGORNet) -> DGORNet:
+    """`model` without its position map (N = 0): the OPM's first convolution keeps its image,
+    d and s input channels and loses the 2N position channels; everything else is copied."""
+    n = model.position_channels_per_axis
+    out = DGORNet(0, model.depth_alignment)
+    state = model.state_dict()
+    w = state["opm.blocks.0.conv.weight"]
+    state["opm.blocks.0.conv.weight"] = torch.cat([w[:, :3], w[:, 3 + 2 * n:]], dim=1)
+    out.load_state_dict(state)
+    return out
+
+
 def summarise(log: list[dict], last: int = 50) -> dict:
     tail = log[-last:]
     keys = ["total"] + list(WEIGHTS)
@@ -263,6 +275,11 @@ def main(argv=None) -> None:
     if a.init:
         from .export import load
         init, _ = load(a.init)
+        if init.position_channels_per_axis != n_pos and n_pos == 0:
+            # the ablation without the position map starts from the same weights minus the
+            # first layer's 2N position-map input channels (order [x, P, d, s], MODEL.md §4.1)
+            init = drop_position_map(init)
+            print(f"--init {a.init}: position-map inputs dropped for --no-position-map")
         if init.position_channels_per_axis != n_pos:
             p.error(f"--init {a.init} has N = {init.position_channels_per_axis}, this run {n_pos}")
     t0 = time.time()

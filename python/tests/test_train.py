@@ -166,3 +166,39 @@ def test_dense_network_coarse_holes_drop_the_left_border():
     assert (holes[:, :12] == 0).all()                    # x < disparity: no match possible
     kept = holes > 0
     assert np.array_equal(holes[kept], filled[kept])
+
+
+def test_aligned_batches_feed_the_depth_fitted_to_each_stereo_variant(tiny):
+    from dgornet.preprocess import align_depth
+    st = load_synthetic(tiny)
+    b = make_batch([st], np.random.default_rng(4), 1, (48, 64), 4, holes_fraction=1.0,
+                   depth_alignment="robust-affine")
+    i = 0 if np.allclose(b["s"][0, 0].numpy(), st.s_holes[0]) else 1
+    want, _, _ = align_depth(st.s_holes[i].astype(np.float64), st.d[i].astype(np.float64),
+                             "robust-affine")
+    assert np.allclose(b["d"][0, 0].numpy(), want, atol=1e-6)
+    assert not np.allclose(b["d"][0, 0].numpy(), st.d[i])       # it did change d
+
+
+def test_a_frozen_identity_drm_leaves_the_aligned_depth_untouched(tiny):
+    """--reset-drm-head --drm-lr-scale 0: K = 1, B = 0 stay exact, so d̂ = d after training."""
+    st = load_synthetic(tiny)
+    model, _ = train([st], steps=3, batch_pairs=1, crop=(32, 32), lr=1e-3, warmup=1, seed=5,
+                     depth_alignment="robust-affine", reset_drm_head=True, drm_lr_scale=0.0,
+                     mask_target="gt", mask_balance=False)
+    assert model.depth_alignment == "robust-affine"
+    assert torch.count_nonzero(model.drm.head.weight) == 0
+    assert torch.equal(model.drm.head.bias, torch.tensor([1.0, 0.0]))
+
+
+def test_dropping_the_position_map_keeps_the_other_input_weights():
+    from dgornet.model import DGORNet
+    from dgornet.train import drop_position_map
+    torch.manual_seed(0)
+    m = DGORNet(4)
+    out = drop_position_map(m)
+    assert out.position_channels_per_axis == 0
+    w, w0 = m.opm.blocks[0].conv.weight, out.opm.blocks[0].conv.weight
+    assert w0.shape[1] == 5
+    assert torch.equal(w0[:, :3], w[:, :3]) and torch.equal(w0[:, 3:], w[:, 11:])
+    assert torch.equal(out.drm.head.weight, m.drm.head.weight)

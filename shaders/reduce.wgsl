@@ -10,7 +10,8 @@
 // solves the weighted least-squares fit. stats[1] = (a, c, σ, state) in the centred
 // coordinates (s − 1 ≈ a·(d − 1) + c): state 0 = no fit yet (the next pass weights every pixel
 // 1), 1 = fitted, 2 = given up (no alignment). pack.wgsl applies it. Keep the constants below in
-// sync with src/preprocess.rs (the kernel tests compare the fit with it).
+// sync with src/preprocess.rs (the kernel tests check them; tests/gpu_vs_cpu.rs compares the
+// aligned outputs with the CPU reference's f64 fit).
 
 // Keep in sync with `ReduceParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct ReduceParams {

@@ -108,6 +108,11 @@ impl DepthFit {
 /// residual `r` and weighted residual RMS `σ ≥ ALIGN_SIGMA_FLOOR`. Too few pixels, a
 /// degenerate fit or a final slope that is not positive give [`DepthFit::IDENTITY`].
 pub fn robust_depth_fit(pairs: &[(f64, f64)]) -> DepthFit {
+    fit_with_passes(pairs, ALIGN_PASSES)
+}
+
+/// [`robust_depth_fit`] with `passes` fits (1: plain least squares).
+fn fit_with_passes(pairs: &[(f64, f64)], passes: usize) -> DepthFit {
     let centred: Vec<(f64, f64)> = pairs
         .iter()
         .filter(|(s, d)| *s > 0.0 && *d > 0.0)
@@ -117,7 +122,7 @@ pub fn robust_depth_fit(pairs: &[(f64, f64)]) -> DepthFit {
         return DepthFit::IDENTITY;
     }
     let (mut a, mut c, mut sigma) = (0.0f64, 0.0f64, 0.0f64);
-    for pass in 0..ALIGN_PASSES {
+    for pass in 0..passes {
         let mut m = [0.0f64; 6]; // Σw, Σw·d, Σw·s, Σw·d², Σw·d·s, Σw·s²
         for &(s, d) in &centred {
             let w = if pass == 0 {
@@ -226,18 +231,15 @@ mod tests {
         assert!((fit.slope - 1.7).abs() < 0.02, "{fit:?}");
         assert!((fit.offset + 0.6).abs() < 0.02, "{fit:?}");
         // The plain least-squares fit alone is pulled far off by the same outliers.
-        let mut centred = 0.0;
-        for (s, d) in line(1.7, -0.6, 4000, 4) {
-            centred += (s - 1.7 * d + 0.6).abs();
-        }
-        assert!(centred / 4000.0 > 0.1, "the outliers are far off the line");
+        let plain = fit_with_passes(&line(1.7, -0.6, 4000, 4), 1);
+        assert!((plain.slope - 1.7).abs() > 0.1, "{plain:?}");
     }
 
     #[test]
     fn the_fit_is_exact_on_a_clean_line() {
         let pairs: Vec<(f64, f64)> = (0..100)
-            .map(|i| (0.5 + 0.01 * i as f64, 0.0))
-            .map(|(d, _)| (2.0 * d - 0.5, d))
+            .map(|i| 0.5 + 0.01 * i as f64)
+            .map(|d| (2.0 * d - 0.5, d))
             .collect();
         let fit = robust_depth_fit(&pairs);
         assert!(

@@ -20,7 +20,7 @@ from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
 from .model import DGORNet
-from .preprocess import DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD
+from .preprocess import DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD, DEPTH_ALIGNMENTS
 
 FORMAT_VERSION = "1"
 # Version 2 adds `depth_alignment` (MODEL.md §2 step 3b); a checkpoint without alignment is
@@ -126,7 +126,7 @@ def parse_metadata(meta: dict[str, str]) -> dict:
         raise ValueError(f"metadata dgornet.version: unsupported {version!r} "
                          f"(expected \"1\" or \"2\")")
     alignment = meta.get(PREFIX + "depth_alignment", "none")
-    if alignment not in ("none", "robust-affine"):
+    if alignment not in DEPTH_ALIGNMENTS:
         raise ValueError(f"metadata dgornet.depth_alignment: expected \"none\" or "
                          f"\"robust-affine\", got {alignment!r}")
     if alignment != "none" and version != "2":
@@ -185,14 +185,12 @@ def shift_opm_bias(src, out, delta: float) -> dict[str, str]:
     model, meta = load(src)
     with torch.no_grad():
         model.opm.head.bias += delta
-    keep = {k[len(PREFIX):]: v for k, v in meta.items()
-            if k.startswith(PREFIX) and k[len(PREFIX):] in PROVENANCE_KEYS + ("image_mean", "image_std")}
-    keep["image_mean"] = json.loads(keep.get("image_mean", json.dumps(DEFAULT_IMAGE_MEAN)))
-    keep["image_std"] = json.loads(keep.get("image_std", json.dumps(DEFAULT_IMAGE_STD)))
-    keep["description"] = (keep.get("description", "") +
+    info = parse_metadata(meta)
+    keep = {k: info[k] for k in PROVENANCE_KEYS + ("image_mean", "image_std", "placeholder")
+            if k in info}
+    keep["description"] = (info.get("description", "") +
                            f" Then the OPM head bias shifted by {delta:+g} (dgornet.export "
                            f"--shift-opm-bias).").strip()
-    keep["placeholder"] = meta.get(PREFIX + "placeholder") == "true"
     return export(model, out, keep)
 
 

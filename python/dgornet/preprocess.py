@@ -80,6 +80,7 @@ ALIGN_PASSES = 4          # one plain least-squares fit, then three reweighted f
 ALIGN_CAUCHY_WIDTH = 1.0  # residuals are weighted 1 / (1 + (r / (width·σ))²)
 ALIGN_SIGMA_FLOOR = 0.01  # σ never drops below 1 % of the mean disparity (normalised units)
 ALIGN_MIN_PIXELS = 16
+ALIGN_MIN_VARIANCE = 1e-8  # a weighted variance of d at or below this: no alignment
 
 
 def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASSES,
@@ -91,7 +92,8 @@ def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASS
     fit's residuals `r = s − a·d − c`, σ being the previous fit's weighted residual RMS (at least
     ALIGN_SIGMA_FLOOR). Moments are taken about 1 (s and d have mean 1). Returns (1, 0), no
     alignment, when fewer than ALIGN_MIN_PIXELS pixels qualify, when a fit is degenerate (the
-    weighted variance of d below 1e-8) or when the final slope is not positive and finite.
+    weighted variance of d at most ALIGN_MIN_VARIANCE) or when the final slope is not positive
+    and finite.
     """
     s = np.asarray(s, np.float64)
     d = np.asarray(d, np.float64)
@@ -110,7 +112,7 @@ def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASS
         vd = (w * dd * dd).sum() / sw - md * md
         cds = (w * dd * ds).sum() / sw - md * ms
         vs = (w * ds * ds).sum() / sw - ms * ms
-        if not vd > 1e-8:
+        if not vd > ALIGN_MIN_VARIANCE:
             return 1.0, 0.0
         a = cds / vd
         c = ms - a * md          # in the centred coordinates

@@ -1,7 +1,8 @@
 // Winograd F(4×4, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
 //
 //   winograd_input    V[ξ][t][g] = (Bᵀ d B)[ξ]   d = the 6×6 input patch of 4×4 output tile t
-//   winograd_gemm32   M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (36 independent GEMMs)
+//   winograd_gemm32   M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (36 independent GEMMs;
+//   winograd_gemm64   the same, 64 output channels per invocation, where cout allows)
 //   winograd_output   y = Aᵀ M A + bias, LeakyReLU, stored into the output band
 //
 // A 4×4 output tile costs 36 multiplies per (input, output) channel pair instead of 144, so the
@@ -284,6 +285,95 @@ fn winograd_gemm32(
     store_block(xi, 2u * block + 1u, t0 + 64u, h1);
     store_block(xi, 2u * block + 1u, t0 + 128u, h2);
     store_block(xi, 2u * block + 1u, t0 + 192u, h3);
+}
+
+// workgroup (64-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
+// t + 192 × 64 output channels (32-channel weight blocks 2·wg.x and 2·wg.x + 1): 256
+// accumulators and 12 loads per 1024 FMAs. On lavapipe every lane's storage load costs ~17 CPU
+// cycles per vec4 whatever the address (docs/PERFORMANCE.md), so FMAs per load decide; at 640×512
+// this measured 6–13 % faster than winograd_gemm32 on the 64- and 128-channel layers, while
+// 4 tiles × 128 channels and 8 tiles × 32 channels were slower. Layers: cout a multiple of 64.
+@compute @workgroup_size(64, 1, 1)
+fn winograd_gemm64(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    let t0 = wg.z * GEMM_TILES + local;
+    let xi = wg.y;
+    let block = 2u * wg.x;
+    let groups = params.cin_groups;
+    let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    // [s|h|p|q][tile]: output channels 16·(2·block + 0|1|2|3) … +15.
+    var s0 = zero;
+    var s1 = zero;
+    var s2 = zero;
+    var s3 = zero;
+    var h0 = zero;
+    var h1 = zero;
+    var h2 = zero;
+    var h3 = zero;
+    var p0 = zero;
+    var p1 = zero;
+    var p2 = zero;
+    var p3 = zero;
+    var q0 = zero;
+    var q1 = zero;
+    var q2 = zero;
+    var q3 = zero;
+    var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
+    // From one 32-channel weight block to the next.
+    let next = 36u * groups * 32u;
+    var v = (xi * params.tiles_padded + t0) * groups;
+    let step = 64u * groups;
+    for (var g = 0u; g < groups; g++) {
+        let w0 = weights[w];
+        let w1 = weights[w + 1u];
+        let w2 = weights[w + 2u];
+        let w3 = weights[w + 3u];
+        let w4 = weights[w + next];
+        let w5 = weights[w + next + 1u];
+        let w6 = weights[w + next + 2u];
+        let w7 = weights[w + next + 3u];
+        let x0 = input[v];
+        let x1 = input[v + step];
+        let x2 = input[v + 2u * step];
+        let x3 = input[v + 3u * step];
+        s0 = mac(s0, x0, w0, w1);
+        s1 = mac(s1, x1, w0, w1);
+        s2 = mac(s2, x2, w0, w1);
+        s3 = mac(s3, x3, w0, w1);
+        h0 = mac(h0, x0, w2, w3);
+        h1 = mac(h1, x1, w2, w3);
+        h2 = mac(h2, x2, w2, w3);
+        h3 = mac(h3, x3, w2, w3);
+        p0 = mac(p0, x0, w4, w5);
+        p1 = mac(p1, x1, w4, w5);
+        p2 = mac(p2, x2, w4, w5);
+        p3 = mac(p3, x3, w4, w5);
+        q0 = mac(q0, x0, w6, w7);
+        q1 = mac(q1, x1, w6, w7);
+        q2 = mac(q2, x2, w6, w7);
+        q3 = mac(q3, x3, w6, w7);
+        w += 32u;
+        v += 1u;
+    }
+    store_block(xi, 2u * block, t0, s0);
+    store_block(xi, 2u * block, t0 + 64u, s1);
+    store_block(xi, 2u * block, t0 + 128u, s2);
+    store_block(xi, 2u * block, t0 + 192u, s3);
+    store_block(xi, 2u * block + 1u, t0, h0);
+    store_block(xi, 2u * block + 1u, t0 + 64u, h1);
+    store_block(xi, 2u * block + 1u, t0 + 128u, h2);
+    store_block(xi, 2u * block + 1u, t0 + 192u, h3);
+    store_block(xi, 2u * block + 2u, t0, p0);
+    store_block(xi, 2u * block + 2u, t0 + 64u, p1);
+    store_block(xi, 2u * block + 2u, t0 + 128u, p2);
+    store_block(xi, 2u * block + 2u, t0 + 192u, p3);
+    store_block(xi, 2u * block + 3u, t0, q0);
+    store_block(xi, 2u * block + 3u, t0 + 64u, q1);
+    store_block(xi, 2u * block + 3u, t0 + 128u, q2);
+    store_block(xi, 2u * block + 3u, t0 + 192u, q3);
 }
 
 struct Four {

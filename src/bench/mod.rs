@@ -431,9 +431,10 @@ pub fn run(
 /// How a layer's kernel is reported: the three passes of a Winograd layer under one name.
 pub(crate) fn kernel_label(kernel: Kernel) -> String {
     match kernel {
-        Kernel::WinogradInput | Kernel::WinogradGemm32 | Kernel::WinogradOutput => {
-            "Winograd F(4×4,3×3)".to_string()
-        }
+        Kernel::WinogradInput
+        | Kernel::WinogradGemm32
+        | Kernel::WinogradGemm64
+        | Kernel::WinogradOutput => "Winograd F(4×4,3×3)".to_string(),
         other => format!("{other:?}"),
     }
 }

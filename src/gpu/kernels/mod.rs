@@ -80,6 +80,9 @@ pub enum Kernel {
     WinogradInput,
     /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
     WinogradGemm32,
+    /// conv3x3_winograd.wgsl `winograd_gemm64` (64 output channels per invocation; layers with
+    /// `cout` a multiple of 64).
+    WinogradGemm64,
     /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
     WinogradOutput,
     /// resample.wgsl `downsample_frame` (half-resolution mode).

@@ -26,6 +26,11 @@ pub const FAMILY: Family = Family {
             layout: LayoutKind::Layer,
         },
         EntryPoint {
+            kernel: Kernel::WinogradGemm64,
+            name: "winograd_gemm64",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
             kernel: Kernel::WinogradOutput,
             name: "winograd_output",
             layout: LayoutKind::Layer,
@@ -48,10 +53,25 @@ pub fn eligible(layer: &LayerSpec, reads_tensor: bool) -> bool {
         && layer.cout % OUT_CHANNELS == 0
 }
 
-/// The workgroups of one chunk of `tile_count` tiles: (input transform, GEMM, output transform).
+/// The GEMM kernel for a layer of `cout_groups` output channel groups: `winograd_gemm64` where
+/// `cout` is a multiple of 64 (fewer loads per FMA: docs/PERFORMANCE.md), else `winograd_gemm32`.
+pub fn gemm_kernel(cout_groups: u32) -> Kernel {
+    if (cout_groups as usize * 4) % (2 * OUT_CHANNELS) == 0 {
+        Kernel::WinogradGemm64
+    } else {
+        Kernel::WinogradGemm32
+    }
+}
+
+/// The workgroups of one chunk of `tile_count` tiles: (input transform, GEMM — the
+/// [`gemm_kernel`] of `cout_groups` —, output transform).
 pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32; 3]; 3] {
     let padded = tile_count.next_multiple_of(GEMM_TILES);
-    let blocks = (cout_groups as usize * 4 / OUT_CHANNELS) as u32;
+    let per_invocation = match gemm_kernel(cout_groups) {
+        Kernel::WinogradGemm64 => 2 * OUT_CHANNELS,
+        _ => OUT_CHANNELS,
+    };
+    let blocks = (cout_groups as usize * 4 / per_invocation) as u32;
     [
         [(tile_count * cin_groups as usize).div_ceil(64) as u32, 1, 1],
         [blocks, 36, (padded / GEMM_TILES) as u32],
@@ -103,7 +123,8 @@ pub struct WinogradParams {
     pub tiles_padded: u32,
 }
 
-/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl `winograd_gemm32`).
+/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl `winograd_gemm32`;
+/// `winograd_gemm64` takes two blocks) and of its transformed weights.
 pub const OUT_CHANNELS: usize = 32;
 
 /// Winograd F(4×4, 3×3) at the points 0, 1, −1, 1/2, −2 and ∞ (measured in f32 with 128
@@ -211,6 +232,23 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The network's Winograd layers: blocks 1–3 (cout 128, 128, 64) take the 64-channel GEMM,
+    /// block 4 (cout 32) the 32-channel one, and each grid covers every output channel once.
+    #[test]
+    fn gemm_kernel_and_grid_follow_cout() {
+        for (cout, kernel, blocks) in [
+            (128, Kernel::WinogradGemm64, 2),
+            (64, Kernel::WinogradGemm64, 1),
+            (32, Kernel::WinogradGemm32, 1),
+            (96, Kernel::WinogradGemm32, 3),
+        ] {
+            let groups = cout as u32 / 4;
+            assert_eq!(gemm_kernel(groups), kernel, "cout {cout}");
+            let [_, gemm, _] = workgroups(300, 16, groups);
+            assert_eq!(gemm, [blocks, 36, 2], "cout {cout}");
+        }
+    }
 
     /// Aᵀ[(G·g) ⊙ (Bᵀ·d)] is the 4-output correlation of a 6-sample line with a 3-tap kernel;
     /// the 2-D transform is this applied along both axes.

@@ -369,7 +369,7 @@ impl<'a> Emitter<'a> {
                 ),
                 (
                     "gemm",
-                    Kernel::WinogradGemm32,
+                    winograd::gemm_kernel(slot.cout_groups),
                     GroupId::WinogradGemm,
                     gemm,
                     // Counted as the direct convolution's (what the layer computes).

@@ -1,0 +1,199 @@
+//! What one invocation's vec4 memory access costs on the adapter, per access path: a storage
+//! buffer at a per-invocation index and at a workgroup-uniform one, a sampled texture, a
+//! uniform buffer, workgroup memory, and storage stores. On CPU adapters (lavapipe) these decide
+//! the kernels' shapes (docs/PERFORMANCE.md, "What a memory access costs").
+//!
+//!     cargo run --release --example access_cost
+//!
+//! Each kernel makes 256 accesses per invocation over 131072 invocations; the best of 4
+//! dispatches is reported as CPU-core nanoseconds per invocation-vec4 (× `LP_NUM_THREADS`,
+//! default 2 here: the variable lavapipe reads).
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+const N_INV: u32 = 64 * 2048;
+const SRC: &str = r#"
+@group(0) @binding(0) var<storage, read> buf: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read_write> out: array<vec4<f32>>;
+@group(0) @binding(2) var tex: texture_2d<f32>;
+@group(0) @binding(3) var<uniform> ubo: array<vec4<f32>, 1024>;
+var<workgroup> shared_v: array<vec4<f32>, 1024>;
+
+@compute @workgroup_size(64)
+fn ssbo_div(@builtin(global_invocation_id) id: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = id.x * 17u;
+    for (var k = 0u; k < 256u; k++) { acc += buf[(i + k * 64u) & 262143u]; }
+    out[id.x] = acc;
+}
+@compute @workgroup_size(64)
+fn ssbo_uni(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) wg: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = wg.x * 17u;
+    for (var k = 0u; k < 256u; k++) { acc += buf[(i + k * 64u) & 262143u]; }
+    out[id.x] = acc;
+}
+@compute @workgroup_size(64)
+fn tex_div(@builtin(global_invocation_id) id: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = id.x * 17u;
+    for (var k = 0u; k < 256u; k++) {
+        let j = (i + k * 64u) & 262143u;
+        acc += textureLoad(tex, vec2<u32>(j & 511u, j >> 9u), 0);
+    }
+    out[id.x] = acc;
+}
+@compute @workgroup_size(64)
+fn ubo_div(@builtin(global_invocation_id) id: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = id.x * 17u;
+    for (var k = 0u; k < 256u; k++) { acc += ubo[(i + k * 64u) & 1023u]; }
+    out[id.x] = acc;
+}
+@compute @workgroup_size(64)
+fn shared_div(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) l: u32) {
+    for (var k = 0u; k < 16u; k++) { shared_v[l * 16u + k] = buf[id.x * 16u + k]; }
+    workgroupBarrier();
+    var acc = vec4<f32>(0.0);
+    var i = l * 17u;
+    for (var k = 0u; k < 256u; k++) { acc += shared_v[(i + k * 64u) & 1023u]; }
+    out[id.x] = acc;
+}
+@compute @workgroup_size(64)
+fn store_div(@builtin(global_invocation_id) id: vec3<u32>) {
+    var v = vec4<f32>(f32(id.x));
+    for (var k = 0u; k < 256u; k++) { out[(id.x + k * 64u * 2048u) & 1048575u] = v; v += vec4<f32>(1.0); }
+}
+"#;
+
+fn main() {
+    let threads: f64 = std::env::var("LP_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2.0);
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter =
+        pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
+            .unwrap();
+    println!("{}", adapter.get_info().name);
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("probe"),
+        required_features: wgpu::Features::empty(),
+        required_limits: adapter.limits(),
+        ..Default::default()
+    }))
+    .unwrap();
+    let data: Vec<f32> = (0..262144 * 4).map(|i| (i % 7) as f32).collect();
+    let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("buf"),
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let out = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("out"),
+        size: 1048576 * 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    let ubo = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("ubo"),
+        contents: bytemuck::cast_slice(&data[..4096]),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let tex = device.create_texture_with_data(
+        &queue,
+        &wgpu::TextureDescriptor {
+            label: Some("tex"),
+            size: wgpu::Extent3d {
+                width: 512,
+                height: 512,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(&data),
+    );
+    let view = tex.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("tex"),
+        ..Default::default()
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("probe"),
+        source: wgpu::ShaderSource::Wgsl(SRC.into()),
+    });
+    for entry in [
+        "ssbo_div",
+        "ssbo_uni",
+        "tex_div",
+        "ubo_div",
+        "shared_div",
+        "store_div",
+    ] {
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: None,
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let bgl = pipeline.get_bind_group_layout(0);
+        let mut entries = vec![];
+        let used: &[usize] = match entry {
+            "ssbo_div" | "ssbo_uni" => &[0, 1],
+            "tex_div" => &[1, 2],
+            "ubo_div" => &[1, 3],
+            "shared_div" => &[0, 1],
+            _ => &[1],
+        };
+        for &b in used {
+            let resource = match b {
+                0 => buf.as_entire_binding(),
+                1 => out.as_entire_binding(),
+                2 => wgpu::BindingResource::TextureView(&view),
+                _ => ubo.as_entire_binding(),
+            };
+            entries.push(wgpu::BindGroupEntry {
+                binding: b as u32,
+                resource,
+            });
+        }
+        let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(entry),
+            layout: &bgl,
+            entries: &entries,
+        });
+        let mut best = f64::MAX;
+        for _ in 0..4 {
+            let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("access cost"),
+            });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(entry),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &bg, &[]);
+                pass.dispatch_workgroups(N_INV / 64, 1, 1);
+            }
+            let t = Instant::now();
+            queue.submit([enc.finish()]);
+            device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        let loads = N_INV as f64 * 256.0;
+        println!(
+            "{entry:12} {:8.1} ms  {:6.2} core-ns per invocation-vec4 access",
+            best * 1e3,
+            best * 1e9 / loads * threads
+        );
+    }
+}

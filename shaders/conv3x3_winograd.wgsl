@@ -290,9 +290,10 @@ fn winograd_gemm32(
 // workgroup (64-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
 // t + 192 × 64 output channels (32-channel weight blocks 2·wg.x and 2·wg.x + 1): 256
 // accumulators and 12 loads per 1024 FMAs. On lavapipe every lane's storage load costs ~17 CPU
-// cycles per vec4 whatever the address (docs/PERFORMANCE.md), so FMAs per load decide; at 640×512
-// this measured 6–13 % faster than winograd_gemm32 on the 64- and 128-channel layers, while
-// 4 tiles × 128 channels and 8 tiles × 32 channels were slower. Layers: cout a multiple of 64.
+// cycles per vec4 whatever the address (docs/PERFORMANCE.md), so FMAs per load decide: at 640×512
+// the GEMM passes of the 64- and 128-channel layers took 22 % less time than with
+// winograd_gemm32, while 4 tiles × 128 channels and 8 tiles × 32 channels were slower. The sums
+// run in winograd_gemm32's order, so outputs are the same bits. Layers: cout a multiple of 64.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_gemm64(
     @builtin(workgroup_id) wg: vec3<u32>,

@@ -231,6 +231,57 @@ fn store_block(xi: u32, block16: u32, t: u32, acc: Block) {
     output[base + 3u] = acc.d;
 }
 
+// The accumulators of 4 tiles × 32 output channels: `s` the first 16 channels, `h` the second,
+// one Block per tile (t, t + 64, t + 128, t + 192).
+struct Acc32 {
+    s0: Block,
+    s1: Block,
+    s2: Block,
+    s3: Block,
+    h0: Block,
+    h1: Block,
+    h2: Block,
+    h3: Block,
+}
+
+fn zero_acc32() -> Acc32 {
+    let z = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    return Acc32(z, z, z, z, z, z, z, z);
+}
+
+// One input group: the 4 tiles' V vec4 in x times the 32-channel weight block whose 4 vec4
+// this lane holds in w0 … w3 (spread over the subgroup by `mac`).
+fn gemm_group(a: Acc32, x: Four, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>, w3: vec4<f32>) -> Acc32 {
+    return Acc32(
+        mac(a.s0, x.v0, w0, w1),
+        mac(a.s1, x.v1, w0, w1),
+        mac(a.s2, x.v2, w0, w1),
+        mac(a.s3, x.v3, w0, w1),
+        mac(a.h0, x.v0, w2, w3),
+        mac(a.h1, x.v1, w2, w3),
+        mac(a.h2, x.v2, w2, w3),
+        mac(a.h3, x.v3, w2, w3),
+    );
+}
+
+// Stores the 32 output channels (`block`-th group of 32) of tiles t0, t0 + 64, t0 + 128 and
+// t0 + 192 at ξ.
+fn store_acc32(xi: u32, block: u32, t0: u32, a: Acc32) {
+    store_block(xi, 2u * block, t0, a.s0);
+    store_block(xi, 2u * block, t0 + 64u, a.s1);
+    store_block(xi, 2u * block, t0 + 128u, a.s2);
+    store_block(xi, 2u * block, t0 + 192u, a.s3);
+    store_block(xi, 2u * block + 1u, t0, a.h0);
+    store_block(xi, 2u * block + 1u, t0 + 64u, a.h1);
+    store_block(xi, 2u * block + 1u, t0 + 128u, a.h2);
+    store_block(xi, 2u * block + 1u, t0 + 192u, a.h3);
+}
+
+// The V vec4 of group g (at `v`) for the invocation's 4 tiles, `step` apart.
+fn load_tiles(v: u32, step: u32) -> Four {
+    return Four(input[v], input[v + step], input[v + 2u * step], input[v + 3u * step]);
+}
+
 // workgroup (32-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
 // t + 192 × 32 output channels: 128 accumulators and 8 loads per 512 FMAs (measured ~18 % faster
 // than 2 tiles × 32 on lavapipe although the accumulators spill). The channel blocks of one
@@ -245,46 +296,17 @@ fn winograd_gemm32(
     let xi = wg.y;
     let block = wg.x;
     let groups = params.cin_groups;
-    let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
-    var s0 = zero;
-    var s1 = zero;
-    var s2 = zero;
-    var s3 = zero;
-    var h0 = zero;
-    var h1 = zero;
-    var h2 = zero;
-    var h3 = zero;
+    var a = zero_acc32();
     var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
     var v = (xi * params.tiles_padded + t0) * groups;
     let step = 64u * groups;
     for (var g = 0u; g < groups; g++) {
-        let w0 = weights[w];
-        let w1 = weights[w + 1u];
-        let w2 = weights[w + 2u];
-        let w3 = weights[w + 3u];
-        let x0 = input[v];
-        let x1 = input[v + step];
-        let x2 = input[v + 2u * step];
-        let x3 = input[v + 3u * step];
-        s0 = mac(s0, x0, w0, w1);
-        s1 = mac(s1, x1, w0, w1);
-        s2 = mac(s2, x2, w0, w1);
-        s3 = mac(s3, x3, w0, w1);
-        h0 = mac(h0, x0, w2, w3);
-        h1 = mac(h1, x1, w2, w3);
-        h2 = mac(h2, x2, w2, w3);
-        h3 = mac(h3, x3, w2, w3);
+        let x = load_tiles(v, step);
+        a = gemm_group(a, x, weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
         w += 32u;
         v += 1u;
     }
-    store_block(xi, 2u * block, t0, s0);
-    store_block(xi, 2u * block, t0 + 64u, s1);
-    store_block(xi, 2u * block, t0 + 128u, s2);
-    store_block(xi, 2u * block, t0 + 192u, s3);
-    store_block(xi, 2u * block + 1u, t0, h0);
-    store_block(xi, 2u * block + 1u, t0 + 64u, h1);
-    store_block(xi, 2u * block + 1u, t0 + 128u, h2);
-    store_block(xi, 2u * block + 1u, t0 + 192u, h3);
+    store_acc32(xi, block, t0, a);
 }
 
 // workgroup (64-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
@@ -304,77 +326,29 @@ fn winograd_gemm64(
     let xi = wg.y;
     let block = 2u * wg.x;
     let groups = params.cin_groups;
-    let zero = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
-    // [s|h|p|q][tile]: output channels 16·(2·block + 0|1|2|3) … +15.
-    var s0 = zero;
-    var s1 = zero;
-    var s2 = zero;
-    var s3 = zero;
-    var h0 = zero;
-    var h1 = zero;
-    var h2 = zero;
-    var h3 = zero;
-    var p0 = zero;
-    var p1 = zero;
-    var p2 = zero;
-    var p3 = zero;
-    var q0 = zero;
-    var q1 = zero;
-    var q2 = zero;
-    var q3 = zero;
+    var a = zero_acc32();
+    var b = zero_acc32();
     var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
     // From one 32-channel weight block to the next.
     let next = 36u * groups * 32u;
     var v = (xi * params.tiles_padded + t0) * groups;
     let step = 64u * groups;
     for (var g = 0u; g < groups; g++) {
-        let w0 = weights[w];
-        let w1 = weights[w + 1u];
-        let w2 = weights[w + 2u];
-        let w3 = weights[w + 3u];
-        let w4 = weights[w + next];
-        let w5 = weights[w + next + 1u];
-        let w6 = weights[w + next + 2u];
-        let w7 = weights[w + next + 3u];
-        let x0 = input[v];
-        let x1 = input[v + step];
-        let x2 = input[v + 2u * step];
-        let x3 = input[v + 3u * step];
-        s0 = mac(s0, x0, w0, w1);
-        s1 = mac(s1, x1, w0, w1);
-        s2 = mac(s2, x2, w0, w1);
-        s3 = mac(s3, x3, w0, w1);
-        h0 = mac(h0, x0, w2, w3);
-        h1 = mac(h1, x1, w2, w3);
-        h2 = mac(h2, x2, w2, w3);
-        h3 = mac(h3, x3, w2, w3);
-        p0 = mac(p0, x0, w4, w5);
-        p1 = mac(p1, x1, w4, w5);
-        p2 = mac(p2, x2, w4, w5);
-        p3 = mac(p3, x3, w4, w5);
-        q0 = mac(q0, x0, w6, w7);
-        q1 = mac(q1, x1, w6, w7);
-        q2 = mac(q2, x2, w6, w7);
-        q3 = mac(q3, x3, w6, w7);
+        let x = load_tiles(v, step);
+        a = gemm_group(a, x, weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
+        b = gemm_group(
+            b,
+            x,
+            weights[w + next],
+            weights[w + next + 1u],
+            weights[w + next + 2u],
+            weights[w + next + 3u],
+        );
         w += 32u;
         v += 1u;
     }
-    store_block(xi, 2u * block, t0, s0);
-    store_block(xi, 2u * block, t0 + 64u, s1);
-    store_block(xi, 2u * block, t0 + 128u, s2);
-    store_block(xi, 2u * block, t0 + 192u, s3);
-    store_block(xi, 2u * block + 1u, t0, h0);
-    store_block(xi, 2u * block + 1u, t0 + 64u, h1);
-    store_block(xi, 2u * block + 1u, t0 + 128u, h2);
-    store_block(xi, 2u * block + 1u, t0 + 192u, h3);
-    store_block(xi, 2u * block + 2u, t0, p0);
-    store_block(xi, 2u * block + 2u, t0 + 64u, p1);
-    store_block(xi, 2u * block + 2u, t0 + 128u, p2);
-    store_block(xi, 2u * block + 2u, t0 + 192u, p3);
-    store_block(xi, 2u * block + 3u, t0, q0);
-    store_block(xi, 2u * block + 3u, t0 + 64u, q1);
-    store_block(xi, 2u * block + 3u, t0 + 128u, q2);
-    store_block(xi, 2u * block + 3u, t0 + 192u, q3);
+    store_acc32(xi, block, t0, a);
+    store_acc32(xi, block + 1u, t0, b);
 }
 
 struct Four {

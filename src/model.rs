@@ -36,6 +36,14 @@ pub enum DepthAlignment {
 }
 
 impl DepthAlignment {
+    /// Every alignment, in metadata order.
+    pub const ALL: [Self; 2] = [Self::None, Self::RobustAffine];
+
+    /// The alignment whose metadata value is `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.as_str() == name)
+    }
+
     /// The metadata value (`"none"`, `"robust-affine"`).
     pub fn as_str(self) -> &'static str {
         match self {

@@ -206,15 +206,10 @@ fn parse_metadata(
             key: "dgornet.depth_alignment".into(),
             reason,
         };
-        config.depth_alignment = match v.trim() {
-            "none" => DepthAlignment::None,
-            "robust-affine" => DepthAlignment::RobustAffine,
-            _ => {
-                return Err(bad(format!(
-                    "expected \"none\" or \"robust-affine\", got {v:?}"
-                )))
-            }
-        };
+        config.depth_alignment = DepthAlignment::from_name(v.trim()).ok_or_else(|| {
+            let names: Vec<&str> = DepthAlignment::ALL.iter().map(|a| a.as_str()).collect();
+            bad(format!("expected one of {names:?}, got {v:?}"))
+        })?;
         if config.depth_alignment != DepthAlignment::None && version != "2" {
             return Err(bad(format!(
                 "{v:?} needs format version \"2\" (`dgornet.version` is {version:?})"

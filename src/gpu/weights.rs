@@ -2,8 +2,9 @@
 
 use super::kernels::direct::{pack_bias, pack_weights};
 use super::kernels::pack::{drm_input_lanes, groups, identity_lanes, opm_input_lanes};
-use super::kernels::{tiled, winograd};
+use super::kernels::{deconv_tiled, tiled, winograd};
 use super::resources::Resources;
+use crate::model::LayerKind;
 use crate::model::ModelConfig;
 use crate::weights::{FoldedLayer, Weights};
 
@@ -18,7 +19,8 @@ pub struct LayerSlot {
     pub cin_groups: u32,
     /// Output channel groups.
     pub cout_groups: u32,
-    /// First weight in the tiled kernel's layout, for 3×3 layers with `cout` a multiple of 8.
+    /// First weight in the tiled kernels' layout: conv3x3_tiled.wgsl's for 3×3 layers with
+    /// `cout` a multiple of 8, deconv4x4_tiled.wgsl's for the transposed layers.
     pub tiled_weight_offset: Option<u32>,
     /// First transformed weight for conv3x3_winograd.wgsl, for the OPM's stride-1 3×3 layers
     /// after block 0 with `cout` a multiple of 32 (blocks 1–4); `None` means the layer never
@@ -51,9 +53,14 @@ impl DeviceWeights {
                 data.extend(pack_weights(layer, &lanes));
                 let bias_offset = data.len() as u32;
                 data.extend(pack_bias(layer));
-                let tiled_weight_offset = tiled::eligible(&layer.spec).then(|| {
+                let tiled = match layer.spec.kind {
+                    LayerKind::Deconv4x4 => Some(deconv_tiled::pack_weights(layer, &lanes)),
+                    _ if tiled::eligible(&layer.spec) => Some(tiled::pack_weights(layer, &lanes)),
+                    _ => None,
+                };
+                let tiled_weight_offset = tiled.map(|packed| {
                     let offset = data.len() as u32;
-                    data.extend(tiled::pack_weights(layer, &lanes));
+                    data.extend(packed);
                     offset
                 });
                 let winograd_weight_offset = winograd::eligible(&layer.spec, winograd_candidate)
@@ -92,7 +99,8 @@ impl DeviceWeights {
             .iter()
             .enumerate()
             .map(|(i, l)| {
-                // The DRM always runs the direct kernels.
+                // The DRM's 3×3 layers run the direct kernel; its transposed layers also
+                // have the tiled layout.
                 let lanes = if i == 0 {
                     drm_input_lanes()
                 } else {

@@ -7,7 +7,9 @@
 //! it can run. Adding a variant touches its family's module and the [`Kernel`] enum.
 
 /// A shader module's source: shaders/common.wgsl (the shared uniform struct, LeakyReLU,
-/// validity, fusion maths), then the family's own file, both embedded at compile time.
+/// validity, fusion maths), then the family's own file, both embedded at compile time;
+/// `shader!(broadcast "file")` puts shaders/broadcast.wgsl (subgroup-shared weights) between
+/// them, for the families that need subgroups anyway.
 macro_rules! shader {
     ($file:literal) => {
         concat!(
@@ -16,9 +18,20 @@ macro_rules! shader {
             include_str!(concat!("../../../shaders/", $file))
         )
     };
+    // A subgroup family: shaders/broadcast.wgsl (weights spread over a subgroup) as well.
+    (broadcast $file:literal) => {
+        concat!(
+            include_str!("../../../shaders/common.wgsl"),
+            "\n",
+            include_str!("../../../shaders/broadcast.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/", $file))
+        )
+    };
 }
 
 pub mod deconv;
+pub mod deconv_tiled;
 pub mod direct;
 pub mod fuse;
 pub mod pack;
@@ -76,6 +89,8 @@ pub enum Kernel {
     Conv3x3Tiled16,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
     Conv3x3Tiled16OpmInput,
+    /// deconv4x4_tiled.wgsl (needs subgroups of at least 8 lanes).
+    Deconv4x4Tiled,
     /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
     WinogradInput,
     /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
@@ -156,7 +171,7 @@ pub struct Family {
 }
 
 /// Every family of the engine, in compilation order.
-pub const FAMILIES: [Family; 9] = [
+pub const FAMILIES: [Family; 10] = [
     reduce::FAMILY,
     pack::FAMILY,
     position::FAMILY,
@@ -165,6 +180,7 @@ pub const FAMILIES: [Family; 9] = [
     fuse::FAMILY,
     resample::FAMILY,
     tiled::FAMILY,
+    deconv_tiled::FAMILY,
     winograd::FAMILY,
 ];
 

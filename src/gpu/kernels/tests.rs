@@ -110,6 +110,7 @@ fn uniform_structs_match_rust() {
         super::direct::FAMILY,
         super::deconv::FAMILY,
         super::tiled::FAMILY,
+        super::deconv_tiled::FAMILY,
     ] {
         check_layout(family.file, family.source, "ConvParams", size, &members);
     }

@@ -10,7 +10,7 @@ use crate::weights::FoldedLayer;
 /// conv3x3_tiled.wgsl (needs subgroups of at least 8 lanes).
 pub const FAMILY: Family = Family {
     file: "conv3x3_tiled.wgsl",
-    source: shader!("conv3x3_tiled.wgsl"),
+    source: shader!(broadcast "conv3x3_tiled.wgsl"),
     needs_subgroups: true,
     entry_points: &[
         EntryPoint {

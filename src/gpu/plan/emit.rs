@@ -17,7 +17,7 @@ use crate::gpu::kernels::reduce::{ReduceParams, PIXELS_PER_WORKGROUP};
 use crate::gpu::kernels::resample::ResampleParams;
 use crate::gpu::kernels::winograd::{WinogradParams, TILE as WINOGRAD_TILE};
 use crate::gpu::kernels::{
-    deconv, direct, fuse, pack, position, resample, tiled, winograd, Kernel,
+    deconv, deconv_tiled, direct, fuse, pack, position, resample, tiled, winograd, Kernel,
 };
 use crate::gpu::weights::{DeviceWeights, LayerSlot};
 use crate::model::DepthAlignment;
@@ -256,6 +256,15 @@ impl<'a> Emitter<'a> {
         }
     }
 
+    /// The tiled kernel's weights of DRM layer `layer` if it runs tiled in this plan (the
+    /// transposed layers, in `Tiled` and `Winograd` plans).
+    fn drm_tiled_weights(&self, layer: usize) -> Option<u32> {
+        let tiled = matches!(self.conv, ConvAlgorithm::Tiled | ConvAlgorithm::Winograd);
+        self.weights.drm[layer]
+            .tiled_weight_offset
+            .filter(|_| tiled)
+    }
+
     /// One OPM layer of one band with the direct or tiled kernels.
     fn opm_conv(&mut self, rows: &LayerRows) {
         let network = self.layout.network;
@@ -419,7 +428,7 @@ impl<'a> Emitter<'a> {
             let slot = self.weights.drm[layer];
             let chunks = &self.layout.windows.drm[layer];
             for (chunk, c) in chunks.iter().enumerate() {
-                let params = ConvParams {
+                let mut params = ConvParams {
                     in_width: input.0 as u32,
                     in_height: input.1 as u32,
                     in_row0: c.input.start as u32,
@@ -437,9 +446,17 @@ impl<'a> Emitter<'a> {
                     ..Default::default()
                 };
                 let (width, rows) = (output.0, c.rows.len());
-                let (workgroups, taps) = match kernel {
-                    Kernel::Deconv4x4 => (deconv::workgroups(width, rows, slot.cout_groups), 4),
-                    _ => (direct::workgroups(width, rows, slot.cout_groups), 9),
+                let (kernel, workgroups, taps) = match (kernel, self.drm_tiled_weights(layer)) {
+                    (Kernel::Deconv4x4, Some(offset)) => {
+                        params.weight_offset = offset;
+                        let groups =
+                            deconv_tiled::workgroups(width, c.rows.start, rows, slot.cout_groups);
+                        (Kernel::Deconv4x4Tiled, groups, 4)
+                    }
+                    (Kernel::Deconv4x4, None) => {
+                        (kernel, deconv::workgroups(width, rows, slot.cout_groups), 4)
+                    }
+                    _ => (kernel, direct::workgroups(width, rows, slot.cout_groups), 9),
                 };
                 let work = Work {
                     kernel,

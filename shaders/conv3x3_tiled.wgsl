@@ -14,6 +14,9 @@
 //   conv3x3_tiled_opm_input, conv3x3_tiled16_opm_input   OPM block 0: reads the packed frame
 //       [r g b d | s M 0 0] and the position tables where they lie (N a multiple of 4, so
 //       each position group is one vec4 of one table)
+//   conv3x3_tiled_stride2                                stride 2 (the DRM's conv1, conv3)
+// The DRM's layers (12, 6 or 2 output channels) pad their last pair with zero weights; the
+// padded half is neither biased nor stored.
 //
 // Tensors and band rows as in conv3x3.wgsl. Weights: [pair][tap][g][lane 0..7] vec4, where lane
 // l of output-channel pair `pair` is output channel 8·pair + l and the vec4 holds input channels
@@ -65,12 +68,21 @@ fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
 
 // Tap, spread, Pair, mac: shaders/broadcast.wgsl.
 
+// The pair's upper half is padding where cout is not a multiple of 8 (the DRM's layers).
 fn store(row: u32, col: u32, og: u32, p: Pair) {
     if row < params.out_row0 + params.out_rows && col < params.out_width {
         let base = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
         output[base] = activate(p.lo, params.leaky);
-        output[base + 1u] = activate(p.hi, params.leaky);
+        if og + 1u < params.cout_groups {
+            output[base + 1u] = activate(p.hi, params.leaky);
+        }
     }
+}
+
+// The bias of output-channel pair `og / 2` (zero in the padded half).
+fn pair_bias(og: u32) -> Pair {
+    let hi = weights[params.bias_offset + min(og + 1u, params.cout_groups - 1u)];
+    return Pair(weights[params.bias_offset + og], select(vec4<f32>(0.0), hi, og + 1u < params.cout_groups));
 }
 
 fn run(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
@@ -78,7 +90,7 @@ fn run(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let og = pair * 2u;
     let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
     let col = (wg.x * 8u + local % 8u) * 2u;
-    let bias = Pair(weights[params.bias_offset + og], weights[params.bias_offset + og + 1u]);
+    let bias = pair_bias(og);
     var a00 = bias;
     var a01 = bias;
     var a10 = bias;
@@ -150,6 +162,84 @@ fn conv3x3_tiled_opm_input(
     @builtin(subgroup_invocation_id) lane: u32,
 ) {
     run(SOURCE_OPM_INPUT, wg, local, lane);
+}
+
+// As `run` for a stride-2 layer (the DRM's conv1 and conv3): the 2×2 output tile reads a 5×5
+// input patch (25 loads for 36 pixel-taps).
+fn run_stride2(wg: vec3<u32>, local: u32, lane: u32) {
+    let pair = wg.z;
+    let og = pair * 2u;
+    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
+    let col = (wg.x * 8u + local % 8u) * 2u;
+    let bias = pair_bias(og);
+    var a00 = bias;
+    var a01 = bias;
+    var a10 = bias;
+    var a11 = bias;
+    let y = 2 * i32(row) - 1;
+    let x = 2 * i32(col) - 1;
+    let groups = params.cin_groups;
+    let tap_stride = groups * 8u;
+    var w = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
+    for (var g = 0u; g < groups; g++) {
+        let x00 = pixel(SOURCE_TENSOR, y, x, g);
+        let x01 = pixel(SOURCE_TENSOR, y, x + 1, g);
+        let x02 = pixel(SOURCE_TENSOR, y, x + 2, g);
+        let x03 = pixel(SOURCE_TENSOR, y, x + 3, g);
+        let x04 = pixel(SOURCE_TENSOR, y, x + 4, g);
+        let x10 = pixel(SOURCE_TENSOR, y + 1, x, g);
+        let x11 = pixel(SOURCE_TENSOR, y + 1, x + 1, g);
+        let x12 = pixel(SOURCE_TENSOR, y + 1, x + 2, g);
+        let x13 = pixel(SOURCE_TENSOR, y + 1, x + 3, g);
+        let x14 = pixel(SOURCE_TENSOR, y + 1, x + 4, g);
+        let x20 = pixel(SOURCE_TENSOR, y + 2, x, g);
+        let x21 = pixel(SOURCE_TENSOR, y + 2, x + 1, g);
+        let x22 = pixel(SOURCE_TENSOR, y + 2, x + 2, g);
+        let x23 = pixel(SOURCE_TENSOR, y + 2, x + 3, g);
+        let x24 = pixel(SOURCE_TENSOR, y + 2, x + 4, g);
+        let x30 = pixel(SOURCE_TENSOR, y + 3, x, g);
+        let x31 = pixel(SOURCE_TENSOR, y + 3, x + 1, g);
+        let x32 = pixel(SOURCE_TENSOR, y + 3, x + 2, g);
+        let x33 = pixel(SOURCE_TENSOR, y + 3, x + 3, g);
+        let x34 = pixel(SOURCE_TENSOR, y + 3, x + 4, g);
+        let x40 = pixel(SOURCE_TENSOR, y + 4, x, g);
+        let x41 = pixel(SOURCE_TENSOR, y + 4, x + 1, g);
+        let x42 = pixel(SOURCE_TENSOR, y + 4, x + 2, g);
+        let x43 = pixel(SOURCE_TENSOR, y + 4, x + 3, g);
+        let x44 = pixel(SOURCE_TENSOR, y + 4, x + 4, g);
+        var t = spread(weights[w]);
+        a00 = mac(a00, x00, t); a01 = mac(a01, x02, t); a10 = mac(a10, x20, t); a11 = mac(a11, x22, t);
+        t = spread(weights[w + tap_stride]);
+        a00 = mac(a00, x01, t); a01 = mac(a01, x03, t); a10 = mac(a10, x21, t); a11 = mac(a11, x23, t);
+        t = spread(weights[w + 2u * tap_stride]);
+        a00 = mac(a00, x02, t); a01 = mac(a01, x04, t); a10 = mac(a10, x22, t); a11 = mac(a11, x24, t);
+        t = spread(weights[w + 3u * tap_stride]);
+        a00 = mac(a00, x10, t); a01 = mac(a01, x12, t); a10 = mac(a10, x30, t); a11 = mac(a11, x32, t);
+        t = spread(weights[w + 4u * tap_stride]);
+        a00 = mac(a00, x11, t); a01 = mac(a01, x13, t); a10 = mac(a10, x31, t); a11 = mac(a11, x33, t);
+        t = spread(weights[w + 5u * tap_stride]);
+        a00 = mac(a00, x12, t); a01 = mac(a01, x14, t); a10 = mac(a10, x32, t); a11 = mac(a11, x34, t);
+        t = spread(weights[w + 6u * tap_stride]);
+        a00 = mac(a00, x20, t); a01 = mac(a01, x22, t); a10 = mac(a10, x40, t); a11 = mac(a11, x42, t);
+        t = spread(weights[w + 7u * tap_stride]);
+        a00 = mac(a00, x21, t); a01 = mac(a01, x23, t); a10 = mac(a10, x41, t); a11 = mac(a11, x43, t);
+        t = spread(weights[w + 8u * tap_stride]);
+        a00 = mac(a00, x22, t); a01 = mac(a01, x24, t); a10 = mac(a10, x42, t); a11 = mac(a11, x44, t);
+        w += 8u;
+    }
+    store(row, col, og, a00);
+    store(row, col + 1u, og, a01);
+    store(row + 1u, col, og, a10);
+    store(row + 1u, col + 1u, og, a11);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled_stride2(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    run_stride2(wg, local, lane);
 }
 
 // Sixteen output channels of one pixel: two pairs.

@@ -19,8 +19,9 @@ pub struct LayerSlot {
     pub cin_groups: u32,
     /// Output channel groups.
     pub cout_groups: u32,
-    /// First weight in the tiled kernels' layout: conv3x3_tiled.wgsl's for 3×3 layers with
-    /// `cout` a multiple of 8, deconv4x4_tiled.wgsl's for the transposed layers.
+    /// First weight in the tiled kernels' layout: conv3x3_tiled.wgsl's for the OPM's 3×3 layers
+    /// with `cout` a multiple of 8 and every DRM 3×3 layer (last pair padded),
+    /// deconv4x4_tiled.wgsl's for the transposed layers.
     pub tiled_weight_offset: Option<u32>,
     /// First transformed weight for conv3x3_winograd.wgsl, for the OPM's stride-1 3×3 layers
     /// after block 0 with `cout` a multiple of 32 (blocks 1–4); `None` means the layer never
@@ -46,38 +47,43 @@ impl DeviceWeights {
         let mut data: Vec<[f32; 4]> = Vec::new();
         // `winograd_candidate`: the layer reads an ordinary tensor (not the packed frame), so
         // conv3x3_winograd.wgsl can run it.
-        let mut push =
-            |layer: &FoldedLayer, lanes: Vec<Option<usize>>, winograd_candidate: bool| {
-                let cin_groups = (lanes.len() / 4) as u32;
-                let weight_offset = data.len() as u32;
-                data.extend(pack_weights(layer, &lanes));
-                let bias_offset = data.len() as u32;
-                data.extend(pack_bias(layer));
-                let tiled = match layer.spec.kind {
-                    LayerKind::Deconv4x4 => Some(deconv_tiled::pack_weights(layer, &lanes)),
-                    _ if tiled::eligible(&layer.spec) => Some(tiled::pack_weights(layer, &lanes)),
-                    _ => None,
-                };
-                let tiled_weight_offset = tiled.map(|packed| {
+        // `drm`: the layer is the DRM's, whose 3×3 layers run tiled with a padded last pair.
+        let mut push = |layer: &FoldedLayer,
+                        lanes: Vec<Option<usize>>,
+                        winograd_candidate: bool,
+                        drm: bool| {
+            let cin_groups = (lanes.len() / 4) as u32;
+            let weight_offset = data.len() as u32;
+            data.extend(pack_weights(layer, &lanes));
+            let bias_offset = data.len() as u32;
+            data.extend(pack_bias(layer));
+            let tiled = match layer.spec.kind {
+                LayerKind::Deconv4x4 => Some(deconv_tiled::pack_weights(layer, &lanes)),
+                _ if drm || tiled::eligible(&layer.spec) => {
+                    Some(tiled::pack_weights(layer, &lanes))
+                }
+                _ => None,
+            };
+            let tiled_weight_offset = tiled.map(|packed| {
+                let offset = data.len() as u32;
+                data.extend(packed);
+                offset
+            });
+            let winograd_weight_offset =
+                winograd::eligible(&layer.spec, winograd_candidate).then(|| {
                     let offset = data.len() as u32;
-                    data.extend(packed);
+                    data.extend(winograd::pack_weights(layer, &lanes));
                     offset
                 });
-                let winograd_weight_offset = winograd::eligible(&layer.spec, winograd_candidate)
-                    .then(|| {
-                        let offset = data.len() as u32;
-                        data.extend(winograd::pack_weights(layer, &lanes));
-                        offset
-                    });
-                LayerSlot {
-                    winograd_weight_offset,
-                    weight_offset,
-                    bias_offset,
-                    cin_groups,
-                    cout_groups: groups(layer.spec.cout) as u32,
-                    tiled_weight_offset,
-                }
-            };
+            LayerSlot {
+                winograd_weight_offset,
+                weight_offset,
+                bias_offset,
+                cin_groups,
+                cout_groups: groups(layer.spec.cout) as u32,
+                tiled_weight_offset,
+            }
+        };
         let n = weights.config().position_channels_per_axis;
         let opm = weights
             .opm()
@@ -88,9 +94,9 @@ impl DeviceWeights {
                 // only the direct and tiled kernels do (as Winograd, with 4 input groups to sum,
                 // it also measured no faster).
                 if i == 0 {
-                    push(l, opm_input_lanes(n), false)
+                    push(l, opm_input_lanes(n), false, false)
                 } else {
-                    push(l, identity_lanes(l.spec.cin), true)
+                    push(l, identity_lanes(l.spec.cin), true, false)
                 }
             })
             .collect();
@@ -99,14 +105,14 @@ impl DeviceWeights {
             .iter()
             .enumerate()
             .map(|(i, l)| {
-                // The DRM's 3×3 layers run the direct kernel; its transposed layers also
-                // have the tiled layout.
+                // The DRM's layers have both layouts: direct for `Direct` plans, tiled for
+                // the others.
                 let lanes = if i == 0 {
                     drm_input_lanes()
                 } else {
                     identity_lanes(l.spec.cin)
                 };
-                push(l, lanes, false)
+                push(l, lanes, false, true)
             })
             .collect();
         let buffer = res.buffer_init(

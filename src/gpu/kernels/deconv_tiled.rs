@@ -75,6 +75,42 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gpu::kernels::pack::identity_lanes;
+    use crate::model::drm_layers;
+
+    /// conv6 (12 → 6): one pair, lanes 6 and 7 padding, each weight where the shader reads it.
+    #[test]
+    fn conv6_packs_one_padded_pair() {
+        let spec = drm_layers()[5].clone();
+        let (cin, cout) = (spec.cin, spec.cout);
+        let weight: Vec<f32> = (0..spec.weight_len()).map(|i| i as f32 + 1.0).collect();
+        let layer = FoldedLayer {
+            spec,
+            weight,
+            bias: vec![0.0; cout],
+        };
+        let lanes = identity_lanes(cin);
+        let packed = pack_weights(&layer, &lanes);
+        let groups = lanes.len() / 4;
+        assert_eq!(packed.len(), 16 * groups * OUT_CHANNELS);
+        for k in 0..16 {
+            for g in 0..groups {
+                for (o, v) in packed[(k * groups + g) * OUT_CHANNELS..][..OUT_CHANNELS]
+                    .iter()
+                    .enumerate()
+                {
+                    for (i, &got) in v.iter().enumerate() {
+                        let c = g * 4 + i;
+                        let want = match o < cout {
+                            true => layer.weight[(c * cout + o) * 16 + k],
+                            false => 0.0,
+                        };
+                        assert_eq!(got, want, "tap {k} group {g} channel {o}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn workgroups_cover_blocks_that_hold_the_rows() {

@@ -1,6 +1,6 @@
 //! The direct 3×3 convolution (conv3x3.wgsl): 4 pixels × 4 output channels per invocation; the
-//! reference variant, every DRM 3×3 layer, and the OPM head (`conv3x3_mask_head`, which writes
-//! σ(logit) into lane M of the packed frame). Its weight layout is also the deconvolution's.
+//! reference variant (the OPM and the DRM in `Direct` plans), and the OPM head
+//! (`conv3x3_mask_head`, which writes σ(logit) into lane M of the packed frame). Its weight layout is also the deconvolution's.
 
 use bytemuck::{Pod, Zeroable};
 

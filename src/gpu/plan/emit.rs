@@ -256,8 +256,8 @@ impl<'a> Emitter<'a> {
         }
     }
 
-    /// The tiled kernel's weights of DRM layer `layer` if it runs tiled in this plan (the
-    /// transposed layers, in `Tiled` and `Winograd` plans).
+    /// The tiled kernels' weights of DRM layer `layer` if it runs tiled in this plan (every DRM
+    /// layer, in `Tiled` and `Winograd` plans).
     fn drm_tiled_weights(&self, layer: usize) -> Option<u32> {
         let tiled = matches!(self.conv, ConvAlgorithm::Tiled | ConvAlgorithm::Winograd);
         self.weights.drm[layer]
@@ -456,7 +456,12 @@ impl<'a> Emitter<'a> {
                     (Kernel::Deconv4x4, None) => {
                         (kernel, deconv::workgroups(width, rows, slot.cout_groups), 4)
                     }
-                    _ => (kernel, direct::workgroups(width, rows, slot.cout_groups), 9),
+                    (_, Some(offset)) => {
+                        params.weight_offset = offset;
+                        let groups = tiled::workgroups(width, rows, slot.cout_groups, false);
+                        (tiled::kernel(stride), groups, 9)
+                    }
+                    (_, None) => (kernel, direct::workgroups(width, rows, slot.cout_groups), 9),
                 };
                 let work = Work {
                     kernel,

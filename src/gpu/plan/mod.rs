@@ -62,9 +62,9 @@ pub enum ConvAlgorithm {
     /// conv3x3.wgsl: 4 pixels × 4 output channels per invocation; the reference variant.
     Direct,
     /// conv3x3_tiled.wgsl: 2×2 pixels × 16 (or 8) output channels per invocation, weights
-    /// shared through subgroup broadcasts; the DRM's transposed convolutions with
-    /// deconv4x4_tiled.wgsl (four 2×2 output blocks × 8 channels). Needs `Features::SUBGROUP`
-    /// with subgroups of ≥ 8 lanes.
+    /// shared through subgroup broadcasts (the DRM's 3×3 layers too, 8 channels a pair); the
+    /// DRM's transposed convolutions with deconv4x4_tiled.wgsl (four 2×2 output blocks × 8
+    /// channels). Needs `Features::SUBGROUP` with subgroups of ≥ 8 lanes.
     Tiled,
     /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–4:
     /// `cout` a multiple of 32), Winograd F(4×4, 3×3) in three passes; the other layers run

@@ -13,7 +13,9 @@
 //   conv3x3_tiled, conv3x3_tiled16                       generic layer: `input` → `output`
 //   conv3x3_tiled_opm_input, conv3x3_tiled16_opm_input   OPM block 0: reads the packed frame
 //       [r g b d | s M 0 0] and the position tables where they lie (N a multiple of 4, so
-//       each position group is one vec4 of one table)
+//       each position group is one vec4 of one table); the 16-channel one convolves only the
+//       frame's two groups and adds the position channels' precomputed terms instead
+//       (`position_terms`)
 //   conv3x3_tiled_stride2                                stride 2 (the DRM's conv1, conv3)
 // The DRM's layers (12, 6 or 2 output channels) pad their last pair with zero weights; the
 // padded half is neither biased nor stored.
@@ -252,6 +254,35 @@ fn mac2(q: Quad, x: vec4<f32>, ta: Tap, tb: Tap) -> Quad {
     return Quad(mac(q.a, x, ta), mac(q.b, x, tb));
 }
 
+fn add(a: Quad, b: Quad) -> Quad {
+    return Quad(Pair(a.a.lo + b.a.lo, a.a.hi + b.a.hi), Pair(a.b.lo + b.b.lo, a.b.hi + b.b.hi));
+}
+
+// Which column (row) taps of a 3×3 window at line `i` of `len` stay inside the canvas: 0 for the
+// first line, 2 for the last, 1 between (src/gpu/kernels/tiled.rs `position_terms`).
+fn edge(i: u32, len: u32) -> u32 {
+    return select(select(1u, 2u, i + 1u == len), 0u, i == 0u);
+}
+
+// Block 0's position channels convolved at network pixel (row, col), output groups og … og+3:
+// the map is separable, so this is a row term (by the row, and which column taps exist) plus
+// a column term, precomputed per plan after the position tables. Pixels beyond the canvas read
+// the edge's terms (they are not stored).
+fn position_terms(row: u32, col: u32, og: u32) -> Quad {
+    let h = params.in_height;
+    let w = params.in_width;
+    let groups = params.cout_groups;
+    let r = min(row, h - 1u);
+    let c = min(col, w - 1u);
+    let base = (h + w) * params.pos_per_axis / 4u;
+    let rt = base + (r * 3u + edge(c, w)) * groups + og;
+    let ct = base + h * 3u * groups + (c * 3u + edge(r, h)) * groups + og;
+    return Quad(
+        Pair(position[rt] + position[ct], position[rt + 1u] + position[ct + 1u]),
+        Pair(position[rt + 2u] + position[ct + 2u], position[rt + 3u] + position[ct + 3u]),
+    );
+}
+
 // As `run`, with two output-channel pairs (16 channels) per invocation: every input load feeds
 // twice the FMAs, at the price of twice the accumulators.
 fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
@@ -267,10 +298,12 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     var a11 = a00;
     let y = i32(row) - 1;
     let x = i32(col) - 1;
-    let groups = params.cin_groups;
-    let tap_stride = groups * 8u;
+    let tap_stride = params.cin_groups * 8u;
     var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
     var wb = wa + 9u * tap_stride;
+    // OPM block 0 convolves the frame's two groups here and adds its position groups from the
+    // precomputed terms below.
+    let groups = select(params.cin_groups, 2u, source == SOURCE_OPM_INPUT);
     for (var g = 0u; g < groups; g++) {
         let x00 = pixel(source, y, x, g);
         let x01 = pixel(source, y, x + 1, g);
@@ -318,6 +351,12 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
         a00 = mac2(a00, x22, ta, tb); a01 = mac2(a01, x23, ta, tb); a10 = mac2(a10, x32, ta, tb); a11 = mac2(a11, x33, ta, tb);
         wa += 8u;
         wb += 8u;
+    }
+    if source == SOURCE_OPM_INPUT && params.pos_per_axis > 0u {
+        a00 = add(a00, position_terms(row, col, og));
+        a01 = add(a01, position_terms(row, col + 1u, og));
+        a10 = add(a10, position_terms(row + 1u, col, og));
+        a11 = add(a11, position_terms(row + 1u, col + 1u, og));
     }
     store(row, col, og, a00.a);
     store(row, col + 1u, og, a01.a);

@@ -186,20 +186,31 @@ pub fn depth_fit(frame: &Frame<'_>, stats: &FrameStats, alignment: DepthAlignmen
 pub fn position_map(canvas_height: usize, canvas_width: usize, per_axis: usize) -> Vec<f32> {
     let plane = canvas_height * canvas_width;
     let mut out = vec![0.0f32; 2 * per_axis * plane];
-    let tau = std::f64::consts::TAU;
-    for k in 0..per_axis / 2 {
-        let t = 10000f64.powf(2.0 * k as f64 / per_axis as f64);
-        for i in 0..canvas_height {
-            let y = (i + 1) as f64 / canvas_height as f64 * tau / t;
-            for j in 0..canvas_width {
-                let x = (j + 1) as f64 / canvas_width as f64 * tau / t;
-                let p = i * canvas_width + j;
-                out[(2 * k) * plane + p] = y.sin() as f32;
-                out[(2 * k + 1) * plane + p] = y.cos() as f32;
-                out[(per_axis + 2 * k) * plane + p] = x.sin() as f32;
-                out[(per_axis + 2 * k + 1) * plane + p] = x.cos() as f32;
+    for i in 0..canvas_height {
+        let row = position_line(i, canvas_height, per_axis);
+        for j in 0..canvas_width {
+            let col = position_line(j, canvas_width, per_axis);
+            let p = i * canvas_width + j;
+            for n in 0..per_axis {
+                out[n * plane + p] = row[n] as f32;
+                out[(per_axis + n) * plane + p] = col[n] as f32;
             }
         }
+    }
+    out
+}
+
+/// The map is separable: its first N channels depend only on the row, the other N only on the
+/// column. These are the N values of line `index` of `len` (a row of a canvas `len` rows tall,
+/// or a column of one `len` wide), sine then cosine per frequency, in f64.
+pub fn position_line(index: usize, len: usize, per_axis: usize) -> Vec<f64> {
+    let tau = std::f64::consts::TAU;
+    let mut out = vec![0.0; per_axis];
+    for k in 0..per_axis / 2 {
+        let t = 10000f64.powf(2.0 * k as f64 / per_axis as f64);
+        let phase = (index + 1) as f64 / len as f64 * tau / t;
+        out[2 * k] = phase.sin();
+        out[2 * k + 1] = phase.cos();
     }
     out
 }

@@ -37,6 +37,9 @@ pub struct DeviceWeights {
     pub opm: Vec<LayerSlot>,
     /// DRM conv1–conv6, then the head.
     pub drm: Vec<LayerSlot>,
+    /// OPM block 0's position weights, for the position terms of plans whose block 0 runs
+    /// conv3x3_tiled16_opm_input (N a positive multiple of 4).
+    pub position_weights: Option<tiled::PositionWeights>,
     /// The checkpoint's settings.
     pub config: ModelConfig,
 }
@@ -120,10 +123,13 @@ impl DeviceWeights {
             bytemuck::cast_slice(&data),
             wgpu::BufferUsages::STORAGE,
         );
+        let position_weights =
+            (n > 0 && n % 4 == 0).then(|| tiled::PositionWeights::of(&weights.opm()[0], n));
         Self {
             buffer,
             opm,
             drm,
+            position_weights,
             config: weights.config().clone(),
         }
     }

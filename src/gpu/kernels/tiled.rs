@@ -109,6 +109,91 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
     out
 }
 
+/// OPM block 0's weights on the position channels, kept on the host (`[o][n][tap]`, n over the
+/// N row channels then the N column channels) to precompute the position terms per plan.
+#[derive(Clone, Debug)]
+pub struct PositionWeights {
+    cout: usize,
+    per_axis: usize,
+    weight: Vec<f32>,
+}
+
+impl PositionWeights {
+    /// Block 0's (`layer`) weights on its 2N position inputs (PyTorch channels 3 … 3 + 2N).
+    pub fn of(layer: &FoldedLayer, per_axis: usize) -> Self {
+        let (cin, cout) = (layer.spec.cin, layer.spec.cout);
+        let mut weight = Vec::with_capacity(cout * 2 * per_axis * 9);
+        for o in 0..cout {
+            for n in 0..2 * per_axis {
+                for k in 0..9 {
+                    weight.push(layer.weight[(o * cin + 3 + n) * 9 + k]);
+                }
+            }
+        }
+        Self {
+            cout,
+            per_axis,
+            weight,
+        }
+    }
+}
+
+/// Where a line's own index sits among its neighbours: the taps `kx` (or `ky`) that stay
+/// inside the canvas, for edge case 0 (first line), 1 (interior), 2 (last line).
+const EDGE_TAPS: [[bool; 3]; 3] = [[false, true, true], [true; 3], [true, true, false]];
+
+/// Block 0's position terms for a `height × width` network canvas, for conv3x3_tiled16_opm_input:
+/// the position map is separable (rows carry N channels, columns N), so the 3×3 convolution of
+/// its row channels at (y, x) depends on x only through which column taps stay inside the
+/// canvas, and likewise for the columns. Rows first, `[(y·3 + e)·cout_groups + og]` for the
+/// column edge case e of x, then columns, `[height·3·cout_groups + (x·3 + e)·cout_groups + og]`
+/// for the row edge case e of y; each vec4 holds 4 output channels. Summed in f64.
+pub fn position_terms(w: &PositionWeights, height: usize, width: usize) -> Vec<[f32; 4]> {
+    let n = w.per_axis;
+    let groups = w.cout.div_ceil(4);
+    let mut out = Vec::with_capacity((height + width) * 3 * groups);
+    // axis 0: rows (the line varies with ky, the edge case selects kx); axis 1: columns
+    for (axis, len) in [(0, height), (1, width)] {
+        for line in 0..len {
+            // the N values of the neighbouring lines line − 1, line, line + 1 (None outside)
+            let near: Vec<Option<Vec<f64>>> = (0..3)
+                .map(|t| {
+                    let i = (line + t).checked_sub(1).filter(|&i| i < len)?;
+                    Some(crate::preprocess::position_line(i, len, n))
+                })
+                .collect();
+            for taps in EDGE_TAPS {
+                for og in 0..groups {
+                    let mut v = [0.0f32; 4];
+                    for (i, slot) in v.iter_mut().enumerate() {
+                        let o = og * 4 + i;
+                        if o >= w.cout {
+                            continue;
+                        }
+                        let mut sum = 0.0f64;
+                        for (t, values) in near.iter().enumerate() {
+                            let Some(values) = values else { continue };
+                            for (u, _) in taps.iter().enumerate().filter(|(_, &on)| on) {
+                                let k = match axis {
+                                    0 => t * 3 + u,
+                                    _ => u * 3 + t,
+                                };
+                                for (c, value) in values.iter().enumerate() {
+                                    let weight = w.weight[(o * 2 * n + axis * n + c) * 9 + k];
+                                    sum += weight as f64 * value;
+                                }
+                            }
+                        }
+                        *slot = sum as f32;
+                    }
+                    out.push(v);
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,5 +235,66 @@ mod tests {
             }
         }
         assert_eq!(workgroups(10, 3, 3, false), [1, 1, 2]);
+    }
+
+    /// The edge case of line `i` of `len` (conv3x3_tiled.wgsl `edge`).
+    fn edge(i: usize, len: usize) -> usize {
+        match i {
+            0 => 0,
+            _ if i + 1 == len => 2,
+            _ => 1,
+        }
+    }
+
+    /// The precomputed terms equal the 3×3 convolution of the position channels of the
+    /// position map itself (zero padding), at every pixel of a small canvas.
+    #[test]
+    fn position_terms_equal_the_convolution_of_the_map() {
+        use crate::model::{opm_layers, ModelConfig};
+        use crate::preprocess::position_map;
+        let n = 4;
+        let spec = opm_layers(&ModelConfig::default())[0].clone();
+        let (cin, cout) = (spec.cin, spec.cout);
+        let weight: Vec<f32> = (0..spec.weight_len())
+            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+            .collect();
+        let layer = FoldedLayer {
+            spec,
+            weight,
+            bias: vec![0.0; cout],
+        };
+        let w = PositionWeights::of(&layer, n);
+        let (h, wd) = (5, 7);
+        let terms = position_terms(&w, h, wd);
+        let groups = cout / 4;
+        assert_eq!(terms.len(), (h + wd) * 3 * groups);
+        let map = position_map(h, wd, n);
+        for y in 0..h {
+            for x in 0..wd {
+                for o in 0..cout {
+                    let mut want = 0.0f64;
+                    for c in 0..2 * n {
+                        for ky in 0..3 {
+                            for kx in 0..3 {
+                                let (yy, xx) = (y + ky, x + kx);
+                                if yy < 1 || xx < 1 || yy > h || xx > wd {
+                                    continue;
+                                }
+                                let value = map[(c * h + yy - 1) * wd + xx - 1] as f64;
+                                want += layer.weight[(o * cin + 3 + c) * 9 + ky * 3 + kx] as f64
+                                    * value;
+                            }
+                        }
+                    }
+                    let row = terms[(y * 3 + edge(x, wd)) * groups + o / 4][o % 4];
+                    let col = terms[h * 3 * groups + (x * 3 + edge(y, h)) * groups + o / 4][o % 4];
+                    let got = (row + col) as f64;
+                    assert!(
+                        (got - want).abs() < 1e-5,
+                        "({y}, {x}) channel {o}: {got} vs {want}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -111,7 +111,7 @@ pub(super) struct PlanBuffers {
     pub stats: wgpu::Buffer,
     /// The packed canvas, `[r g b d | s M 0 0]` per pixel.
     pub frame: wgpu::Buffer,
-    /// The position tables (rows, then columns).
+    /// The position tables (rows, then columns), then block 0's position terms.
     pub position: wgpu::Buffer,
     /// The packed half-resolution canvas (half mode only).
     pub half_frame: Option<wgpu::Buffer>,
@@ -130,12 +130,18 @@ pub(super) struct PlanBuffers {
 impl PlanBuffers {
     /// Allocates every buffer `layout` needs.
     pub fn new(alloc: &mut Allocator<'_>, layout: &BandLayout) -> Result<Self> {
+        // block 0's position terms are written by the host when the plan is built
+        let position = alloc.buffer(
+            "dgor.position.tables",
+            layout.bytes_of("dgor.position.tables"),
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        )?;
         let mut storage = |label: &str| alloc.storage(label, layout.bytes_of(label));
         Ok(Self {
             partials: storage("dgor.reduce.partials")?,
             stats: storage("dgor.reduce.stats")?,
             frame: storage("dgor.frame.packed")?,
-            position: storage("dgor.position.tables")?,
+            position,
             half_frame: match layout.half_resolution {
                 true => Some(storage("dgor.frame.half")?),
                 false => None,

@@ -216,10 +216,7 @@ impl BandLayout {
         let mut buffers = vec![
             whole("dgor.reduce.partials", partial_count as u64 * PARTIAL_BYTES),
             whole("dgor.reduce.stats", STATS_BYTES),
-            whole(
-                "dgor.position.tables",
-                ((network.height + network.width) * shape.position_per_axis.max(1) * 4) as u64,
-            ),
+            whole("dgor.position.tables", position_bytes(shape, network)),
             whole("dgor.opm.band_a", band_bytes),
             whole("dgor.opm.band_b", band_bytes),
             whole("dgor.opm.winograd_v", winograd.v_bytes),
@@ -293,6 +290,23 @@ impl BandLayout {
 }
 
 /// Head rows of `band` with bands of `band_rows` rows over `rows` rows.
+/// The position buffer: the row and column tables (`(Hn + Wn)·N` f32), then block 0's position
+/// terms (`kernels::tiled::position_terms`: `(Hn + Wn)·3` vec4 per output group).
+fn position_bytes(shape: &NetworkShape, network: Size) -> u64 {
+    let lines = (network.height + network.width) as u64;
+    let n = shape.position_per_axis as u64;
+    let terms = match n {
+        0 => 0,
+        _ => lines * 3 * shape.opm[0].cout_groups as u64 * 16,
+    };
+    lines * n.max(1) * 4 + terms
+}
+
+/// Byte offset of block 0's position terms in the position buffer.
+pub fn position_terms_offset(shape_per_axis: usize, network: Size) -> u64 {
+    ((network.height + network.width) * shape_per_axis * 4) as u64
+}
+
 fn band_range(band: usize, band_rows: usize, rows: usize) -> Range<usize> {
     let start = band * band_rows;
     start..(start + band_rows).min(rows)

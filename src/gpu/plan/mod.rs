@@ -21,13 +21,13 @@ use buffers::{Allocator, ParamsArena, PlanBuffers};
 use emit::Emitter;
 use groups::PlanBindGroups;
 use inputs::InputCache;
-use layout::{BandLayout, DeviceLimits, NetworkShape, OpmShape};
+use layout::{position_terms_offset, BandLayout, DeviceLimits, NetworkShape, OpmShape};
 
 pub use groups::GroupId;
 pub use layout::WINOGRAD_SCRATCH_BYTES;
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
-use super::kernels::Kernels;
+use super::kernels::{tiled, Kernels};
 use super::resources::Resources;
 use super::weights::DeviceWeights;
 use crate::frame::{DepthKind, Size};
@@ -307,6 +307,7 @@ impl Plan {
         if ctx.weights.config.position_channels_per_axis > 0 {
             compute_position_tables(ctx, &bind_groups, &position_tables);
         }
+        write_position_terms(ctx, &buffers, layout.network);
         Ok(Self {
             size,
             depth_kind,
@@ -498,6 +499,17 @@ fn network_shape(weights: &DeviceWeights, conv: ConvAlgorithm) -> NetworkShape {
         opm,
         drm_cout_groups,
         position_per_axis: weights.config.position_channels_per_axis,
+    }
+}
+
+/// Writes block 0's position terms after the tables (conv3x3_tiled16_opm_input reads them in
+/// place of the position channels; `kernels::tiled::position_terms`).
+fn write_position_terms(ctx: &PlanContext<'_>, buffers: &PlanBuffers, network: Size) {
+    if let Some(weights) = &ctx.weights.position_weights {
+        let terms = tiled::position_terms(weights, network.height, network.width);
+        let offset = position_terms_offset(ctx.weights.config.position_channels_per_axis, network);
+        ctx.queue
+            .write_buffer(&buffers.position, offset, bytemuck::cast_slice(&terms));
     }
 }
 

@@ -254,6 +254,86 @@ fn mac2(q: Quad, x: vec4<f32>, ta: Tap, tb: Tap) -> Quad {
     return Quad(mac(q.a, x, ta), mac(q.b, x, tb));
 }
 
+// One weight per lane spread over the subgroup: input channel 0 of a tap for output channels
+// 0–3 (`lo`) and 4–7 (`hi`) of a pair.
+struct Tap1 {
+    lo: vec4<f32>,
+    hi: vec4<f32>,
+}
+
+fn spread1(w: f32) -> Tap1 {
+    return Tap1(
+        vec4<f32>(subgroupBroadcast(w, 0u), subgroupBroadcast(w, 1u), subgroupBroadcast(w, 2u), subgroupBroadcast(w, 3u)),
+        vec4<f32>(subgroupBroadcast(w, 4u), subgroupBroadcast(w, 5u), subgroupBroadcast(w, 6u), subgroupBroadcast(w, 7u)),
+    );
+}
+
+fn mac1(q: Quad, x: f32, ta: Tap1, tb: Tap1) -> Quad {
+    let v = vec4<f32>(x);
+    return Quad(Pair(fma(ta.lo, v, q.a.lo), fma(ta.hi, v, q.a.hi)), Pair(fma(tb.lo, v, q.b.lo), fma(tb.hi, v, q.b.hi)));
+}
+
+// A 2×2 tile × 16 channels.
+struct Tile16 {
+    a00: Quad,
+    a01: Quad,
+    a10: Quad,
+    a11: Quad,
+}
+
+// OPM block 0's second input group, whose only channel is s (lanes M, 0, 0 have zero weights):
+// one scalar per pixel and one weight per lane and tap, a quarter of a full group's work.
+fn stereo_group(t: Tile16, y: i32, x: i32, wa: u32, wb: u32, tap_stride: u32) -> Tile16 {
+    let s00 = pixel(SOURCE_OPM_INPUT, y, x, 1u).x;
+    let s01 = pixel(SOURCE_OPM_INPUT, y, x + 1, 1u).x;
+    let s02 = pixel(SOURCE_OPM_INPUT, y, x + 2, 1u).x;
+    let s03 = pixel(SOURCE_OPM_INPUT, y, x + 3, 1u).x;
+    let s10 = pixel(SOURCE_OPM_INPUT, y + 1, x, 1u).x;
+    let s11 = pixel(SOURCE_OPM_INPUT, y + 1, x + 1, 1u).x;
+    let s12 = pixel(SOURCE_OPM_INPUT, y + 1, x + 2, 1u).x;
+    let s13 = pixel(SOURCE_OPM_INPUT, y + 1, x + 3, 1u).x;
+    let s20 = pixel(SOURCE_OPM_INPUT, y + 2, x, 1u).x;
+    let s21 = pixel(SOURCE_OPM_INPUT, y + 2, x + 1, 1u).x;
+    let s22 = pixel(SOURCE_OPM_INPUT, y + 2, x + 2, 1u).x;
+    let s23 = pixel(SOURCE_OPM_INPUT, y + 2, x + 3, 1u).x;
+    let s30 = pixel(SOURCE_OPM_INPUT, y + 3, x, 1u).x;
+    let s31 = pixel(SOURCE_OPM_INPUT, y + 3, x + 1, 1u).x;
+    let s32 = pixel(SOURCE_OPM_INPUT, y + 3, x + 2, 1u).x;
+    let s33 = pixel(SOURCE_OPM_INPUT, y + 3, x + 3, 1u).x;
+    var a00 = t.a00;
+    var a01 = t.a01;
+    var a10 = t.a10;
+    var a11 = t.a11;
+    var ta = spread1(weights[wa].x);
+    var tb = spread1(weights[wb].x);
+    a00 = mac1(a00, s00, ta, tb); a01 = mac1(a01, s01, ta, tb); a10 = mac1(a10, s10, ta, tb); a11 = mac1(a11, s11, ta, tb);
+    ta = spread1(weights[wa + tap_stride].x);
+    tb = spread1(weights[wb + tap_stride].x);
+    a00 = mac1(a00, s01, ta, tb); a01 = mac1(a01, s02, ta, tb); a10 = mac1(a10, s11, ta, tb); a11 = mac1(a11, s12, ta, tb);
+    ta = spread1(weights[wa + 2u * tap_stride].x);
+    tb = spread1(weights[wb + 2u * tap_stride].x);
+    a00 = mac1(a00, s02, ta, tb); a01 = mac1(a01, s03, ta, tb); a10 = mac1(a10, s12, ta, tb); a11 = mac1(a11, s13, ta, tb);
+    ta = spread1(weights[wa + 3u * tap_stride].x);
+    tb = spread1(weights[wb + 3u * tap_stride].x);
+    a00 = mac1(a00, s10, ta, tb); a01 = mac1(a01, s11, ta, tb); a10 = mac1(a10, s20, ta, tb); a11 = mac1(a11, s21, ta, tb);
+    ta = spread1(weights[wa + 4u * tap_stride].x);
+    tb = spread1(weights[wb + 4u * tap_stride].x);
+    a00 = mac1(a00, s11, ta, tb); a01 = mac1(a01, s12, ta, tb); a10 = mac1(a10, s21, ta, tb); a11 = mac1(a11, s22, ta, tb);
+    ta = spread1(weights[wa + 5u * tap_stride].x);
+    tb = spread1(weights[wb + 5u * tap_stride].x);
+    a00 = mac1(a00, s12, ta, tb); a01 = mac1(a01, s13, ta, tb); a10 = mac1(a10, s22, ta, tb); a11 = mac1(a11, s23, ta, tb);
+    ta = spread1(weights[wa + 6u * tap_stride].x);
+    tb = spread1(weights[wb + 6u * tap_stride].x);
+    a00 = mac1(a00, s20, ta, tb); a01 = mac1(a01, s21, ta, tb); a10 = mac1(a10, s30, ta, tb); a11 = mac1(a11, s31, ta, tb);
+    ta = spread1(weights[wa + 7u * tap_stride].x);
+    tb = spread1(weights[wb + 7u * tap_stride].x);
+    a00 = mac1(a00, s21, ta, tb); a01 = mac1(a01, s22, ta, tb); a10 = mac1(a10, s31, ta, tb); a11 = mac1(a11, s32, ta, tb);
+    ta = spread1(weights[wa + 8u * tap_stride].x);
+    tb = spread1(weights[wb + 8u * tap_stride].x);
+    a00 = mac1(a00, s22, ta, tb); a01 = mac1(a01, s23, ta, tb); a10 = mac1(a10, s32, ta, tb); a11 = mac1(a11, s33, ta, tb);
+    return Tile16(a00, a01, a10, a11);
+}
+
 fn add(a: Quad, b: Quad) -> Quad {
     return Quad(Pair(a.a.lo + b.a.lo, a.a.hi + b.a.hi), Pair(a.b.lo + b.b.lo, a.b.hi + b.b.hi));
 }
@@ -301,9 +381,9 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let tap_stride = params.cin_groups * 8u;
     var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
     var wb = wa + 9u * tap_stride;
-    // OPM block 0 convolves the frame's two groups here and adds its position groups from the
-    // precomputed terms below.
-    let groups = select(params.cin_groups, 2u, source == SOURCE_OPM_INPUT);
+    // OPM block 0 convolves the frame's first group (r g b d) here, its second (s alone) in
+    // `stereo_group`, and adds its position groups from the precomputed terms.
+    let groups = select(params.cin_groups, 1u, source == SOURCE_OPM_INPUT);
     for (var g = 0u; g < groups; g++) {
         let x00 = pixel(source, y, x, g);
         let x01 = pixel(source, y, x + 1, g);
@@ -351,6 +431,13 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
         a00 = mac2(a00, x22, ta, tb); a01 = mac2(a01, x23, ta, tb); a10 = mac2(a10, x32, ta, tb); a11 = mac2(a11, x33, ta, tb);
         wa += 8u;
         wb += 8u;
+    }
+    if source == SOURCE_OPM_INPUT {
+        let t = stereo_group(Tile16(a00, a01, a10, a11), y, x, wa, wb, tap_stride);
+        a00 = t.a00;
+        a01 = t.a01;
+        a10 = t.a10;
+        a11 = t.a11;
     }
     if source == SOURCE_OPM_INPUT && params.pos_per_axis > 0u {
         a00 = add(a00, position_terms(row, col, og));

@@ -1,6 +1,6 @@
 //! Criterion benches: end-to-end refinement at 320×256, 640×512 and 1280×1024 (the last
-//! skipped when `CI` is set), and every distinct convolution-layer shape alone, each with
-//! throughput in pixels. The device work finishes inside the timed region (`iter_custom` waits
+//! skipped when `CI` is set), the CPU time to encode one GPU-resident frame (up to 3840×2160),
+//! and every distinct convolution-layer shape alone, each with throughput in pixels. The device work finishes inside the timed region (`iter_custom` waits
 //! for the device before reading the clock).
 //!
 //! `cargo bench --bench refine` (release build; wgpu validation is off). Set `DGOR_CONV=direct`
@@ -11,7 +11,7 @@
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use dgor_gpu::bench::{LayerRunner, SyntheticFrame};
+use dgor_gpu::bench::{DeviceInputs, LayerRunner, SyntheticFrame};
 use dgor_gpu::gpu::{create_device, AdapterSelection, GpuContext};
 use dgor_gpu::model::LayerKind;
 use dgor_gpu::{ConvAlgorithm, ModelConfig, Refiner, RefinerOptions, Resolution, Weights};
@@ -83,6 +83,54 @@ fn end_to_end(c: &mut Criterion) {
     group.finish();
 }
 
+/// What an embedding viewer pays on its CPU per frame: `Refiner::encode` into a fresh command
+/// encoder and `finish`, for a GPU-resident frame whose plan and input bind groups exist (the
+/// encoders are dropped unsubmitted, so the device does no work and nothing but the encoding is
+/// timed). Planning a size runs no network, so 3840×2160 is cheap here.
+fn encode(c: &mut Criterion) {
+    let Some(ctx) = context() else { return };
+    let weights = Weights::random(ModelConfig::default(), 1);
+    let options = options();
+    let mut group = c.benchmark_group(format!("encode/{:?}", options.conv_algorithm));
+    group
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(200))
+        .measurement_time(Duration::from_secs(1));
+    for (w, h) in [(640, 512), (1280, 1024), (3840, 2160)] {
+        let mut refiner =
+            Refiner::new(&ctx.device, &ctx.queue, &weights, options).expect("refiner");
+        let data = SyntheticFrame::new(w, h);
+        let inputs = DeviceInputs::new(&ctx.device, &ctx.queue, &data);
+        let frame = inputs.frame(w, h);
+        let encoder = || {
+            ctx.device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("dgor.bench.encode"),
+                })
+        };
+        // The plan and the input bind groups are built on first use.
+        let mut first = encoder();
+        refiner.encode(&mut first, &frame).expect("plan");
+        drop(first.finish());
+        if let Some(plan) = refiner.plan() {
+            eprintln!(
+                "{w}x{h}: {} dispatches, {} bands, {:.0} MiB of device memory",
+                plan.dispatches,
+                plan.band_count,
+                plan.device_bytes as f64 / (1 << 20) as f64
+            );
+        }
+        group.bench_function(BenchmarkId::from_parameter(format!("{w}x{h}")), |b| {
+            b.iter(|| {
+                let mut e = encoder();
+                refiner.encode(&mut e, &frame).expect("encode");
+                e.finish()
+            })
+        });
+    }
+    group.finish();
+}
+
 fn layers(c: &mut Criterion) {
     let Some(ctx) = context() else { return };
     let weights = Weights::random(ModelConfig::default(), 1);
@@ -140,5 +188,5 @@ fn layers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, end_to_end, layers);
+criterion_group!(benches, end_to_end, encode, layers);
 criterion_main!(benches);

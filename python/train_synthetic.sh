@@ -16,8 +16,14 @@
 #  2. M trained by the fusion L1 as well, 350 steps;
 #  3. the OPM head bias shifted by +0.5, the value chosen on the validation sets (never on
 #     the evaluation sets).
+# RECIPE=budget trains the larger-budget candidate instead (weights issue, item 3: at least 20×
+# the first weights' 18 M pixel-steps, crops of 256 px and a whole-frame phase): stage 1 as
+# above (seed 20), then 740 steps at 256² crops (seed 21), then 120 steps on whole 320×256
+# frames at lr 1e-4 (seed 22) — 369.7 M pixel-steps. It exports the OPM bias shifts 0, 0.5 and
+# 1.0 and evaluates them on the validation sets only, to choose among them; ~4 h at one thread
+# here, minutes on a GPU (DEVICE=cuda).
 # Interrupted? Run it again: data already written is kept and each stage resumes from its
-# checkpoint ($DATA/stage*.pt).
+# checkpoint ($DATA/stage*.pt, $DATA/budget/*.pt).
 set -euo pipefail
 PY=${PY:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv/bin/python}
 DATA=${DATA:-/tmp/dgor}
@@ -39,14 +45,36 @@ synth "$DATA/val320" --seed 13 --sequences 6 --frames 2 --split train
     --synthetic "$DATA/val320" --sample-frames 12 --layered-frames 12 --seed 41
 FIRST="$DATA/first-weights.safetensors"
 [ -f "$FIRST" ] || git show c018fee:weights/dgornet-synthetic.safetensors > "$FIRST"
-COMMON=(--data "$DATA/train320" --data "$DATA/train640" --batch-pairs 3 --crop 128 128
+TRAIN=(--data "$DATA/train320" --data "$DATA/train640")
+COMMON=(--batch-pairs 3 --crop 128 128
         --lr 3e-4 --warmup 20 --threads "$THREADS" --device "$DEVICE" --holes-fraction 0.5
         --network-fraction 0.4 --mask-target gt --no-mask-balance --mask-weight 1.0
         --mask-pos-weight 2.0 --drm-lr-scale 0.0 --checkpoint-every 50 --resume)
-$PY -m dgornet.train "${COMMON[@]}" --init "$FIRST" --depth-alignment robust-affine \
+if [ "${RECIPE:-default}" = budget ]; then
+  B="$DATA/budget"
+  mkdir -p "$B"
+  $PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$FIRST" --depth-alignment robust-affine \
+      --reset-drm-head --mask-from-bce-only --steps 600 --stop-at 200 --seed 20 \
+      --checkpoint "$B/stage1.pt" --log "$B/stage1.jsonl" --out "$B/stage1.safetensors"
+  $PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --crop 256 256 --checkpoint-every 20 \
+      --init "$B/stage1.safetensors" --steps 740 --seed 21 \
+      --checkpoint "$B/stage2.pt" --log "$B/stage2.jsonl" --out "$B/stage2.safetensors"
+  $PY -m dgornet.train --data "$DATA/train320" "${COMMON[@]}" --crop full --lr 1e-4 \
+      --warmup 10 --checkpoint-every 10 --init "$B/stage2.safetensors" --steps 120 --seed 22 \
+      --checkpoint "$B/stage3.pt" --log "$B/stage3.jsonl" --out "$B/stage3.safetensors"
+  for bias in 0.0 0.5 1.0; do
+    $PY -m dgornet.export --shift-opm-bias "$bias" "$B/stage3.safetensors" "$B/final_b$bias.safetensors"
+    for set in synthetic samples layered; do
+      $PY -m dgornet.evaluate --data "$DATA/val/$set" --weights "$B/final_b$bias.safetensors" \
+          --json "$B/val_b${bias}_$set.json" --tables "$B/val_b${bias}_$set.md"
+    done
+  done
+  exit 0
+fi
+$PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$FIRST" --depth-alignment robust-affine \
     --reset-drm-head --mask-from-bce-only --steps 600 --stop-at 200 --seed 10 \
     --checkpoint "$DATA/stage1.pt" --log "$DATA/stage1.jsonl" --out "$DATA/stage1.safetensors"
-$PY -m dgornet.train "${COMMON[@]}" --init "$DATA/stage1.safetensors" --steps 350 --seed 11 \
+$PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$DATA/stage1.safetensors" --steps 350 --seed 11 \
     --checkpoint "$DATA/stage2.pt" --log "$DATA/stage2.jsonl" --out "$DATA/stage2.safetensors"
 $PY -m dgornet.export --shift-opm-bias 0.5 "$DATA/stage2.safetensors" "$OUT"
 for set in synthetic samples layered; do

@@ -104,7 +104,7 @@ pub struct BenchReport {
     pub median_ms: f64,
     /// Median wall milliseconds of a GPU-resident frame: encode, submit, wait.
     pub gpu_frame_ms: f64,
-    /// Median CPU milliseconds to encode one frame into a command encoder.
+    /// Median CPU milliseconds to encode one frame into a command encoder and finish it.
     pub encode_ms: f64,
     /// Giga-flops of one frame (2 × multiply-accumulates of every convolution).
     pub gflop_per_frame: f64,
@@ -163,7 +163,7 @@ impl fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "  GPU-resident frame: {:.1} ms; CPU encode: {:.3} ms; first frame (with planning): {:.1} ms",
+            "  GPU-resident frame: {:.1} ms; CPU encode + finish: {:.3} ms; first frame (with planning): {:.1} ms",
             self.gpu_frame_ms, self.encode_ms, self.first_frame_ms
         )?;
         match &self.layers {
@@ -271,8 +271,9 @@ pub(crate) fn wait(device: &wgpu::Device) -> Result<()> {
         })
 }
 
-/// The frame's inputs as GPU resources, as an embedding host would hold them.
-pub(crate) struct DeviceInputs {
+/// A synthetic frame's inputs as GPU resources, as an embedding host would hold them (the left
+/// image a texture, the maps storage buffers).
+pub struct DeviceInputs {
     _left: wgpu::Texture,
     left_view: wgpu::TextureView,
     disparity: wgpu::Buffer,
@@ -280,7 +281,8 @@ pub(crate) struct DeviceInputs {
 }
 
 impl DeviceInputs {
-    pub(crate) fn new(device: &wgpu::Device, queue: &wgpu::Queue, data: &SyntheticFrame) -> Self {
+    /// Uploads `data` to `device`.
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, data: &SyntheticFrame) -> Self {
         use wgpu::util::DeviceExt;
         let rgba: Vec<f32> = data
             .rgb
@@ -321,7 +323,8 @@ impl DeviceInputs {
         }
     }
 
-    pub(crate) fn frame(&self, width: usize, height: usize) -> GpuFrame<'_> {
+    /// The GPU-resident frame over these resources (`width × height` as uploaded).
+    pub fn frame(&self, width: usize, height: usize) -> GpuFrame<'_> {
         GpuFrame {
             width,
             height,
@@ -370,8 +373,11 @@ pub fn run(
             label: Some("dgor.bench.frame"),
         });
         refiner.encode(&mut encoder, &gpu_frame)?;
+        // wgpu records the pass into the device's command buffer in `finish`: part of the
+        // host's cost of a frame.
+        let commands = encoder.finish();
         let encoded = t.elapsed().as_secs_f64() * 1e3;
-        queue.submit([encoder.finish()]);
+        queue.submit([commands]);
         wait(device)?;
         // The first use of new input resources builds their bind groups; skip it.
         if i > 0 {

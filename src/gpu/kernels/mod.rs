@@ -148,6 +148,21 @@ pub enum LayoutKind {
     FuseUpsampled,
 }
 
+impl LayoutKind {
+    /// Every kind, in declaration order (`kind as usize` indexes it).
+    pub const ALL: [LayoutKind; 9] = [
+        LayoutKind::Layer,
+        LayoutKind::ReduceBuffers,
+        LayoutKind::ReduceTextures,
+        LayoutKind::PackBuffers,
+        LayoutKind::PackTextures,
+        LayoutKind::Position,
+        LayoutKind::Fuse,
+        LayoutKind::Downsample,
+        LayoutKind::FuseUpsampled,
+    ];
+}
+
 /// One pipeline of a family: the kernel, its WGSL entry point and its bind-group layout.
 #[derive(Clone, Copy, Debug)]
 pub struct EntryPoint {
@@ -339,21 +354,32 @@ fn layout(device: &wgpu::Device, label: &str, slots: &[(u32, Slot)]) -> wgpu::Bi
     })
 }
 
+/// One pipeline layout per bind-group layout, shared by every pipeline of that shape: wgpu
+/// re-checks the bound groups whenever consecutive dispatches change pipeline layout, so
+/// sharing it keeps that work out of the per-frame encode.
+fn pipeline_layouts(device: &wgpu::Device, layouts: &Layouts) -> Vec<wgpu::PipelineLayout> {
+    LayoutKind::ALL
+        .iter()
+        .map(|&kind| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(&format!("dgor.pipeline_layout.{kind:?}")),
+                bind_group_layouts: &[Some(layouts.get(kind))],
+                immediate_size: 0,
+            })
+        })
+        .collect()
+}
+
 fn pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
-    bgl: &wgpu::BindGroupLayout,
+    layout: &wgpu::PipelineLayout,
     entry: &str,
 ) -> wgpu::ComputePipeline {
     let label = format!("dgor.pipeline.{entry}");
-    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(&label),
-        bind_group_layouts: &[Some(bgl)],
-        immediate_size: 0,
-    });
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(&label),
-        layout: Some(&layout),
+        layout: Some(layout),
         module,
         entry_point: Some(entry),
         compilation_options: Default::default(),
@@ -365,6 +391,7 @@ impl Kernels {
     /// Compiles every family the device supports (the slow part of creating a Refiner).
     pub fn new(device: &wgpu::Device) -> Self {
         let layouts = Layouts::new(device);
+        let pipeline_layouts = pipeline_layouts(device, &layouts);
         let tiled = supports_tiled(device);
         let mut pipelines: Vec<Option<wgpu::ComputePipeline>> =
             (0..Kernel::COUNT).map(|_| None).collect();
@@ -375,8 +402,9 @@ impl Kernels {
                 source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(family.source)),
             });
             for entry in family.entry_points {
-                let bgl = layouts.get(entry.layout);
-                pipelines[entry.kernel as usize] = Some(pipeline(device, &module, bgl, entry.name));
+                let layout = &pipeline_layouts[entry.layout as usize];
+                pipelines[entry.kernel as usize] =
+                    Some(pipeline(device, &module, layout, entry.name));
             }
         }
         Self {

@@ -11,7 +11,7 @@ use super::position::PositionParams;
 use super::reduce::ReduceParams;
 use super::resample::ResampleParams;
 use super::winograd::WinogradParams;
-use super::{source, FAMILIES, PARAMS_BINDING_SIZE};
+use super::{source, LayoutKind, FAMILIES, PARAMS_BINDING_SIZE};
 
 fn parse(name: &str, src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -241,4 +241,17 @@ fn the_fma_peak_kernel_validates_and_matches_its_params() {
         size,
         &members,
     );
+}
+
+#[test]
+fn every_layout_kind_indexes_its_own_pipeline_layout() {
+    // Kernels::new indexes the shared pipeline layouts by `kind as usize`.
+    for (i, kind) in LayoutKind::ALL.iter().enumerate() {
+        assert_eq!(*kind as usize, i, "{kind:?}");
+    }
+    for family in FAMILIES {
+        for entry in family.entry_points {
+            assert!(LayoutKind::ALL.contains(&entry.layout), "{}", entry.name);
+        }
+    }
 }

@@ -14,9 +14,13 @@ use crate::{Error, Result};
 
 /// Bytes per vec4 channel group of one pixel.
 pub(crate) const GROUP_BYTES: u64 = 16;
-/// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too):
-/// small enough to stay cheap next to the bands, large enough that a chunk fills the device.
-pub const WINOGRAD_SCRATCH_BYTES: u64 = 32 << 20;
+/// Upper bound on each of the Winograd scratch buffers V and M (the binding limit applies too).
+/// Every chunk of tile rows costs three dispatches, and each dispatch ~1 µs of host CPU in
+/// wgpu's encode and finish, so the scratch is as large as lavapipe's 128 MiB bindings: at
+/// 1280×1024 a frame is 206 dispatches instead of 608 with 32 MiB (docs/PERFORMANCE.md), for
+/// 190 MiB more device memory. Embedders short of memory cap the chunks with
+/// `BandOptions::max_winograd_tile_rows`.
+pub const WINOGRAD_SCRATCH_BYTES: u64 = 128 << 20;
 
 /// The device limits a layout respects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -27,7 +27,7 @@ pub use groups::GroupId;
 pub use layout::WINOGRAD_SCRATCH_BYTES;
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
-use super::kernels::{tiled, Kernels};
+use super::kernels::{tiled, Kernel, Kernels};
 use super::resources::Resources;
 use super::weights::DeviceWeights;
 use crate::frame::{DepthKind, Size};
@@ -402,7 +402,11 @@ impl Plan {
             frame,
             textures,
         );
-        let work = |pass: &mut wgpu::ComputePass<'_>, dispatch: &Dispatch| {
+        // `current` is the pipeline last set on the pass: consecutive dispatches of one kernel
+        // (a layer's bands and chunks) set it once.
+        let work = |pass: &mut wgpu::ComputePass<'_>,
+                    current: &mut Option<Kernel>,
+                    dispatch: &Dispatch| {
             let (kernel, group) = match dispatch.binding {
                 Binding::Plan(id) => (dispatch.kernel, self.bind_groups.get(id)),
                 Binding::InputReduce => (dispatch.kernel.for_inputs(textures), &inputs.reduce),
@@ -410,7 +414,10 @@ impl Plan {
                     (dispatch.kernel.for_inputs(textures), &inputs.pack[chunk])
                 }
             };
-            pass.set_pipeline(kernels.pipeline(kernel));
+            if *current != Some(kernel) {
+                pass.set_pipeline(kernels.pipeline(kernel));
+                *current = Some(kernel);
+            }
             pass.set_bind_group(0, group, &[dispatch.params_offset]);
             let [x, y, z] = dispatch.workgroups;
             pass.dispatch_workgroups(x, y, z);
@@ -421,8 +428,9 @@ impl Plan {
                     label: Some("dgor.refine"),
                     timestamp_writes: None,
                 });
+                let mut current = None;
                 for dispatch in &self.dispatches[range] {
-                    work(&mut pass, dispatch);
+                    work(&mut pass, &mut current, dispatch);
                 }
             }
             Recording::Timed(query_set) => {
@@ -435,7 +443,8 @@ impl Plan {
                             end_of_pass_write_index: Some(2 * i as u32 + 1),
                         }),
                     });
-                    work(&mut pass, dispatch);
+                    // A new pass starts with no pipeline.
+                    work(&mut pass, &mut None, dispatch);
                 }
             }
         }

@@ -1,7 +1,8 @@
 //! Criterion benches: end-to-end refinement at 320×256, 640×512 and 1280×1024 (the last
-//! skipped when `CI` is set), the CPU time to encode one GPU-resident frame (up to 3840×2160),
-//! and every distinct convolution-layer shape alone, each with throughput in pixels. The device work finishes inside the timed region (`iter_custom` waits
-//! for the device before reading the clock).
+//! skipped when `CI` is set), every distinct convolution-layer shape alone, each with
+//! throughput in pixels, and the host's CPU time to encode and finish one GPU-resident frame
+//! (up to 3840×2160, no device work). Where the device works, it finishes inside the timed
+//! region (`iter_custom` waits for the device before reading the clock).
 //!
 //! `cargo bench --bench refine` (release build; wgpu validation is off). Set `DGOR_CONV=direct`
 //! or `tiled` to bench one variant (default: Auto), `DGOR_SCALE=2` for half resolution,

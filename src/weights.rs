@@ -31,6 +31,18 @@ pub struct FoldedLayer {
     pub bias: Vec<f32>,
 }
 
+#[cfg(test)]
+impl FoldedLayer {
+    /// A layer of `spec` whose `i`-th weight is `weight(i)`, with zero bias (packing tests).
+    pub(crate) fn from_fn(spec: LayerSpec, weight: impl Fn(usize) -> f32) -> Self {
+        Self {
+            weight: (0..spec.weight_len()).map(weight).collect(),
+            bias: vec![0.0; spec.cout],
+            spec,
+        }
+    }
+}
+
 /// A validated, folded DGORNet checkpoint.
 ///
 /// Its fields are private so that every `Weights` went through the checks at load (or is

@@ -83,12 +83,7 @@ mod tests {
     fn conv6_packs_one_padded_pair() {
         let spec = drm_layers()[5].clone();
         let (cin, cout) = (spec.cin, spec.cout);
-        let weight: Vec<f32> = (0..spec.weight_len()).map(|i| i as f32 + 1.0).collect();
-        let layer = FoldedLayer {
-            spec,
-            weight,
-            bias: vec![0.0; cout],
-        };
+        let layer = FoldedLayer::from_fn(spec, |i| i as f32 + 1.0);
         let lanes = identity_lanes(cin);
         let packed = pack_weights(&layer, &lanes);
         let groups = lanes.len() / 4;

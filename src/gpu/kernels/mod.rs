@@ -354,9 +354,9 @@ fn layout(device: &wgpu::Device, label: &str, slots: &[(u32, Slot)]) -> wgpu::Bi
     })
 }
 
-/// One pipeline layout per bind-group layout, shared by every pipeline of that shape: wgpu
-/// re-checks the bound groups whenever consecutive dispatches change pipeline layout, so
-/// sharing it keeps that work out of the per-frame encode.
+/// One pipeline layout per bind-group layout, shared by every pipeline of that shape (wgpu
+/// re-checks the bound groups when consecutive dispatches change pipeline layout; on lavapipe
+/// the encode time did not change measurably, docs/PERFORMANCE.md).
 fn pipeline_layouts(device: &wgpu::Device, layouts: &Layouts) -> Vec<wgpu::PipelineLayout> {
     LayoutKind::ALL
         .iter()

@@ -206,12 +206,7 @@ mod tests {
     fn drm_layers_pad_their_last_pair() {
         let spec = drm_layers()[1].clone();
         let (cin, cout) = (spec.cin, spec.cout);
-        let weight: Vec<f32> = (0..spec.weight_len()).map(|i| i as f32 + 1.0).collect();
-        let layer = FoldedLayer {
-            spec,
-            weight,
-            bias: vec![0.0; cout],
-        };
+        let layer = FoldedLayer::from_fn(spec, |i| i as f32 + 1.0);
         let lanes = identity_lanes(cin);
         let packed = pack_weights(&layer, &lanes);
         let groups = lanes.len() / 4;
@@ -255,14 +250,7 @@ mod tests {
         let n = 4;
         let spec = opm_layers(&ModelConfig::default())[0].clone();
         let (cin, cout) = (spec.cin, spec.cout);
-        let weight: Vec<f32> = (0..spec.weight_len())
-            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
-            .collect();
-        let layer = FoldedLayer {
-            spec,
-            weight,
-            bias: vec![0.0; cout],
-        };
+        let layer = FoldedLayer::from_fn(spec, |i| ((i * 7919) % 101) as f32 / 50.0 - 1.0);
         let w = PositionWeights::of(&layer, n);
         let (h, wd) = (5, 7);
         let terms = position_terms(&w, h, wd);

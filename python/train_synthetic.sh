@@ -19,9 +19,10 @@
 # RECIPE=budget trains the larger-budget candidate instead (weights issue, item 3: at least 20×
 # the first weights' 18 M pixel-steps, crops of 256 px and a whole-frame phase): stage 1 as
 # above (seed 20), then 740 steps at 256² crops (seed 21), then 120 steps on whole 320×256
-# frames at lr 1e-4 (seed 22) — 369.7 M pixel-steps. It exports the OPM bias shifts 0, 0.5 and
-# 1.0 and evaluates them on the validation sets only, to choose among them; ~4 h at one thread
-# here, minutes on a GPU (DEVICE=cuda).
+# frames at lr 1e-4 (seed 22) — 369.7 M pixel-steps. It exports the OPM bias shifts 0 … 2.0
+# and evaluates them on the validation sets only, to choose among them; ~2.5 h at two threads
+# here, minutes on a GPU (DEVICE=cuda). Run to the end on 2026-12-18, it did not beat the
+# default out of family and is not shipped (docs/RESULTS.md "The budget run").
 # Interrupted? Run it again: data already written is kept and each stage resumes from its
 # checkpoint ($DATA/stage*.pt, $DATA/budget/*.pt).
 set -euo pipefail
@@ -62,7 +63,7 @@ if [ "${RECIPE:-default}" = budget ]; then
   $PY -m dgornet.train --data "$DATA/train320" "${COMMON[@]}" --crop full --lr 1e-4 \
       --warmup 10 --checkpoint-every 10 --init "$B/stage2.safetensors" --steps 120 --seed 22 \
       --checkpoint "$B/stage3.pt" --log "$B/stage3.jsonl" --out "$B/stage3.safetensors"
-  for bias in 0.0 0.5 1.0; do
+  for bias in 0.0 0.5 1.0 1.5 2.0; do
     $PY -m dgornet.export --shift-opm-bias "$bias" "$B/stage3.safetensors" "$B/final_b$bias.safetensors"
     for set in synthetic samples layered; do
       $PY -m dgornet.evaluate --data "$DATA/val/$set" --weights "$B/final_b$bias.safetensors" \

@@ -1,13 +1,15 @@
-// Winograd F(4×4, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
+// Winograd F(6×6, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
 //
-//   winograd_input    V[ξ][t][g] = (Bᵀ d B)[ξ]   d = the 6×6 input patch of 4×4 output tile t
-//   winograd_gemm32   M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (36 independent GEMMs;
+//   winograd_input    V[ξ][t][g] = (Bᵀ d B)[ξ]   d = the 8×8 input patch of 6×6 output tile t
+//   winograd_gemm32   M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (64 independent GEMMs;
 //   winograd_gemm64   the same, 64 output channels per invocation, where cout allows)
 //   winograd_output   y = Aᵀ M A + bias, LeakyReLU, stored into the output band
 //
-// A 4×4 output tile costs 36 multiplies per (input, output) channel pair instead of 144, so the
-// GEMM does a quarter of the direct kernel's arithmetic. U = G g Gᵀ is computed on the host in
-// f64 (src/gpu/kernels/winograd.rs `pack_weights`, whose tests check the matrices below).
+// A 6×6 output tile costs 64 multiplies per (input, output) channel pair instead of 324, so the
+// GEMM does a fifth of the direct kernel's arithmetic (F(4×4, 3×3), before: a quarter, with
+// 36/16 = 2.25 GEMM loads and transform accesses per output pixel against 64/36 = 1.78 now).
+// U = G g Gᵀ is computed on the host in f64 (src/gpu/kernels/winograd.rs `pack_weights`, whose
+// tests check the matrices below).
 //
 // Why three passes: on CPU adapters every storage access is a per-lane loop, so what matters is
 // FMAs per load. The GEMM has no 3×3 halo: an invocation holds 4 tiles × 32 output channels and
@@ -18,10 +20,17 @@
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
 // vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,
-// ξ = 6·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
-// t % tiles_x; its output origin is (out_row0 + 4·(t / tiles_x), 4·(t % tiles_x)).
+// ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
+// t % tiles_x; its output origin is (out_row0 + 6·(t / tiles_x), 6·(t % tiles_x)).
 // Weights (vec4): `[block][ξ][g][lane 0..7][k 0..3]`: lane l holds input channel 4g + l/2 and
 // output channels 32·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3.
+//
+// The points are 0, 1, −1, 1/2, −1/2, 2, −2 and ∞; every coefficient of Bᵀ and Aᵀ is exact in
+// binary. Bᵀ = [1 0 -21/4 0 21/4 0 -1 0; 0 1 1 -17/4 -17/4 1 1 0; 0 -1 1 17/4 -17/4 -1 1 0;
+// 0 2 4 -5/2 -5 1/2 1 0; 0 -2 4 5/2 -5 -1/2 1 0; 0 1/2 1/4 -5/2 -5/4 2 1 0;
+// 0 -1/2 1/4 5/2 -5/4 -2 1 0; 0 -1 0 21/4 0 -21/4 0 1], Aᵀ = [1 1 1 1 1 1 1 0;
+// 0 1 -1 1/2 -1/2 2 -2 0; 0 1 1 1/4 1/4 4 4 0; 0 1 -1 1/8 -1/8 8 -8 0;
+// 0 1 1 1/16 1/16 16 16 0; 0 1 -1 1/32 -1/32 32 -32 1].
 
 // Keep in sync with `WinogradParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct WinogradParams {
@@ -46,6 +55,10 @@ struct WinogradParams {
 // Tiles one workgroup of winograd_gemm32 computes (64 invocations × 4); the host pads each
 // chunk's tiles to a multiple of it (`kernels::winograd::GEMM_TILES`, checked by its test).
 const GEMM_TILES: u32 = 256u;
+// Output pixels per side of a tile and transformed values per tile (`kernels::winograd::TILE`
+// and `XI_COUNT`, checked by its test).
+const TILE: u32 = 6u;
+const XI_COUNT: u32 = 64u;
 
 @group(0) @binding(0) var<uniform> params: WinogradParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
@@ -73,16 +86,34 @@ struct Six {
     v5: vec4<f32>,
 }
 
-// Bᵀ applied to one line of the patch. Points 0, 1, −1, 1/2, −2 and ∞: half the f32 rounding
-// error of the usual 0, ±1, ±2 (every coefficient is exact in binary). Bᵀ = [1 -3/2 -2 3/2 1 0; 0 -1 1/2 5/2 1 0; 0 1 -5/2 1/2 1 0; 0 -2 -1 2 1 0; 0 1/2 -1 -1/2 1 0; 0 1 -3/2 -2 3/2 1].
-fn input_line(d0: vec4<f32>, d1: vec4<f32>, d2: vec4<f32>, d3: vec4<f32>, d4: vec4<f32>, d5: vec4<f32>) -> Six {
-    return Six(
-        d0 - 1.5 * d1 - 2.0 * d2 + 1.5 * d3 + d4,
-        -d1 + 0.5 * d2 + 2.5 * d3 + d4,
-        d1 - 2.5 * d2 + 0.5 * d3 + d4,
-        -2.0 * d1 - d2 + 2.0 * d3 + d4,
-        0.5 * d1 - d2 - 0.5 * d3 + d4,
-        d1 - 1.5 * d2 - 2.0 * d3 + 1.5 * d4 + d5,
+struct Eight {
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    v3: vec4<f32>,
+    v4: vec4<f32>,
+    v5: vec4<f32>,
+    v6: vec4<f32>,
+    v7: vec4<f32>,
+}
+
+// Bᵀ applied to one line of the 8-sample patch (the symmetric point pairs share their sums).
+fn input_line(d0: vec4<f32>, d1: vec4<f32>, d2: vec4<f32>, d3: vec4<f32>, d4: vec4<f32>, d5: vec4<f32>, d6: vec4<f32>, d7: vec4<f32>) -> Eight {
+    let a1 = d2 - 4.25 * d4 + d6;
+    let b1 = d1 - 4.25 * d3 + d5;
+    let a3 = 4.0 * d2 - 5.0 * d4 + d6;
+    let b3 = 2.0 * d1 - 2.5 * d3 + 0.5 * d5;
+    let a5 = 0.25 * d2 - 1.25 * d4 + d6;
+    let b5 = 0.5 * d1 - 2.5 * d3 + 2.0 * d5;
+    return Eight(
+        d0 - 5.25 * d2 + 5.25 * d4 - d6,
+        a1 + b1,
+        a1 - b1,
+        a3 + b3,
+        a3 - b3,
+        a5 + b5,
+        a5 - b5,
+        d7 - d1 + 5.25 * (d3 - d5),
     );
 }
 
@@ -95,8 +126,8 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     if t >= params.tile_count {
         return;
     }
-    let y = i32(params.out_row0 + (t / params.tiles_x) * 4u) - 1;
-    let x = i32((t % params.tiles_x) * 4u) - 1;
+    let y = i32(params.out_row0 + (t / params.tiles_x) * TILE) - 1;
+    let x = i32((t % params.tiles_x) * TILE) - 1;
 
     let r0 = input_line(
         pixel(y + 0, x + 0, g),
@@ -105,6 +136,8 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 0, x + 3, g),
         pixel(y + 0, x + 4, g),
         pixel(y + 0, x + 5, g),
+        pixel(y + 0, x + 6, g),
+        pixel(y + 0, x + 7, g),
     );
     let r1 = input_line(
         pixel(y + 1, x + 0, g),
@@ -113,6 +146,8 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 1, x + 3, g),
         pixel(y + 1, x + 4, g),
         pixel(y + 1, x + 5, g),
+        pixel(y + 1, x + 6, g),
+        pixel(y + 1, x + 7, g),
     );
     let r2 = input_line(
         pixel(y + 2, x + 0, g),
@@ -121,6 +156,8 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 2, x + 3, g),
         pixel(y + 2, x + 4, g),
         pixel(y + 2, x + 5, g),
+        pixel(y + 2, x + 6, g),
+        pixel(y + 2, x + 7, g),
     );
     let r3 = input_line(
         pixel(y + 3, x + 0, g),
@@ -129,6 +166,8 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 3, x + 3, g),
         pixel(y + 3, x + 4, g),
         pixel(y + 3, x + 5, g),
+        pixel(y + 3, x + 6, g),
+        pixel(y + 3, x + 7, g),
     );
     let r4 = input_line(
         pixel(y + 4, x + 0, g),
@@ -137,6 +176,8 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 4, x + 3, g),
         pixel(y + 4, x + 4, g),
         pixel(y + 4, x + 5, g),
+        pixel(y + 4, x + 6, g),
+        pixel(y + 4, x + 7, g),
     );
     let r5 = input_line(
         pixel(y + 5, x + 0, g),
@@ -145,51 +186,103 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 5, x + 3, g),
         pixel(y + 5, x + 4, g),
         pixel(y + 5, x + 5, g),
+        pixel(y + 5, x + 6, g),
+        pixel(y + 5, x + 7, g),
+    );
+    let r6 = input_line(
+        pixel(y + 6, x + 0, g),
+        pixel(y + 6, x + 1, g),
+        pixel(y + 6, x + 2, g),
+        pixel(y + 6, x + 3, g),
+        pixel(y + 6, x + 4, g),
+        pixel(y + 6, x + 5, g),
+        pixel(y + 6, x + 6, g),
+        pixel(y + 6, x + 7, g),
+    );
+    let r7 = input_line(
+        pixel(y + 7, x + 0, g),
+        pixel(y + 7, x + 1, g),
+        pixel(y + 7, x + 2, g),
+        pixel(y + 7, x + 3, g),
+        pixel(y + 7, x + 4, g),
+        pixel(y + 7, x + 5, g),
+        pixel(y + 7, x + 6, g),
+        pixel(y + 7, x + 7, g),
     );
     let stride = params.cin_groups * params.tiles_padded;
     let base = t * params.cin_groups + g;
-    let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0);
+    let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);
     output[base + 0u * stride] = c0.v0;
-    output[base + 6u * stride] = c0.v1;
-    output[base + 12u * stride] = c0.v2;
-    output[base + 18u * stride] = c0.v3;
-    output[base + 24u * stride] = c0.v4;
-    output[base + 30u * stride] = c0.v5;
-    let c1 = input_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1);
+    output[base + 8u * stride] = c0.v1;
+    output[base + 16u * stride] = c0.v2;
+    output[base + 24u * stride] = c0.v3;
+    output[base + 32u * stride] = c0.v4;
+    output[base + 40u * stride] = c0.v5;
+    output[base + 48u * stride] = c0.v6;
+    output[base + 56u * stride] = c0.v7;
+    let c1 = input_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1);
     output[base + 1u * stride] = c1.v0;
-    output[base + 7u * stride] = c1.v1;
-    output[base + 13u * stride] = c1.v2;
-    output[base + 19u * stride] = c1.v3;
-    output[base + 25u * stride] = c1.v4;
-    output[base + 31u * stride] = c1.v5;
-    let c2 = input_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2);
+    output[base + 9u * stride] = c1.v1;
+    output[base + 17u * stride] = c1.v2;
+    output[base + 25u * stride] = c1.v3;
+    output[base + 33u * stride] = c1.v4;
+    output[base + 41u * stride] = c1.v5;
+    output[base + 49u * stride] = c1.v6;
+    output[base + 57u * stride] = c1.v7;
+    let c2 = input_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2);
     output[base + 2u * stride] = c2.v0;
-    output[base + 8u * stride] = c2.v1;
-    output[base + 14u * stride] = c2.v2;
-    output[base + 20u * stride] = c2.v3;
-    output[base + 26u * stride] = c2.v4;
-    output[base + 32u * stride] = c2.v5;
-    let c3 = input_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3);
+    output[base + 10u * stride] = c2.v1;
+    output[base + 18u * stride] = c2.v2;
+    output[base + 26u * stride] = c2.v3;
+    output[base + 34u * stride] = c2.v4;
+    output[base + 42u * stride] = c2.v5;
+    output[base + 50u * stride] = c2.v6;
+    output[base + 58u * stride] = c2.v7;
+    let c3 = input_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3);
     output[base + 3u * stride] = c3.v0;
-    output[base + 9u * stride] = c3.v1;
-    output[base + 15u * stride] = c3.v2;
-    output[base + 21u * stride] = c3.v3;
-    output[base + 27u * stride] = c3.v4;
-    output[base + 33u * stride] = c3.v5;
-    let c4 = input_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4);
+    output[base + 11u * stride] = c3.v1;
+    output[base + 19u * stride] = c3.v2;
+    output[base + 27u * stride] = c3.v3;
+    output[base + 35u * stride] = c3.v4;
+    output[base + 43u * stride] = c3.v5;
+    output[base + 51u * stride] = c3.v6;
+    output[base + 59u * stride] = c3.v7;
+    let c4 = input_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4);
     output[base + 4u * stride] = c4.v0;
-    output[base + 10u * stride] = c4.v1;
-    output[base + 16u * stride] = c4.v2;
-    output[base + 22u * stride] = c4.v3;
-    output[base + 28u * stride] = c4.v4;
-    output[base + 34u * stride] = c4.v5;
-    let c5 = input_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5);
+    output[base + 12u * stride] = c4.v1;
+    output[base + 20u * stride] = c4.v2;
+    output[base + 28u * stride] = c4.v3;
+    output[base + 36u * stride] = c4.v4;
+    output[base + 44u * stride] = c4.v5;
+    output[base + 52u * stride] = c4.v6;
+    output[base + 60u * stride] = c4.v7;
+    let c5 = input_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5);
     output[base + 5u * stride] = c5.v0;
-    output[base + 11u * stride] = c5.v1;
-    output[base + 17u * stride] = c5.v2;
-    output[base + 23u * stride] = c5.v3;
-    output[base + 29u * stride] = c5.v4;
-    output[base + 35u * stride] = c5.v5;
+    output[base + 13u * stride] = c5.v1;
+    output[base + 21u * stride] = c5.v2;
+    output[base + 29u * stride] = c5.v3;
+    output[base + 37u * stride] = c5.v4;
+    output[base + 45u * stride] = c5.v5;
+    output[base + 53u * stride] = c5.v6;
+    output[base + 61u * stride] = c5.v7;
+    let c6 = input_line(r0.v6, r1.v6, r2.v6, r3.v6, r4.v6, r5.v6, r6.v6, r7.v6);
+    output[base + 6u * stride] = c6.v0;
+    output[base + 14u * stride] = c6.v1;
+    output[base + 22u * stride] = c6.v2;
+    output[base + 30u * stride] = c6.v3;
+    output[base + 38u * stride] = c6.v4;
+    output[base + 46u * stride] = c6.v5;
+    output[base + 54u * stride] = c6.v6;
+    output[base + 62u * stride] = c6.v7;
+    let c7 = input_line(r0.v7, r1.v7, r2.v7, r3.v7, r4.v7, r5.v7, r6.v7, r7.v7);
+    output[base + 7u * stride] = c7.v0;
+    output[base + 15u * stride] = c7.v1;
+    output[base + 23u * stride] = c7.v2;
+    output[base + 31u * stride] = c7.v3;
+    output[base + 39u * stride] = c7.v4;
+    output[base + 47u * stride] = c7.v5;
+    output[base + 55u * stride] = c7.v6;
+    output[base + 63u * stride] = c7.v7;
 }
 
 // Sixteen output channels of one tile at one ξ (the GEMM holds two per tile).
@@ -297,7 +390,7 @@ fn winograd_gemm32(
     let block = wg.x;
     let groups = params.cin_groups;
     var a = zero_acc32();
-    var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
+    var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (lane & 7u) * 4u;
     var v = (xi * params.tiles_padded + t0) * groups;
     let step = 64u * groups;
     for (var g = 0u; g < groups; g++) {
@@ -328,9 +421,9 @@ fn winograd_gemm64(
     let groups = params.cin_groups;
     var a = zero_acc32();
     var b = zero_acc32();
-    var w = params.weight_offset + ((block * 36u + xi) * groups) * 32u + (lane & 7u) * 4u;
+    var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (lane & 7u) * 4u;
     // From one 32-channel weight block to the next.
-    let next = 36u * groups * 32u;
+    let next = XI_COUNT * groups * 32u;
     var v = (xi * params.tiles_padded + t0) * groups;
     let step = 64u * groups;
     for (var g = 0u; g < groups; g++) {
@@ -358,13 +451,21 @@ struct Four {
     v3: vec4<f32>,
 }
 
-// Aᵀ applied to one line: Aᵀ = [1 1 1 1 1 0; 0 1 -1 1/2 -2 0; 0 1 1 1/4 4 0; 0 1 -1 1/8 -8 1].
-fn output_line(m0: vec4<f32>, m1: vec4<f32>, m2: vec4<f32>, m3: vec4<f32>, m4: vec4<f32>, m5: vec4<f32>) -> Four {
-    return Four(
-        m0 + m1 + m2 + m3 + m4,
-        m1 - m2 + 0.5 * m3 - 2.0 * m4,
-        m1 + m2 + 0.25 * m3 + 4.0 * m4,
-        m1 - m2 + 0.125 * m3 - 8.0 * m4 + m5,
+// Aᵀ applied to one line of 8 transformed values: the 6 outputs.
+fn output_line(m0: vec4<f32>, m1: vec4<f32>, m2: vec4<f32>, m3: vec4<f32>, m4: vec4<f32>, m5: vec4<f32>, m6: vec4<f32>, m7: vec4<f32>) -> Six {
+    let p = m1 + m2;
+    let q = m1 - m2;
+    let r = m3 + m4;
+    let s = m3 - m4;
+    let t = m5 + m6;
+    let u = m5 - m6;
+    return Six(
+        m0 + p + r + t,
+        q + 0.5 * s + 2.0 * u,
+        p + 0.25 * r + 4.0 * t,
+        q + 0.125 * s + 8.0 * u,
+        p + 0.0625 * r + 16.0 * t,
+        q + 0.03125 * s + 32.0 * u + m7,
     );
 }
 
@@ -394,24 +495,22 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
         input[base + 3u * stride],
         input[base + 4u * stride],
         input[base + 5u * stride],
-    );
-    let r1 = output_line(
         input[base + 6u * stride],
         input[base + 7u * stride],
+    );
+    let r1 = output_line(
         input[base + 8u * stride],
         input[base + 9u * stride],
         input[base + 10u * stride],
         input[base + 11u * stride],
-    );
-    let r2 = output_line(
         input[base + 12u * stride],
         input[base + 13u * stride],
         input[base + 14u * stride],
         input[base + 15u * stride],
+    );
+    let r2 = output_line(
         input[base + 16u * stride],
         input[base + 17u * stride],
-    );
-    let r3 = output_line(
         input[base + 18u * stride],
         input[base + 19u * stride],
         input[base + 20u * stride],
@@ -419,46 +518,98 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
         input[base + 22u * stride],
         input[base + 23u * stride],
     );
-    let r4 = output_line(
+    let r3 = output_line(
         input[base + 24u * stride],
         input[base + 25u * stride],
         input[base + 26u * stride],
         input[base + 27u * stride],
         input[base + 28u * stride],
         input[base + 29u * stride],
-    );
-    let r5 = output_line(
         input[base + 30u * stride],
         input[base + 31u * stride],
+    );
+    let r4 = output_line(
         input[base + 32u * stride],
         input[base + 33u * stride],
         input[base + 34u * stride],
         input[base + 35u * stride],
+        input[base + 36u * stride],
+        input[base + 37u * stride],
+        input[base + 38u * stride],
+        input[base + 39u * stride],
     );
-    let row = params.out_row0 + (t / params.tiles_x) * 4u;
-    let col = (t % params.tiles_x) * 4u;
-    let c0 = output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0);
-    let b0 = Four(c0.v0 + bias, c0.v1 + bias, c0.v2 + bias, c0.v3 + bias);
-    store_pixel(row + 0u, col + 0u, og, b0.v0);
-    store_pixel(row + 1u, col + 0u, og, b0.v1);
-    store_pixel(row + 2u, col + 0u, og, b0.v2);
-    store_pixel(row + 3u, col + 0u, og, b0.v3);
-    let c1 = output_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1);
-    let b1 = Four(c1.v0 + bias, c1.v1 + bias, c1.v2 + bias, c1.v3 + bias);
-    store_pixel(row + 0u, col + 1u, og, b1.v0);
-    store_pixel(row + 1u, col + 1u, og, b1.v1);
-    store_pixel(row + 2u, col + 1u, og, b1.v2);
-    store_pixel(row + 3u, col + 1u, og, b1.v3);
-    let c2 = output_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2);
-    let b2 = Four(c2.v0 + bias, c2.v1 + bias, c2.v2 + bias, c2.v3 + bias);
-    store_pixel(row + 0u, col + 2u, og, b2.v0);
-    store_pixel(row + 1u, col + 2u, og, b2.v1);
-    store_pixel(row + 2u, col + 2u, og, b2.v2);
-    store_pixel(row + 3u, col + 2u, og, b2.v3);
-    let c3 = output_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3);
-    let b3 = Four(c3.v0 + bias, c3.v1 + bias, c3.v2 + bias, c3.v3 + bias);
-    store_pixel(row + 0u, col + 3u, og, b3.v0);
-    store_pixel(row + 1u, col + 3u, og, b3.v1);
-    store_pixel(row + 2u, col + 3u, og, b3.v2);
-    store_pixel(row + 3u, col + 3u, og, b3.v3);
+    let r5 = output_line(
+        input[base + 40u * stride],
+        input[base + 41u * stride],
+        input[base + 42u * stride],
+        input[base + 43u * stride],
+        input[base + 44u * stride],
+        input[base + 45u * stride],
+        input[base + 46u * stride],
+        input[base + 47u * stride],
+    );
+    let r6 = output_line(
+        input[base + 48u * stride],
+        input[base + 49u * stride],
+        input[base + 50u * stride],
+        input[base + 51u * stride],
+        input[base + 52u * stride],
+        input[base + 53u * stride],
+        input[base + 54u * stride],
+        input[base + 55u * stride],
+    );
+    let r7 = output_line(
+        input[base + 56u * stride],
+        input[base + 57u * stride],
+        input[base + 58u * stride],
+        input[base + 59u * stride],
+        input[base + 60u * stride],
+        input[base + 61u * stride],
+        input[base + 62u * stride],
+        input[base + 63u * stride],
+    );
+    let row = params.out_row0 + (t / params.tiles_x) * TILE;
+    let col = (t % params.tiles_x) * TILE;
+    let c0 = output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);
+    store_pixel(row + 0u, col + 0u, og, c0.v0 + bias);
+    store_pixel(row + 1u, col + 0u, og, c0.v1 + bias);
+    store_pixel(row + 2u, col + 0u, og, c0.v2 + bias);
+    store_pixel(row + 3u, col + 0u, og, c0.v3 + bias);
+    store_pixel(row + 4u, col + 0u, og, c0.v4 + bias);
+    store_pixel(row + 5u, col + 0u, og, c0.v5 + bias);
+    let c1 = output_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1);
+    store_pixel(row + 0u, col + 1u, og, c1.v0 + bias);
+    store_pixel(row + 1u, col + 1u, og, c1.v1 + bias);
+    store_pixel(row + 2u, col + 1u, og, c1.v2 + bias);
+    store_pixel(row + 3u, col + 1u, og, c1.v3 + bias);
+    store_pixel(row + 4u, col + 1u, og, c1.v4 + bias);
+    store_pixel(row + 5u, col + 1u, og, c1.v5 + bias);
+    let c2 = output_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2);
+    store_pixel(row + 0u, col + 2u, og, c2.v0 + bias);
+    store_pixel(row + 1u, col + 2u, og, c2.v1 + bias);
+    store_pixel(row + 2u, col + 2u, og, c2.v2 + bias);
+    store_pixel(row + 3u, col + 2u, og, c2.v3 + bias);
+    store_pixel(row + 4u, col + 2u, og, c2.v4 + bias);
+    store_pixel(row + 5u, col + 2u, og, c2.v5 + bias);
+    let c3 = output_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3);
+    store_pixel(row + 0u, col + 3u, og, c3.v0 + bias);
+    store_pixel(row + 1u, col + 3u, og, c3.v1 + bias);
+    store_pixel(row + 2u, col + 3u, og, c3.v2 + bias);
+    store_pixel(row + 3u, col + 3u, og, c3.v3 + bias);
+    store_pixel(row + 4u, col + 3u, og, c3.v4 + bias);
+    store_pixel(row + 5u, col + 3u, og, c3.v5 + bias);
+    let c4 = output_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4);
+    store_pixel(row + 0u, col + 4u, og, c4.v0 + bias);
+    store_pixel(row + 1u, col + 4u, og, c4.v1 + bias);
+    store_pixel(row + 2u, col + 4u, og, c4.v2 + bias);
+    store_pixel(row + 3u, col + 4u, og, c4.v3 + bias);
+    store_pixel(row + 4u, col + 4u, og, c4.v4 + bias);
+    store_pixel(row + 5u, col + 4u, og, c4.v5 + bias);
+    let c5 = output_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5);
+    store_pixel(row + 0u, col + 5u, og, c5.v0 + bias);
+    store_pixel(row + 1u, col + 5u, og, c5.v1 + bias);
+    store_pixel(row + 2u, col + 5u, og, c5.v2 + bias);
+    store_pixel(row + 3u, col + 5u, og, c5.v3 + bias);
+    store_pixel(row + 4u, col + 5u, og, c5.v4 + bias);
+    store_pixel(row + 5u, col + 5u, og, c5.v5 + bias);
 }

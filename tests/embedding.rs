@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::random_frame::{max_abs_diff, RandomFrame};
+use common::random_frame::{max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{gpu, report};
 use dgor_gpu::low_level::read_f32;
 use dgor_gpu::{DepthAlignment, DepthKind, Error, ModelConfig, Refiner, RefinerOptions, Weights};
@@ -322,7 +322,8 @@ fn mismatched_gpu_inputs_are_errors() {
 }
 
 /// Viewers hold 8-bit textures. Unorm-to-float conversion may differ from `k/255` in the last
-/// bit, so this path is held to the engine's tolerance (≤ 1e-3 px, ≤ 1e-4 occlusion), not 1e-5.
+/// bit, so this path is held to the engine's tolerance (≤ 1e-4 occlusion, and
+/// `random_frame::random_tolerance` on the disparity), not 1e-5.
 #[test]
 fn rgba8_left_texture_matches_cpu_path_within_engine_tolerance() {
     let Some(ctx) = gpu() else { return };
@@ -343,9 +344,10 @@ fn rgba8_left_texture_matches_cpu_path_within_engine_tolerance() {
     );
     let e_disp = max_abs_diff(&disparity, &cpu_path.refined_disparity);
     let e_occ = max_abs_diff(&occlusion, &cpu_path.occlusion);
-    report(&format!("Rgba8Unorm left texture vs CPU path: disparity {e_disp:.2e} (tol 1e-3), occlusion {e_occ:.2e} (tol 1e-4)"));
+    let tol_disp = random_tolerance(&cpu_path.refined_disparity, DEFAULT_ULPS);
+    report(&format!("Rgba8Unorm left texture vs CPU path: disparity {e_disp:.2e} (tol {tol_disp:.1e}), occlusion {e_occ:.2e} (tol 1e-4)"));
     assert!(
-        e_disp <= 1e-3 && e_occ <= 1e-4,
+        e_disp <= tol_disp && e_occ <= 1e-4,
         "disparity {e_disp:e}, occlusion {e_occ:e}"
     );
 }

@@ -1,11 +1,13 @@
 //! The GPU engine against the CPU reference on random sizes (1..=97 per side) and random weights.
 //!
-//! Tolerances: ≤ 1e-3 px on refined disparity and refined inverse depth, ≤ 1e-4 on occlusion.
+//! Tolerances: ≤ 1e-4 on occlusion; ≤ 1e-3 px on refined disparity and refined inverse depth,
+//! or 128 f32 ulps of the largest refined value where random weights push it into the hundreds
+//! (`random_frame::random_tolerance`).
 //! `PROPTEST_CASES` raises the number of cases (default 10 here, to keep CI short).
 
 mod common;
 
-use common::random_frame::{max_abs_diff, RandomFrame};
+use common::random_frame::{max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{gpu, report};
 use dgor_gpu::preprocess::DepthFit;
 use dgor_gpu::{cpu, DepthAlignment, DepthKind, ModelConfig, Refiner, RefinerOptions, Weights};
@@ -32,20 +34,22 @@ fn check(
     let e_disp = max_abs_diff(&gpu.refined_disparity, &reference.refined_disparity);
     let e_occ = max_abs_diff(&gpu.occlusion, &reference.occlusion);
     let e_inv = max_abs_diff(&gpu.refined_inverse_depth, &reference.refined_inverse_depth);
+    let tol_disp = random_tolerance(&reference.refined_disparity, DEFAULT_ULPS);
+    let tol_inv = random_tolerance(&reference.refined_inverse_depth, DEFAULT_ULPS);
     report(&format!(
-        "gpu vs cpu {width}×{height} seed {seed} {kind:?}: disparity {e_disp:.2e} occlusion {e_occ:.2e} inverse depth {e_inv:.2e}"
+        "gpu vs cpu {width}×{height} seed {seed} {kind:?}: disparity {e_disp:.2e} (tol {tol_disp:.1e}) occlusion {e_occ:.2e} inverse depth {e_inv:.2e} (tol {tol_inv:.1e})"
     ));
     prop_assert!(
-        e_disp <= 1e-3,
-        "refined disparity max|err| {e_disp:e} > 1e-3 at {width}×{height}"
+        e_disp <= tol_disp,
+        "refined disparity max|err| {e_disp:e} > {tol_disp:e} at {width}×{height}"
     );
     prop_assert!(
         e_occ <= 1e-4,
         "occlusion max|err| {e_occ:e} > 1e-4 at {width}×{height}"
     );
     prop_assert!(
-        e_inv <= 1e-3,
-        "refined inverse depth max|err| {e_inv:e} > 1e-3 at {width}×{height}"
+        e_inv <= tol_inv,
+        "refined inverse depth max|err| {e_inv:e} > {tol_inv:e} at {width}×{height}"
     );
     Ok(())
 }
@@ -102,7 +106,7 @@ fn gpu_matches_cpu_on_random_sizes_and_weights() {
 /// docs/MODEL.md §2 step 3b on the GPU (the six-moment reductions over several workgroups and
 /// the fit in f32) against the CPU reference's f64 fit, through the whole network, on frames
 /// of 1 to 3 reduction workgroups whose depth follows the disparity with outliers, and on a
-/// frame whose depth is unrelated noise. Tolerances as above: 1e-3 px, 1e-4 occlusion.
+/// frame whose depth is unrelated noise. Tolerances as above.
 #[test]
 fn depth_alignment_matches_cpu() {
     let Some(ctx) = gpu() else { return };
@@ -129,9 +133,12 @@ fn depth_alignment_matches_cpu() {
             let e_occ = max_abs_diff(&gpu.occlusion, &reference.occlusion);
             let e_inv = max_abs_diff(&gpu.refined_inverse_depth, &reference.refined_inverse_depth);
             let fit = trace.depth_fit;
+            let tol_disp = random_tolerance(&reference.refined_disparity, DEFAULT_ULPS);
+            let tol_inv = random_tolerance(&reference.refined_inverse_depth, DEFAULT_ULPS);
             report(&format!(
                 "aligned gpu vs cpu frame {n} {}×{} {kind:?}: fit a {:.4} c {:.4}, disparity \
-                 {e_disp:.2e} occlusion {e_occ:.2e} inverse depth {e_inv:.2e}",
+                 {e_disp:.2e} (tol {tol_disp:.1e}) occlusion {e_occ:.2e} inverse depth \
+                 {e_inv:.2e} (tol {tol_inv:.1e})",
                 data.width, data.height, fit.slope, fit.offset
             ));
             if n < 3 && kind == DepthKind::Depth {
@@ -142,7 +149,7 @@ fn depth_alignment_matches_cpu() {
                 );
             }
             assert!(
-                e_disp <= 1e-3 && e_inv <= 1e-3 && e_occ <= 1e-4,
+                e_disp <= tol_disp && e_inv <= tol_inv && e_occ <= 1e-4,
                 "frame {n} {kind:?}"
             );
         }
@@ -164,10 +171,11 @@ fn position_map_can_be_disabled() {
     let gpu = refiner.refine(&frame).expect("gpu");
     let reference = cpu::refine(&weights, &frame).expect("cpu");
     let e = max_abs_diff(&gpu.refined_disparity, &reference.refined_disparity);
+    let tol = random_tolerance(&reference.refined_disparity, DEFAULT_ULPS);
     report(&format!(
-        "gpu vs cpu without position map: disparity {e:.2e}"
+        "gpu vs cpu without position map: disparity {e:.2e} (tol {tol:.1e})"
     ));
-    assert!(e <= 1e-3, "max|err| {e:e} > 1e-3");
+    assert!(e <= tol, "max|err| {e:e} > {tol:e}");
 }
 
 /// MODEL.md §4.3: where the stereo input is invalid (NaN, ±Inf, ≤ 0) the fusion weight is 0, so

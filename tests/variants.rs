@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::random_frame::{max_abs_diff, RandomFrame};
+use common::random_frame::{max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{case_paths, compare, gpu, report, Case};
 use dgor_gpu::low_level::supports_tiled;
 use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
@@ -145,11 +145,17 @@ fn every_variant_matches_cpu_whole_and_banded() {
                 bd.max(bo).max(bi),
                 max_abs(&reference.refined_disparity)
             ));
-            // 1e-3 px, or 32 f32 ulps (4e-6 relative) of the largest refined value where random
-            // weights push outputs into the hundreds: there the mask's ~2e-6 rounding times
-            // |S − D̂| alone reaches 1e-3 (the golden fixtures, realistic in scale, hold 1e-3).
-            let tol_d = 1e-3f64.max(4e-6 * max_abs(&reference.refined_disparity));
-            let tol_i = 1e-3f64.max(4e-6 * max_abs(&reference.refined_inverse_depth));
+            // `random_tolerance`: 1e-3 px, or f32 ulps of the largest refined value where random
+            // weights push outputs into the hundreds; 32 ulps (4e-6) for the direct sums, 128
+            // (1.5e-5) for Winograd F(6×6, 3×3), whose transforms round about four times as
+            // much (the golden fixtures above hold 1e-3 px for every variant).
+            let ulps = if conv == ConvAlgorithm::Winograd {
+                DEFAULT_ULPS
+            } else {
+                32.0
+            };
+            let tol_d = random_tolerance(&reference.refined_disparity, ulps);
+            let tol_i = random_tolerance(&reference.refined_inverse_depth, ulps);
             for (what, d, o, i) in [("whole", ed, eo, ei), ("3-row bands", rd, ro, ri)] {
                 assert!(
                     d <= tol_d && i <= tol_i,

@@ -440,7 +440,7 @@ pub(crate) fn kernel_label(kernel: Kernel) -> String {
         Kernel::WinogradInput
         | Kernel::WinogradGemm32
         | Kernel::WinogradGemm64
-        | Kernel::WinogradOutput => "Winograd F(4×4,3×3)".to_string(),
+        | Kernel::WinogradOutput => "Winograd F(6×6,3×3)".to_string(),
         other => format!("{other:?}"),
     }
 }

@@ -194,12 +194,14 @@ fn constant(module: &naga::Module, file: &str, name: &str) -> f64 {
 fn constants_shared_with_the_host_agree() {
     let winograd = super::winograd::FAMILY;
     let module = parse(winograd.file, winograd.source);
-    let tiles = constant(&module, winograd.file, "GEMM_TILES");
-    assert_eq!(
-        tiles,
-        super::winograd::GEMM_TILES as f64,
-        "GEMM tiles per workgroup"
-    );
+    for (name, host) in [
+        ("GEMM_TILES", super::winograd::GEMM_TILES),
+        ("TILE", super::winograd::TILE),
+        ("XI_COUNT", super::winograd::XI_COUNT),
+    ] {
+        let shader = constant(&module, winograd.file, name);
+        assert_eq!(shader, host as f64, "{name} in {}", winograd.file);
+    }
     let reduce = super::reduce::FAMILY;
     let module = parse(reduce.file, reduce.source);
     for (name, host) in [

@@ -1,5 +1,5 @@
-//! Winograd F(4×4, 3×3) (conv3x3_winograd.wgsl) for the OPM's wide stride-1 layers, in three
-//! passes per chunk of tile rows: input transform, 36 GEMMs, output transform (ARCHITECTURE.md
+//! Winograd F(6×6, 3×3) (conv3x3_winograd.wgsl) for the OPM's wide stride-1 layers, in three
+//! passes per chunk of tile rows: input transform, 64 GEMMs, output transform (ARCHITECTURE.md
 //! "Kernels"). `U = G·g·Gᵀ` is computed here on the host in f64.
 
 use bytemuck::{Pod, Zeroable};
@@ -38,8 +38,12 @@ pub const FAMILY: Family = Family {
     ],
 };
 
-/// Output pixels per side of a tile.
-pub const TILE: usize = 4;
+/// Output pixels per side of a tile (`TILE` in the shader, checked by the kernel tests).
+pub const TILE: usize = 6;
+/// Input samples per side of a tile's patch, and points of the transform.
+pub const POINTS: usize = TILE + 2;
+/// Transformed values per tile, `ξ = POINTS·a + b`: one GEMM each (`XI_COUNT` in the shader).
+pub const XI_COUNT: usize = POINTS * POINTS;
 /// Tiles one workgroup of `winograd_gemm32` computes (64 invocations × 4); `GEMM_TILES` in the
 /// shader (checked by the kernel tests).
 pub const GEMM_TILES: usize = 256;
@@ -74,7 +78,7 @@ pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32
     let blocks = (cout_groups as usize * 4 / per_invocation) as u32;
     [
         [(tile_count * cin_groups as usize).div_ceil(64) as u32, 1, 1],
-        [blocks, 36, (padded / GEMM_TILES) as u32],
+        [blocks, XI_COUNT as u32, (padded / GEMM_TILES) as u32],
         [
             (tile_count * cout_groups as usize).div_ceil(64) as u32,
             1,
@@ -83,7 +87,7 @@ pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32
     ]
 }
 
-/// Parameters of one chunk of a Winograd F(4×4, 3×3) layer: the same tensors as
+/// Parameters of one chunk of a Winograd F(6×6, 3×3) layer: the same tensors as
 /// [`super::direct::ConvParams`] plus the chunk's tile grid; keep in sync with `WinogradParams`
 /// in shaders/conv3x3_winograd.wgsl (checked by the kernel tests).
 #[repr(C)]
@@ -111,7 +115,7 @@ pub struct WinogradParams {
     pub cout_groups: u32,
     /// Canvas row held in row 0 of the output buffer.
     pub out_buf_row0: u32,
-    /// Tiles per tile row (`⌈out_width / 4⌉`).
+    /// Tiles per tile row (`⌈out_width / 6⌉`).
     pub tiles_x: u32,
     /// Non-zero applies LeakyReLU 0.1.
     pub leaky: u32,
@@ -127,51 +131,60 @@ pub struct WinogradParams {
 /// `winograd_gemm64` takes two blocks) and of its transformed weights.
 pub const OUT_CHANNELS: usize = 32;
 
-/// Winograd F(4×4, 3×3) at the points 0, 1, −1, 1/2, −2 and ∞ (measured in f32 with 128
-/// channels: half the rounding error of the usual 0, ±1, ±2, whose Bᵀ has a 5 and Aᵀ an 8 in
-/// every row). The kernel transform G (6×3); rows are the 6 points of the transformed tile.
-pub const G: [[f64; 3]; 6] = [
+/// Winograd F(6×6, 3×3) at the points 0, 1, −1, 1/2, −1/2, 2, −2 and ∞. F(6×6) does 64/36 =
+/// 1.78 GEMM multiplies and transform accesses per output pixel where F(4×4) did 2.25, at about
+/// three times F(4×4)'s f32 rounding error (measured: ~7e-5 against ~2.5e-5 on a 128-channel
+/// layer of unit-scale activations, both far inside the tolerances; docs/PERFORMANCE.md). The
+/// row scaling puts every inexact coefficient into G, so Bᵀ and Aᵀ are exact in binary. The
+/// kernel transform G (8×3); rows are the 8 points of the transformed tile.
+pub const G: [[f64; 3]; POINTS] = [
     [1.0, 0.0, 0.0],
-    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
-    [-1.0 / 3.0, 1.0 / 3.0, -1.0 / 3.0],
-    [-16.0 / 15.0, -8.0 / 15.0, -4.0 / 15.0],
-    [1.0 / 15.0, -2.0 / 15.0, 4.0 / 15.0],
+    [-2.0 / 9.0, -2.0 / 9.0, -2.0 / 9.0],
+    [-2.0 / 9.0, 2.0 / 9.0, -2.0 / 9.0],
+    [32.0 / 45.0, 16.0 / 45.0, 8.0 / 45.0],
+    [32.0 / 45.0, -16.0 / 45.0, 8.0 / 45.0],
+    [1.0 / 90.0, 2.0 / 90.0, 4.0 / 90.0],
+    [1.0 / 90.0, -2.0 / 90.0, 4.0 / 90.0],
     [0.0, 0.0, 1.0],
 ];
 
-/// The input transform Bᵀ (6×6) conv3x3_winograd.wgsl `input_line` applies.
+/// The input transform Bᵀ (8×8) conv3x3_winograd.wgsl `input_line` applies.
 #[cfg_attr(not(test), allow(dead_code))] // what the shader applies; the tests check it
-pub const BT: [[f64; 6]; 6] = [
-    [1.0, -1.5, -2.0, 1.5, 1.0, 0.0],
-    [0.0, -1.0, 0.5, 2.5, 1.0, 0.0],
-    [0.0, 1.0, -2.5, 0.5, 1.0, 0.0],
-    [0.0, -2.0, -1.0, 2.0, 1.0, 0.0],
-    [0.0, 0.5, -1.0, -0.5, 1.0, 0.0],
-    [0.0, 1.0, -1.5, -2.0, 1.5, 1.0],
+pub const BT: [[f64; POINTS]; POINTS] = [
+    [1.0, 0.0, -5.25, 0.0, 5.25, 0.0, -1.0, 0.0],
+    [0.0, 1.0, 1.0, -4.25, -4.25, 1.0, 1.0, 0.0],
+    [0.0, -1.0, 1.0, 4.25, -4.25, -1.0, 1.0, 0.0],
+    [0.0, 2.0, 4.0, -2.5, -5.0, 0.5, 1.0, 0.0],
+    [0.0, -2.0, 4.0, 2.5, -5.0, -0.5, 1.0, 0.0],
+    [0.0, 0.5, 0.25, -2.5, -1.25, 2.0, 1.0, 0.0],
+    [0.0, -0.5, 0.25, 2.5, -1.25, -2.0, 1.0, 0.0],
+    [0.0, -1.0, 0.0, 5.25, 0.0, -5.25, 0.0, 1.0],
 ];
 
-/// The output transform Aᵀ (4×6) conv3x3_winograd.wgsl `output_line` applies.
+/// The output transform Aᵀ (6×8) conv3x3_winograd.wgsl `output_line` applies.
 #[cfg_attr(not(test), allow(dead_code))] // what the shader applies; the tests check it
-pub const AT: [[f64; 6]; 4] = [
-    [1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
-    [0.0, 1.0, -1.0, 0.5, -2.0, 0.0],
-    [0.0, 1.0, 1.0, 0.25, 4.0, 0.0],
-    [0.0, 1.0, -1.0, 0.125, -8.0, 1.0],
+pub const AT: [[f64; POINTS]; TILE] = [
+    [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
+    [0.0, 1.0, -1.0, 0.5, -0.5, 2.0, -2.0, 0.0],
+    [0.0, 1.0, 1.0, 0.25, 0.25, 4.0, 4.0, 0.0],
+    [0.0, 1.0, -1.0, 0.125, -0.125, 8.0, -8.0, 0.0],
+    [0.0, 1.0, 1.0, 0.0625, 0.0625, 16.0, 16.0, 0.0],
+    [0.0, 1.0, -1.0, 0.03125, -0.03125, 32.0, -32.0, 1.0],
 ];
 
-/// `G·g·Gᵀ` of one 3×3 kernel `g[ky·3 + kx]`, as 36 values `ξ = 6a + b`, in f64.
-pub fn transform_kernel(g: &[f64; 9]) -> [f64; 36] {
-    // t = G·g (6×3), then u = t·Gᵀ (6×6).
-    let mut t = [[0.0f64; 3]; 6];
+/// `G·g·Gᵀ` of one 3×3 kernel `g[ky·3 + kx]`, as 64 values `ξ = 8a + b`, in f64.
+pub fn transform_kernel(g: &[f64; 9]) -> [f64; XI_COUNT] {
+    // t = G·g (8×3), then u = t·Gᵀ (8×8).
+    let mut t = [[0.0f64; 3]; POINTS];
     for (a, row) in t.iter_mut().enumerate() {
         for (kx, v) in row.iter_mut().enumerate() {
             *v = (0..3).map(|ky| G[a][ky] * g[ky * 3 + kx]).sum();
         }
     }
-    let mut u = [0.0f64; 36];
-    for a in 0..6 {
-        for b in 0..6 {
-            u[a * 6 + b] = (0..3).map(|kx| t[a][kx] * G[b][kx]).sum();
+    let mut u = [0.0f64; XI_COUNT];
+    for a in 0..POINTS {
+        for b in 0..POINTS {
+            u[a * POINTS + b] = (0..3).map(|kx| t[a][kx] * G[b][kx]).sum();
         }
     }
     u
@@ -191,8 +204,8 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
     );
     let (cin, cout) = (spec.cin, spec.cout);
     let cin_groups = lanes.len() / 4;
-    // u[o][lane] = the 36 transformed values of output channel o, input lane `lane`.
-    let u: Vec<Vec<[f64; 36]>> = (0..cout)
+    // u[o][lane] = the 64 transformed values of output channel o, input lane `lane`.
+    let u: Vec<Vec<[f64; XI_COUNT]>> = (0..cout)
         .map(|o| {
             lanes
                 .iter()
@@ -204,15 +217,15 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
                         }
                         transform_kernel(&g)
                     }
-                    None => [0.0; 36],
+                    None => [0.0; XI_COUNT],
                 })
                 .collect()
         })
         .collect();
     let blocks = cout / block_channels;
-    let mut out = Vec::with_capacity(blocks * 36 * cin_groups * block_channels);
+    let mut out = Vec::with_capacity(blocks * XI_COUNT * cin_groups * block_channels);
     for block in 0..blocks {
-        for xi in 0..36 {
+        for xi in 0..XI_COUNT {
             for g in 0..cin_groups {
                 for lane in 0..8 {
                     let input = g * 4 + lane / 2;
@@ -246,15 +259,15 @@ mod tests {
             let groups = cout as u32 / 4;
             assert_eq!(gemm_kernel(groups), kernel, "cout {cout}");
             let [_, gemm, _] = workgroups(300, 16, groups);
-            assert_eq!(gemm, [blocks, 36, 2], "cout {cout}");
+            assert_eq!(gemm, [blocks, XI_COUNT as u32, 2], "cout {cout}");
         }
     }
 
-    /// Aᵀ[(G·g) ⊙ (Bᵀ·d)] is the 4-output correlation of a 6-sample line with a 3-tap kernel;
+    /// Aᵀ[(G·g) ⊙ (Bᵀ·d)] is the 6-output correlation of an 8-sample line with a 3-tap kernel;
     /// the 2-D transform is this applied along both axes.
     #[test]
     fn winograd_matrices_compute_a_correlation() {
-        let d = [0.3, -1.2, 2.5, 0.7, -0.4, 1.9];
+        let d = [0.3, -1.2, 2.5, 0.7, -0.4, 1.9, -0.8, 1.1];
         let g = [0.8, -0.5, 1.3];
         let gg: Vec<f64> = G
             .iter()
@@ -265,7 +278,7 @@ mod tests {
             .map(|r| r.iter().zip(&d).map(|(a, b)| a * b).sum())
             .collect();
         for (i, row) in AT.iter().enumerate() {
-            let y: f64 = (0..6).map(|k| row[k] * gg[k] * bd[k]).sum();
+            let y: f64 = (0..POINTS).map(|k| row[k] * gg[k] * bd[k]).sum();
             let direct: f64 = (0..3).map(|k| g[k] * d[i + k]).sum();
             assert!((y - direct).abs() < 1e-12, "output {i}: {y} vs {direct}");
         }
@@ -275,23 +288,27 @@ mod tests {
     fn winograd_kernel_is_separable_transform() {
         let g: [f64; 9] = std::array::from_fn(|k| (k as f64 - 3.7) * 0.31);
         let u = transform_kernel(&g);
-        // A 6×6 input patch, transformed, multiplied, transformed back = the direct 4×4 output.
-        let d: [[f64; 6]; 6] =
+        // An 8×8 input patch, transformed, multiplied, transformed back = the direct 6×6 output.
+        let d: [[f64; POINTS]; POINTS] =
             std::array::from_fn(|a| std::array::from_fn(|b| ((a * 7 + b * 3) % 11) as f64 - 5.0));
-        let mut v = [[0.0; 6]; 6];
-        for i in 0..6 {
-            for j in 0..6 {
-                v[i][j] = (0..6)
-                    .map(|a| (0..6).map(|b| BT[i][a] * d[a][b] * BT[j][b]).sum::<f64>())
+        let mut v = [[0.0; POINTS]; POINTS];
+        for i in 0..POINTS {
+            for j in 0..POINTS {
+                v[i][j] = (0..POINTS)
+                    .map(|a| {
+                        (0..POINTS)
+                            .map(|b| BT[i][a] * d[a][b] * BT[j][b])
+                            .sum::<f64>()
+                    })
                     .sum();
             }
         }
-        for y in 0..4 {
-            for x in 0..4 {
-                let out: f64 = (0..6)
+        for y in 0..TILE {
+            for x in 0..TILE {
+                let out: f64 = (0..POINTS)
                     .map(|a| {
-                        (0..6)
-                            .map(|b| AT[y][a] * u[a * 6 + b] * v[a][b] * AT[x][b])
+                        (0..POINTS)
+                            .map(|b| AT[y][a] * u[a * POINTS + b] * v[a][b] * AT[x][b])
                             .sum::<f64>()
                     })
                     .sum();

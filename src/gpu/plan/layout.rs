@@ -8,7 +8,7 @@ use super::windows::{FrameWindows, WindowInputs, WindowLimits};
 use super::BandOptions;
 use crate::frame::Size;
 use crate::gpu::kernels::reduce::{PARTIAL_BYTES, STATS_BYTES};
-use crate::gpu::kernels::winograd::{GEMM_TILES, TILE as WINOGRAD_TILE};
+use crate::gpu::kernels::winograd::{GEMM_TILES, TILE as WINOGRAD_TILE, XI_COUNT};
 use crate::model::canvas_size;
 use crate::{Error, Result};
 
@@ -360,7 +360,8 @@ impl WinogradLayout {
             m_bytes: 0,
         };
         for (layer, shape) in opm.iter().enumerate().filter(|(_, s)| s.winograd) {
-            let per_tile = 36 * GROUP_BYTES * shape.cin_groups.max(shape.cout_groups) as u64;
+            let per_tile =
+                XI_COUNT as u64 * GROUP_BYTES * shape.cin_groups.max(shape.cout_groups) as u64;
             let fit = (scratch / per_tile) as usize / GEMM_TILES * GEMM_TILES;
             let rows = (fit / tiles_x)
                 .min(band_buffer_rows / WINOGRAD_TILE + 1)
@@ -373,7 +374,7 @@ impl WinogradLayout {
             }
             layout.chunk_tile_rows[layer] = rows;
             let padded = (rows * tiles_x).next_multiple_of(GEMM_TILES) as u64;
-            let bytes = |groups: u32| 36 * GROUP_BYTES * groups as u64 * padded;
+            let bytes = |groups: u32| XI_COUNT as u64 * GROUP_BYTES * groups as u64 * padded;
             layout.v_bytes = layout.v_bytes.max(bytes(shape.cin_groups));
             layout.m_bytes = layout.m_bytes.max(bytes(shape.cout_groups));
         }
@@ -468,12 +469,14 @@ mod tests {
         };
         let l = layout(64, 30, options).unwrap();
         assert_eq!(l.winograd.chunk_tile_rows, [0, 2, 2, 2, 2, 0, 0]);
-        assert_eq!(l.winograd_chunks(1, 0..32), [0..8, 8..16, 16..24, 24..32]);
-        assert_eq!(l.winograd_chunks(3, 3..13), [3..11, 11..13]);
-        // V holds the widest input (128 channels: 32 groups) of one chunk, M the widest output.
-        let tiles = (2 * 16usize).next_multiple_of(256) as u64;
-        assert_eq!(l.winograd.v_bytes, 36 * 16 * 32 * tiles);
-        assert_eq!(l.winograd.m_bytes, 36 * 16 * 32 * tiles);
+        // Two tile rows of 6 output rows each.
+        assert_eq!(l.winograd_chunks(1, 0..32), [0..12, 12..24, 24..32]);
+        assert_eq!(l.winograd_chunks(3, 3..17), [3..15, 15..17]);
+        // V holds the widest input (128 channels: 32 groups) of one chunk, M the widest output;
+        // ⌈64 / 6⌉ = 11 tiles per tile row.
+        let tiles = (2 * 11usize).next_multiple_of(256) as u64;
+        assert_eq!(l.winograd.v_bytes, 64 * 16 * 32 * tiles);
+        assert_eq!(l.winograd.m_bytes, 64 * 16 * 32 * tiles);
         let direct = BandLayout::new(
             Size {
                 width: 64,

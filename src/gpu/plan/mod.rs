@@ -41,7 +41,7 @@ pub struct BandOptions {
     pub max_band_rows: Option<usize>,
     /// Upper bound on one band buffer in bytes; the device's binding limit applies regardless.
     pub max_band_bytes: Option<u64>,
-    /// Upper bound on the tile rows (4 output rows each) of one Winograd chunk (tests force
+    /// Upper bound on the tile rows (6 output rows each) of one Winograd chunk (tests force
     /// several chunks per band with it).
     pub max_winograd_tile_rows: Option<usize>,
     /// Upper bound on one binding of a whole-canvas buffer (the packed frame, the DRM's
@@ -67,8 +67,8 @@ pub enum ConvAlgorithm {
     /// channels). Needs `Features::SUBGROUP` with subgroups of ≥ 8 lanes.
     Tiled,
     /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–4:
-    /// `cout` a multiple of 32), Winograd F(4×4, 3×3) in three passes; the other layers run
-    /// [`ConvAlgorithm::Tiled`]. A quarter of the multiplies; same device needs as `Tiled`.
+    /// `cout` a multiple of 32), Winograd F(6×6, 3×3) in three passes; the other layers run
+    /// [`ConvAlgorithm::Tiled`]. A fifth of the multiplies; same device needs as `Tiled`.
     Winograd,
 }
 

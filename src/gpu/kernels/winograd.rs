@@ -133,8 +133,8 @@ pub const OUT_CHANNELS: usize = 32;
 
 /// Winograd F(6×6, 3×3) at the points 0, 1, −1, 1/2, −1/2, 2, −2 and ∞. F(6×6) does 64/36 =
 /// 1.78 GEMM multiplies and transform accesses per output pixel where F(4×4) did 2.25, at about
-/// three times F(4×4)'s f32 rounding error (measured: ~7e-5 against ~2.5e-5 on a 128-channel
-/// layer of unit-scale activations, both far inside the tolerances; docs/PERFORMANCE.md). The
+/// three times F(4×4)'s f32 rounding error (an f32 simulation of one 128-channel layer of
+/// unit-scale activations: 7.2e-5 against 2.5e-5; ARCHITECTURE.md "Winograd"). The
 /// row scaling puts every inexact coefficient into G, so Bᵀ and Aᵀ are exact in binary. The
 /// kernel transform G (8×3); rows are the 8 points of the transformed tile.
 pub const G: [[f64; 3]; POINTS] = [

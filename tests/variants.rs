@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::random_frame::{max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
+use common::random_frame::{max_abs, max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{case_paths, compare, gpu, report, Case};
 use dgor_gpu::low_level::supports_tiled;
 use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
@@ -35,13 +35,6 @@ fn refiner(weights: &Weights, options: RefinerOptions) -> Option<Refiner> {
 }
 
 /// Largest finite |value|.
-fn max_abs(values: &[f32]) -> f64 {
-    values
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, |m, v| m.max(v.abs() as f64))
-}
-
 fn errors(a: &Refined, b: &Refined) -> (f64, f64, f64) {
     (
         max_abs_diff(&a.refined_disparity, &b.refined_disparity),

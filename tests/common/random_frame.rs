@@ -87,7 +87,14 @@ impl RandomFrame {
     }
 }
 
-/// Max |a − b|, infinite when either side is not finite.
+/// The largest finite |v| of `values` (0 when none is finite).
+pub fn max_abs(values: &[f32]) -> f64 {
+    values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs() as f64))
+}
+
 /// The refined-disparity (or inverse-depth) tolerance against the f64 CPU reference on random
 /// weights and random frames: 1e-3 px, or `ulps` f32 ulps of the largest `reference` value.
 /// Random weights push refined values into the hundreds, and there the mask's rounding times
@@ -95,17 +102,14 @@ impl RandomFrame {
 /// Winograd F(6×6, 3×3), whose transforms round about four times as much as F(4×4) did. The
 /// golden fixtures, realistic in scale, are held to 1e-3 px for every variant.
 pub fn random_tolerance(reference: &[f32], ulps: f64) -> f64 {
-    let largest = reference
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, |m, v| m.max(v.abs() as f64));
-    1e-3f64.max(ulps * f32::EPSILON as f64 * largest)
+    1e-3f64.max(ulps * f32::EPSILON as f64 * max_abs(reference))
 }
 
 /// f32 ulps of the largest refined value [`random_tolerance`] allows the default kernels
 /// (Winograd F(6×6, 3×3) where the device has subgroups).
 pub const DEFAULT_ULPS: f64 = 128.0;
 
+/// Max |a − b|, infinite when either side is not finite.
 pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f64 {
     assert_eq!(a.len(), b.len());
     a.iter()

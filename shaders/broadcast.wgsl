@@ -19,15 +19,23 @@ struct Tap {
 }
 
 fn spread(w: vec4<f32>) -> Tap {
+    let l0 = subgroupBroadcast(w, 0u);
+    let l1 = subgroupBroadcast(w, 1u);
+    let l2 = subgroupBroadcast(w, 2u);
+    let l3 = subgroupBroadcast(w, 3u);
+    let l4 = subgroupBroadcast(w, 4u);
+    let l5 = subgroupBroadcast(w, 5u);
+    let l6 = subgroupBroadcast(w, 6u);
+    let l7 = subgroupBroadcast(w, 7u);
     return Tap(
-        vec4<f32>(subgroupBroadcast(w.x, 0u), subgroupBroadcast(w.x, 1u), subgroupBroadcast(w.x, 2u), subgroupBroadcast(w.x, 3u)),
-        vec4<f32>(subgroupBroadcast(w.y, 0u), subgroupBroadcast(w.y, 1u), subgroupBroadcast(w.y, 2u), subgroupBroadcast(w.y, 3u)),
-        vec4<f32>(subgroupBroadcast(w.z, 0u), subgroupBroadcast(w.z, 1u), subgroupBroadcast(w.z, 2u), subgroupBroadcast(w.z, 3u)),
-        vec4<f32>(subgroupBroadcast(w.w, 0u), subgroupBroadcast(w.w, 1u), subgroupBroadcast(w.w, 2u), subgroupBroadcast(w.w, 3u)),
-        vec4<f32>(subgroupBroadcast(w.x, 4u), subgroupBroadcast(w.x, 5u), subgroupBroadcast(w.x, 6u), subgroupBroadcast(w.x, 7u)),
-        vec4<f32>(subgroupBroadcast(w.y, 4u), subgroupBroadcast(w.y, 5u), subgroupBroadcast(w.y, 6u), subgroupBroadcast(w.y, 7u)),
-        vec4<f32>(subgroupBroadcast(w.z, 4u), subgroupBroadcast(w.z, 5u), subgroupBroadcast(w.z, 6u), subgroupBroadcast(w.z, 7u)),
-        vec4<f32>(subgroupBroadcast(w.w, 4u), subgroupBroadcast(w.w, 5u), subgroupBroadcast(w.w, 6u), subgroupBroadcast(w.w, 7u)),
+        vec4<f32>(l0.x, l1.x, l2.x, l3.x),
+        vec4<f32>(l0.y, l1.y, l2.y, l3.y),
+        vec4<f32>(l0.z, l1.z, l2.z, l3.z),
+        vec4<f32>(l0.w, l1.w, l2.w, l3.w),
+        vec4<f32>(l4.x, l5.x, l6.x, l7.x),
+        vec4<f32>(l4.y, l5.y, l6.y, l7.y),
+        vec4<f32>(l4.z, l5.z, l6.z, l7.z),
+        vec4<f32>(l4.w, l5.w, l6.w, l7.w),
     );
 }
 

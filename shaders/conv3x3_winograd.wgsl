@@ -296,22 +296,22 @@ struct Block {
 // Adds input channels x (one group) times the 16×4 weights lanes 0–7 hold in w0, w1.
 fn mac(acc: Block, x: vec4<f32>, w0: vec4<f32>, w1: vec4<f32>) -> Block {
     var r = acc;
-    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 0u), subgroupBroadcast(w0.y, 0u), subgroupBroadcast(w0.z, 0u), subgroupBroadcast(w0.w, 0u)), vec4<f32>(x.x), r.a);
-    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 0u), subgroupBroadcast(w1.y, 0u), subgroupBroadcast(w1.z, 0u), subgroupBroadcast(w1.w, 0u)), vec4<f32>(x.x), r.b);
-    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 1u), subgroupBroadcast(w0.y, 1u), subgroupBroadcast(w0.z, 1u), subgroupBroadcast(w0.w, 1u)), vec4<f32>(x.x), r.c);
-    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 1u), subgroupBroadcast(w1.y, 1u), subgroupBroadcast(w1.z, 1u), subgroupBroadcast(w1.w, 1u)), vec4<f32>(x.x), r.d);
-    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 2u), subgroupBroadcast(w0.y, 2u), subgroupBroadcast(w0.z, 2u), subgroupBroadcast(w0.w, 2u)), vec4<f32>(x.y), r.a);
-    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 2u), subgroupBroadcast(w1.y, 2u), subgroupBroadcast(w1.z, 2u), subgroupBroadcast(w1.w, 2u)), vec4<f32>(x.y), r.b);
-    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 3u), subgroupBroadcast(w0.y, 3u), subgroupBroadcast(w0.z, 3u), subgroupBroadcast(w0.w, 3u)), vec4<f32>(x.y), r.c);
-    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 3u), subgroupBroadcast(w1.y, 3u), subgroupBroadcast(w1.z, 3u), subgroupBroadcast(w1.w, 3u)), vec4<f32>(x.y), r.d);
-    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 4u), subgroupBroadcast(w0.y, 4u), subgroupBroadcast(w0.z, 4u), subgroupBroadcast(w0.w, 4u)), vec4<f32>(x.z), r.a);
-    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 4u), subgroupBroadcast(w1.y, 4u), subgroupBroadcast(w1.z, 4u), subgroupBroadcast(w1.w, 4u)), vec4<f32>(x.z), r.b);
-    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 5u), subgroupBroadcast(w0.y, 5u), subgroupBroadcast(w0.z, 5u), subgroupBroadcast(w0.w, 5u)), vec4<f32>(x.z), r.c);
-    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 5u), subgroupBroadcast(w1.y, 5u), subgroupBroadcast(w1.z, 5u), subgroupBroadcast(w1.w, 5u)), vec4<f32>(x.z), r.d);
-    r.a = fma(vec4<f32>(subgroupBroadcast(w0.x, 6u), subgroupBroadcast(w0.y, 6u), subgroupBroadcast(w0.z, 6u), subgroupBroadcast(w0.w, 6u)), vec4<f32>(x.w), r.a);
-    r.b = fma(vec4<f32>(subgroupBroadcast(w1.x, 6u), subgroupBroadcast(w1.y, 6u), subgroupBroadcast(w1.z, 6u), subgroupBroadcast(w1.w, 6u)), vec4<f32>(x.w), r.b);
-    r.c = fma(vec4<f32>(subgroupBroadcast(w0.x, 7u), subgroupBroadcast(w0.y, 7u), subgroupBroadcast(w0.z, 7u), subgroupBroadcast(w0.w, 7u)), vec4<f32>(x.w), r.c);
-    r.d = fma(vec4<f32>(subgroupBroadcast(w1.x, 7u), subgroupBroadcast(w1.y, 7u), subgroupBroadcast(w1.z, 7u), subgroupBroadcast(w1.w, 7u)), vec4<f32>(x.w), r.d);
+    r.a = fma(subgroupBroadcast(w0, 0u), vec4<f32>(x.x), r.a);
+    r.b = fma(subgroupBroadcast(w1, 0u), vec4<f32>(x.x), r.b);
+    r.c = fma(subgroupBroadcast(w0, 1u), vec4<f32>(x.x), r.c);
+    r.d = fma(subgroupBroadcast(w1, 1u), vec4<f32>(x.x), r.d);
+    r.a = fma(subgroupBroadcast(w0, 2u), vec4<f32>(x.y), r.a);
+    r.b = fma(subgroupBroadcast(w1, 2u), vec4<f32>(x.y), r.b);
+    r.c = fma(subgroupBroadcast(w0, 3u), vec4<f32>(x.y), r.c);
+    r.d = fma(subgroupBroadcast(w1, 3u), vec4<f32>(x.y), r.d);
+    r.a = fma(subgroupBroadcast(w0, 4u), vec4<f32>(x.z), r.a);
+    r.b = fma(subgroupBroadcast(w1, 4u), vec4<f32>(x.z), r.b);
+    r.c = fma(subgroupBroadcast(w0, 5u), vec4<f32>(x.z), r.c);
+    r.d = fma(subgroupBroadcast(w1, 5u), vec4<f32>(x.z), r.d);
+    r.a = fma(subgroupBroadcast(w0, 6u), vec4<f32>(x.w), r.a);
+    r.b = fma(subgroupBroadcast(w1, 6u), vec4<f32>(x.w), r.b);
+    r.c = fma(subgroupBroadcast(w0, 7u), vec4<f32>(x.w), r.c);
+    r.d = fma(subgroupBroadcast(w1, 7u), vec4<f32>(x.w), r.d);
     return r;
 }
 

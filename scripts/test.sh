@@ -19,6 +19,22 @@ if [ "${DGOR_SKIP_C:-0}" != 1 ]; then
   # bindings/c's example test compares with the target/release/dgor-gpu built here.
   packages+=(-p dgor-gpu-c)
 fi
+cargo test --release "${packages[@]}" --no-run
+# On some AVX-512 CPUs lavapipe's JIT code crashes (SIGSEGV, an aligned 64-byte store to a
+# misaligned address) in every shader that reads a texture: seen 2026-12-18 with Mesa 25.0.7 /
+# LLVM 15 on a VM reporting Intel family 6 model 167. examples/access_cost reads a texture; if it
+# dies of SIGSEGV, the tests run with lavapipe's AVX-512 code off (GALLIUM_OVERRIDE_CPU_CAPS=avx
+# keeps AVX2), and this says so. Any other failure of the probe is left to the tests.
+if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ]; then
+  set +e
+  target/release/examples/access_cost >/dev/null 2>&1
+  probe=$?
+  set -e
+  if [ "$probe" -eq 139 ]; then
+    echo "test.sh: lavapipe crashed reading a texture with AVX-512 code on this CPU; running the tests with GALLIUM_OVERRIDE_CPU_CAPS=avx (README, Troubleshooting)" >&2
+    export GALLIUM_OVERRIDE_CPU_CAPS=avx
+  fi
+fi
 cargo test --release "${packages[@]}"
 # Every kernel variant against the golden fixtures at 16-lane subgroups too (llvmpipe's 512-bit
 # mode, which the CLI picks on AVX-512 CPUs), whatever width the run above used. On a CPU without

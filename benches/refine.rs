@@ -18,6 +18,9 @@ use dgor_gpu::model::LayerKind;
 use dgor_gpu::{ConvAlgorithm, ModelConfig, Refiner, RefinerOptions, Resolution, Weights};
 
 fn context() -> Option<GpuContext> {
+    // As the CLI: a shader cache per lavapipe vector width (no-op once set; Mesa reads it when
+    // the driver loads, at the first instance).
+    dgor_gpu::lavapipe::isolate_shader_cache();
     match create_device(&AdapterSelection::Auto) {
         Ok(ctx) => {
             eprintln!("benching on {} ({})", ctx.info.name, ctx.info.driver_info);

@@ -20,11 +20,22 @@ if [ "${DGOR_SKIP_C:-0}" != 1 ]; then
   packages+=(-p dgor-gpu-c)
 fi
 cargo test --release "${packages[@]}" --no-run
-# On some AVX-512 CPUs lavapipe's JIT code crashes (SIGSEGV, an aligned 64-byte store to a
+# Mesa's on-disk shader cache is keyed without llvmpipe's vector width (src/gpu/lavapipe.rs), so
+# a pass at one width would run code cached at the other: each pass gets its own directory (for
+# the first, the one the CLI picks itself), and the 512-bit pass below really tests 16 lanes.
+cache_home=${XDG_CACHE_HOME:-$HOME/.cache}
+user_cache=${MESA_SHADER_CACHE_DIR:-}
+if [ -z "$user_cache" ]; then
+  width_digits=$(printf %s "${LP_NATIVE_VECTOR_WIDTH:-}" | tr -cd 0-9)
+  export MESA_SHADER_CACHE_DIR="$cache_home/dgor-gpu/mesa-shader-cache-${width_digits:+lp}${width_digits:-default}"
+fi
+# On some AVX-512 CPUs lavapipe's JIT code crashed (SIGSEGV, an aligned 64-byte store to a
 # misaligned address) in every shader that reads a texture: seen 2026-12-18 with Mesa 25.0.7 /
-# LLVM 15 on a VM reporting Intel family 6 model 167. examples/access_cost reads a texture; if it
-# dies of SIGSEGV, the tests run with lavapipe's AVX-512 code off (GALLIUM_OVERRIDE_CPU_CAPS=avx
-# keeps AVX2), and this says so. Any other failure of the probe is left to the tests.
+# LLVM 15 on a VM reporting Intel family 6 model 167, with Mesa's default cache directory only
+# (docs/PERFORMANCE.md, "The shader cache and the vector width"). examples/access_cost reads a
+# texture; if it dies of SIGSEGV, the tests run with lavapipe's AVX-512 code off
+# (GALLIUM_OVERRIDE_CPU_CAPS=avx keeps AVX2), and this says so. Any other failure of the probe is
+# left to the tests.
 if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ]; then
   set +e
   target/release/examples/access_cost >/dev/null 2>&1
@@ -37,12 +48,16 @@ if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ]; then
 fi
 cargo test --release "${packages[@]}"
 # Every kernel variant against the golden fixtures at 16-lane subgroups too (llvmpipe's 512-bit
-# mode, which the CLI picks on AVX-512 CPUs), whatever width the run above used. On a CPU without
-# AVX-512 llvmpipe emulates the width: slower, so only this test runs twice. The same packages as
-# above, so cargo reuses that build (another package set unifies features differently and
-# rebuilds the engine).
+# mode), whatever width the run above used. The kernels are slower there (subgroup broadcasts
+# become loops over the lanes) and on a CPU without AVX-512 llvmpipe emulates the width, so only
+# these two tests run twice; the first run compiles their shaders for minutes, later runs find them
+# cached. The same packages as above, so cargo reuses that build (another package set unifies
+# features differently and rebuilds the engine).
 if [ "${DGOR_SKIP_WIDE:-0}" != 1 ]; then
-  LP_NATIVE_VECTOR_WIDTH=512 cargo test --release "${packages[@]}" --test variants -- every_variant_matches_golden_fixtures
+  wide_cache=${user_cache:+$user_cache/lp512}
+  LP_NATIVE_VECTOR_WIDTH=512 MESA_SHADER_CACHE_DIR="${wide_cache:-$cache_home/dgor-gpu/mesa-shader-cache-lp512}" \
+    cargo test --release "${packages[@]}" --test variants -- every_variant_matches_golden_fixtures \
+    shaders_run_at_the_adapters_subgroup_size
 fi
 if [ "${DGOR_SKIP_PYTHON:-0}" != 1 ]; then
   venv=${DGOR_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv}

@@ -18,8 +18,8 @@ struct Tap {
     hi3: vec4<f32>,
 }
 
-// Each lane's vec4 is broadcast whole and transposed here: four scalar broadcasts per vec4 were
-// 2–3× slower on llvmpipe's AVX-512 code (docs/PERFORMANCE.md, "Subgroup broadcasts as vec4").
+// Each lane's vec4 is broadcast whole and transposed here (the same code as four scalar
+// broadcasts once Mesa splits vector subgroup operations into components, and shorter).
 fn spread(w: vec4<f32>) -> Tap {
     let l0 = subgroupBroadcast(w, 0u);
     let l1 = subgroupBroadcast(w, 1u);

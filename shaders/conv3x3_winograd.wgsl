@@ -293,9 +293,8 @@ struct Block {
     d: vec4<f32>,
 }
 
-// Adds input channels x (one group) times the 16×4 weights lanes 0–7 hold in w0, w1. Each weight
-// vec4 is broadcast whole: as four scalar broadcasts the GEMM was 10× slower on llvmpipe's
-// AVX-512 code (docs/PERFORMANCE.md, "Subgroup broadcasts as vec4").
+// Adds input channels x (one group) times the 16×4 weights lanes 0–7 hold in w0, w1, each weight
+// vec4 broadcast whole (on lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels").
 fn mac(acc: Block, x: vec4<f32>, w0: vec4<f32>, w1: vec4<f32>) -> Block {
     var r = acc;
     r.a = fma(subgroupBroadcast(w0, 0u), vec4<f32>(x.x), r.a);

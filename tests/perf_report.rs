@@ -19,6 +19,8 @@ fn env(name: &str, default: &str) -> String {
 #[test]
 #[ignore]
 fn performance_report() {
+    // As the CLI: a shader cache per lavapipe vector width, before the first instance.
+    dgor_gpu::lavapipe::isolate_shader_cache();
     let ctx = create_device(&AdapterSelection::Auto).expect("a GPU adapter");
     let weights = Weights::random(ModelConfig::default(), 1);
     let conv_algorithm: ConvAlgorithm = env("DGOR_CONV", "auto").parse().expect("DGOR_CONV");

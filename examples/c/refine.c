@@ -177,8 +177,8 @@ int main(int argc, char **argv) {
         }
     }
 
-    /* As the CLI: lavapipe uses AVX-512 where the CPU has it (before the first refiner). */
-    dgor_prefer_avx512();
+    /* As the CLI: a shader cache per lavapipe vector width (before the first refiner). */
+    dgor_isolate_shader_cache();
     refiner = dgor_refiner_new(weights, adapter);
     if (refiner == NULL) {
         fprintf(stderr, "error: %s\n", dgor_last_error());

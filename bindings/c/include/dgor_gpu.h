@@ -51,15 +51,17 @@ extern "C" {
 // Thread-safe.
 const char *dgor_version(void);
 
-// Lets Mesa's lavapipe use AVX-512 on CPUs that have it: sets `LP_NATIVE_VECTOR_WIDTH=512`
-// unless the variable is already set. Returns 1 when it set it, 0 otherwise. Changes nothing on
-// a GPU driver.
+// Gives Mesa's on-disk shader cache a directory per lavapipe vector width
+// (`~/.cache/dgor-gpu/mesa-shader-cache-<width>`, or under `XDG_CACHE_HOME`): Mesa's cache key
+// leaves `LP_NATIVE_VECTOR_WIDTH` out, so code compiled at one width would be reused at the
+// other (16-lane code runs the kernels ~5× slower). Sets `MESA_SHADER_CACHE_DIR` unless the user
+// set it or `MESA_SHADER_CACHE_DISABLE`; returns 1 when it set it, 0 otherwise.
 //
 // Optional, and only useful before the first `dgor_refiner_new` (or any other Vulkan instance)
 // in the process, since Mesa reads the variable when the driver loads; call it at the start of
 // `main`, before other threads start, as it changes the process environment. The `dgor-gpu`
 // CLI does the same.
-int dgor_prefer_avx512(void);
+int dgor_isolate_shader_cache(void);
 
 // The message of the last failed call on the calling thread, as one line naming the function
 // and the problem; an empty string when that call succeeded. Never NULL.

@@ -33,9 +33,10 @@ fn devices() -> Vec<String> {
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = module.py();
-    // On import, before this process's first Vulkan instance (lavapipe reads it when it loads);
-    // `LP_NATIVE_VECTOR_WIDTH` set by the user wins.
-    dgor_gpu::lavapipe::prefer_avx512();
+    // On import, before this process's first Vulkan instance (Mesa reads it when the driver
+    // loads): a shader cache per llvmpipe vector width; `MESA_SHADER_CACHE_DIR` set by the user
+    // wins.
+    dgor_gpu::lavapipe::isolate_shader_cache();
     module.add("DeviceError", py.get_type::<errors::DeviceError>())?;
     module.add("__version__", env!("CARGO_PKG_VERSION"))?;
     module.add_function(wrap_pyfunction!(devices, module)?)?;

@@ -26,8 +26,9 @@ fn main() -> ExitCode {
     runtime_dir::ensure_runtime_dir();
     // clap exits with code 2 on usage errors and 0 for --help/--version.
     let cli = Cli::parse();
-    // Before any Vulkan instance: lavapipe reads its vector width once, when it loads.
-    dgor_gpu::lavapipe::prefer_avx512();
+    // Before any Vulkan instance (Mesa reads it when the driver loads): a shader cache per
+    // llvmpipe vector width, since Mesa's cache key leaves the width out.
+    dgor_gpu::lavapipe::isolate_shader_cache();
     let result = match cli.command {
         Command::Refine(args) if args.left_dir.is_some() => sequence::refine_sequence(&args),
         Command::Refine(args) => refine::refine_frame(&args),

@@ -8,7 +8,8 @@
 //   conv3x3            generic layer: `input` → `output`
 //   conv3x3_opm_input  OPM block 0: reads the packed frame [r g b d | s M 0 0] and the position
 //                      tables where they lie, so the 13-channel concatenation is never copied
-//   conv3x3_mask_head  OPM head: σ(logit) written into lane 1 of the frame's second vec4 (M)
+//   conv3x3_mask_head  OPM head: σ(logit) written into lane 1 of the frame's second vec4 (M);
+//                      4×4 pixels of its one output channel per invocation
 
 // ConvParams: shaders/common.wgsl.
 
@@ -133,16 +134,107 @@ fn store_mask(row: u32, col: u32, logit: f32) {
     }
 }
 
+// Output channel 0's weights of tap `tap` (ky·3 + kx) and input group g: component k of the
+// direct layout's k-th vec4 (`mac`'s w0 … w3 hold output channels 0–3 of input channel 4g + k).
+fn head_weights(tap: u32, g: u32) -> vec4<f32> {
+    let w = params.weight_offset + (tap * params.cin_groups + g) * 4u;
+    return vec4<f32>(weights[w].x, weights[w + 1u].x, weights[w + 2u].x, weights[w + 3u].x);
+}
+
+// Six neighbouring input pixels of one row (a row of the head's 6×6 patch).
+struct Row6 {
+    p0: vec4<f32>,
+    p1: vec4<f32>,
+    p2: vec4<f32>,
+    p3: vec4<f32>,
+    p4: vec4<f32>,
+    p5: vec4<f32>,
+}
+
+fn patch_row(row: i32, col: i32, g: u32) -> Row6 {
+    return Row6(
+        fetch(SOURCE_TENSOR, row, col, g),
+        fetch(SOURCE_TENSOR, row, col + 1, g),
+        fetch(SOURCE_TENSOR, row, col + 2, g),
+        fetch(SOURCE_TENSOR, row, col + 3, g),
+        fetch(SOURCE_TENSOR, row, col + 4, g),
+        fetch(SOURCE_TENSOR, row, col + 5, g),
+    );
+}
+
+// Adds one kernel row (taps w0, w1, w2) applied to patch row p to the 4 outputs of an output row.
+fn head_row(acc: vec4<f32>, p: Row6, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>) -> vec4<f32> {
+    return acc + vec4<f32>(
+        dot(p.p0, w0) + dot(p.p1, w1) + dot(p.p2, w2),
+        dot(p.p1, w0) + dot(p.p2, w1) + dot(p.p3, w2),
+        dot(p.p2, w0) + dot(p.p3, w1) + dot(p.p4, w2),
+        dot(p.p3, w0) + dot(p.p4, w1) + dot(p.p5, w2),
+    );
+}
+
+fn store_mask_row(row: u32, col0: u32, logits: vec4<f32>) {
+    store_mask(row, col0, logits.x);
+    store_mask(row, col0 + 1u, logits.y);
+    store_mask(row, col0 + 2u, logits.z);
+    store_mask(row, col0 + 3u, logits.w);
+}
+
+// The OPM head (one output channel): an invocation computes a 4×4 block of pixels from its 6×6
+// input patch, so each loaded pixel serves up to 9 taps (the generic kernel loads a pixel per
+// tap and output pixel: 72 loads per pixel for 16 input channels, against 9 weight and 9 pixel
+// loads here). Rows of the block past `out_rows` are computed and not stored.
 @compute @workgroup_size(8, 8, 1)
 fn conv3x3_mask_head(@builtin(global_invocation_id) id: vec3<u32>) {
     let col0 = id.x * 4u;
-    if id.y >= params.out_rows || col0 >= params.out_width || id.z != 0u {
+    let block_row = id.y * 4u;
+    if block_row >= params.out_rows || col0 >= params.out_width || id.z != 0u {
         return;
     }
-    let row = params.out_row0 + id.y;
-    let b = accumulate(SOURCE_TENSOR, row, col0, 0u);
-    store_mask(row, col0, b.p0.x);
-    store_mask(row, col0 + 1u, b.p1.x);
-    store_mask(row, col0 + 2u, b.p2.x);
-    store_mask(row, col0 + 3u, b.p3.x);
+    let row = params.out_row0 + block_row;
+    let bias = weights[params.bias_offset].x;
+    var o0 = vec4<f32>(bias);
+    var o1 = vec4<f32>(bias);
+    var o2 = vec4<f32>(bias);
+    var o3 = vec4<f32>(bias);
+    let iy = i32(row) - 1;
+    let ix = i32(col0) - 1;
+    for (var g = 0u; g < params.cin_groups; g++) {
+        let w00 = head_weights(0u, g);
+        let w01 = head_weights(1u, g);
+        let w02 = head_weights(2u, g);
+        let w10 = head_weights(3u, g);
+        let w11 = head_weights(4u, g);
+        let w12 = head_weights(5u, g);
+        let w20 = head_weights(6u, g);
+        let w21 = head_weights(7u, g);
+        let w22 = head_weights(8u, g);
+        let r0 = patch_row(iy, ix, g);
+        o0 = head_row(o0, r0, w00, w01, w02);
+        let r1 = patch_row(iy + 1, ix, g);
+        o0 = head_row(o0, r1, w10, w11, w12);
+        o1 = head_row(o1, r1, w00, w01, w02);
+        let r2 = patch_row(iy + 2, ix, g);
+        o0 = head_row(o0, r2, w20, w21, w22);
+        o1 = head_row(o1, r2, w10, w11, w12);
+        o2 = head_row(o2, r2, w00, w01, w02);
+        let r3 = patch_row(iy + 3, ix, g);
+        o1 = head_row(o1, r3, w20, w21, w22);
+        o2 = head_row(o2, r3, w10, w11, w12);
+        o3 = head_row(o3, r3, w00, w01, w02);
+        let r4 = patch_row(iy + 4, ix, g);
+        o2 = head_row(o2, r4, w20, w21, w22);
+        o3 = head_row(o3, r4, w10, w11, w12);
+        let r5 = patch_row(iy + 5, ix, g);
+        o3 = head_row(o3, r5, w20, w21, w22);
+    }
+    store_mask_row(row, col0, o0);
+    if block_row + 1u < params.out_rows {
+        store_mask_row(row + 1u, col0, o1);
+    }
+    if block_row + 2u < params.out_rows {
+        store_mask_row(row + 2u, col0, o2);
+    }
+    if block_row + 3u < params.out_rows {
+        store_mask_row(row + 3u, col0, o3);
+    }
 }

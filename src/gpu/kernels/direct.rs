@@ -42,6 +42,16 @@ pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
     ]
 }
 
+/// Workgroups of the OPM head (`conv3x3_mask_head`): 4×4 px of its one channel per invocation,
+/// 8×8 invocations.
+pub fn head_workgroups(out_width: usize, rows: usize) -> [u32; 3] {
+    [
+        out_width.div_ceil(4).div_ceil(8) as u32,
+        rows.div_ceil(4).div_ceil(8) as u32,
+        1,
+    ]
+}
+
 /// Parameters of one 3×3 convolution or 4×4 deconvolution dispatch (conv3x3.wgsl,
 /// conv3x3_tiled.wgsl, deconv4x4.wgsl); keep in sync with `ConvParams` in shaders/common.wgsl
 /// (checked by the kernel tests).

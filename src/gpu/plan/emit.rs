@@ -311,6 +311,7 @@ impl<'a> Emitter<'a> {
         };
         let out_rows = rows.output.len();
         let workgroups = match tiled_weights {
+            _ if is_head => direct::head_workgroups(network.width, out_rows),
             Some(_) => tiled::workgroups(network.width, out_rows, slot.cout_groups, wide),
             None => direct::workgroups(network.width, out_rows, slot.cout_groups),
         };

@@ -10,6 +10,8 @@
 //                      tables where they lie, so the 13-channel concatenation is never copied
 //   conv3x3_mask_head  OPM head: σ(logit) written into lane 1 of the frame's second vec4 (M);
 //                      4×4 pixels of its one output channel per invocation
+//   conv3x3_narrow     a stride-1 layer with one output channel group (the DRM head): 4×4
+//                      pixels × 4 channels per invocation
 
 // ConvParams: shaders/common.wgsl.
 
@@ -236,5 +238,106 @@ fn conv3x3_mask_head(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     if block_row + 3u < params.out_rows {
         store_mask_row(row + 3u, col0, o3);
+    }
+}
+
+// The weights of one tap for output group 0 (direct layout: input channel 4g + k → vec4 k).
+struct TapW {
+    w0: vec4<f32>,
+    w1: vec4<f32>,
+    w2: vec4<f32>,
+    w3: vec4<f32>,
+}
+
+fn tap_weights(tap: u32, g: u32) -> TapW {
+    let w = params.weight_offset + (tap * params.cin_groups + g) * 4u;
+    return TapW(weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
+}
+
+// Four output pixels of one row, one channel group each.
+struct Quad {
+    c0: vec4<f32>,
+    c1: vec4<f32>,
+    c2: vec4<f32>,
+    c3: vec4<f32>,
+}
+
+fn tap_mac(x: vec4<f32>, k: TapW) -> vec4<f32> {
+    return k.w0 * x.x + k.w1 * x.y + k.w2 * x.z + k.w3 * x.w;
+}
+
+// Adds one kernel row (taps k0, k1, k2) applied to patch row p to an output row's 4 pixels.
+fn narrow_row(acc: Quad, p: Row6, k0: TapW, k1: TapW, k2: TapW) -> Quad {
+    return Quad(
+        acc.c0 + tap_mac(p.p0, k0) + tap_mac(p.p1, k1) + tap_mac(p.p2, k2),
+        acc.c1 + tap_mac(p.p1, k0) + tap_mac(p.p2, k1) + tap_mac(p.p3, k2),
+        acc.c2 + tap_mac(p.p2, k0) + tap_mac(p.p3, k1) + tap_mac(p.p4, k2),
+        acc.c3 + tap_mac(p.p3, k0) + tap_mac(p.p4, k1) + tap_mac(p.p5, k2),
+    );
+}
+
+fn store_quad(row: u32, col0: u32, q: Quad) {
+    store(row, col0, 0u, q.c0);
+    store(row, col0 + 1u, 0u, q.c1);
+    store(row, col0 + 2u, 0u, q.c2);
+    store(row, col0 + 3u, 0u, q.c3);
+}
+
+// A stride-1 layer with one output channel group (the DRM head, 2 channels): 4×4 px per
+// invocation from a 6×6 patch, as conv3x3_mask_head. Rows of the block past `out_rows` are
+// computed and not stored.
+@compute @workgroup_size(8, 8, 1)
+fn conv3x3_narrow(@builtin(global_invocation_id) id: vec3<u32>) {
+    let col0 = id.x * 4u;
+    let block_row = id.y * 4u;
+    if block_row >= params.out_rows || col0 >= params.out_width || id.z != 0u {
+        return;
+    }
+    let row = params.out_row0 + block_row;
+    let bias = weights[params.bias_offset];
+    var o0 = Quad(bias, bias, bias, bias);
+    var o1 = o0;
+    var o2 = o0;
+    var o3 = o0;
+    let iy = i32(row) - 1;
+    let ix = i32(col0) - 1;
+    for (var g = 0u; g < params.cin_groups; g++) {
+        let k00 = tap_weights(0u, g);
+        let k01 = tap_weights(1u, g);
+        let k02 = tap_weights(2u, g);
+        let k10 = tap_weights(3u, g);
+        let k11 = tap_weights(4u, g);
+        let k12 = tap_weights(5u, g);
+        let k20 = tap_weights(6u, g);
+        let k21 = tap_weights(7u, g);
+        let k22 = tap_weights(8u, g);
+        let r0 = patch_row(iy, ix, g);
+        o0 = narrow_row(o0, r0, k00, k01, k02);
+        let r1 = patch_row(iy + 1, ix, g);
+        o0 = narrow_row(o0, r1, k10, k11, k12);
+        o1 = narrow_row(o1, r1, k00, k01, k02);
+        let r2 = patch_row(iy + 2, ix, g);
+        o0 = narrow_row(o0, r2, k20, k21, k22);
+        o1 = narrow_row(o1, r2, k10, k11, k12);
+        o2 = narrow_row(o2, r2, k00, k01, k02);
+        let r3 = patch_row(iy + 3, ix, g);
+        o1 = narrow_row(o1, r3, k20, k21, k22);
+        o2 = narrow_row(o2, r3, k10, k11, k12);
+        o3 = narrow_row(o3, r3, k00, k01, k02);
+        let r4 = patch_row(iy + 4, ix, g);
+        o2 = narrow_row(o2, r4, k20, k21, k22);
+        o3 = narrow_row(o3, r4, k10, k11, k12);
+        let r5 = patch_row(iy + 5, ix, g);
+        o3 = narrow_row(o3, r5, k20, k21, k22);
+    }
+    store_quad(row, col0, o0);
+    if block_row + 1u < params.out_rows {
+        store_quad(row + 1u, col0, o1);
+    }
+    if block_row + 2u < params.out_rows {
+        store_quad(row + 2u, col0, o2);
+    }
+    if block_row + 3u < params.out_rows {
+        store_quad(row + 3u, col0, o3);
     }
 }

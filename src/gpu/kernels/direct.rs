@@ -30,6 +30,11 @@ pub const FAMILY: Family = Family {
             name: "conv3x3_mask_head",
             layout: LayoutKind::Layer,
         },
+        EntryPoint {
+            kernel: Kernel::Conv3x3Narrow,
+            name: "conv3x3_narrow",
+            layout: LayoutKind::Layer,
+        },
     ],
 };
 
@@ -42,8 +47,8 @@ pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
     ]
 }
 
-/// Workgroups of the OPM head (`conv3x3_mask_head`): 4×4 px of its one channel per invocation,
-/// 8×8 invocations.
+/// Workgroups of the OPM head (`conv3x3_mask_head`: 4×4 px of its one channel per invocation)
+/// and of `conv3x3_narrow` (4×4 px of its one channel group): 8×8 invocations.
 pub fn head_workgroups(out_width: usize, rows: usize) -> [u32; 3] {
     [
         out_width.div_ceil(4).div_ceil(8) as u32,

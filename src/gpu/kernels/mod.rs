@@ -77,6 +77,8 @@ pub enum Kernel {
     Conv3x3OpmInput,
     /// conv3x3.wgsl `conv3x3_mask_head`.
     Conv3x3MaskHead,
+    /// conv3x3.wgsl `conv3x3_narrow` (stride 1, one output channel group: the DRM head).
+    Conv3x3Narrow,
     /// deconv4x4.wgsl.
     Deconv4x4,
     /// fuse.wgsl.

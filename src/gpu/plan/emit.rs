@@ -447,7 +447,14 @@ impl<'a> Emitter<'a> {
                     ..Default::default()
                 };
                 let (width, rows) = (output.0, c.rows.len());
+                let narrow = kernel == Kernel::Conv3x3 && stride == 1 && slot.cout_groups == 1;
                 let (kernel, workgroups, taps) = match (kernel, self.drm_tiled_weights(layer)) {
+                    // The head (2 channels): 4×4 px per invocation, direct weights, every plan.
+                    _ if narrow => (
+                        Kernel::Conv3x3Narrow,
+                        direct::head_workgroups(width, rows),
+                        9,
+                    ),
                     (Kernel::Deconv4x4, Some(offset)) => {
                         params.weight_offset = offset;
                         let groups =

@@ -16,7 +16,8 @@
 // per input group reads one vec4 of V per tile and 4 vec4 of weights; the 128 weights of a
 // (ξ, group, 32-channel block) are spread over 8 lanes and handed to every lane by
 // subgroupBroadcast (as in conv3x3_tiled.wgsl). Needs subgroups of at least 8 lanes; the GEMM
-// has no early return so the broadcasts see every lane. Layers: cout a multiple of 32.
+// has no early return so the broadcasts see every lane (a subgroup whose tiles are all padding
+// skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
 // vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,
@@ -376,6 +377,14 @@ fn load_tiles(v: u32, step: u32) -> Four {
     return Four(input[v], input[v + step], input[v + 2u * step], input[v + 3u * step]);
 }
 
+// The input groups a GEMM invocation whose first (lowest) tile is t0 runs: all of them, or none
+// where every lane of its subgroup holds only padding tiles (past the chunk's `tile_count`, in its
+// last workgroup: M there is never read). The same for the whole subgroup, so the broadcasts in
+// the loop always see every lane.
+fn live_groups(t0: u32, groups: u32) -> u32 {
+    return select(0u, groups, subgroupAny(t0 < params.tile_count));
+}
+
 // workgroup (32-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
 // t + 192 × 32 output channels: 128 accumulators and 8 loads per 512 FMAs (measured ~18 % faster
 // than 2 tiles × 32 on lavapipe although the accumulators spill). The channel blocks of one
@@ -394,13 +403,16 @@ fn winograd_gemm32(
     var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (lane & 7u) * 4u;
     var v = (xi * params.tiles_padded + t0) * groups;
     let step = 64u * groups;
-    for (var g = 0u; g < groups; g++) {
+    let steps = live_groups(t0, groups);
+    for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
         a = gemm_group(a, x, weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
         w += 32u;
         v += 1u;
     }
-    store_acc32(xi, block, t0, a);
+    if steps > 0u {
+        store_acc32(xi, block, t0, a);
+    }
 }
 
 // workgroup (64-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
@@ -427,7 +439,8 @@ fn winograd_gemm64(
     let next = XI_COUNT * groups * 32u;
     var v = (xi * params.tiles_padded + t0) * groups;
     let step = 64u * groups;
-    for (var g = 0u; g < groups; g++) {
+    let steps = live_groups(t0, groups);
+    for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
         a = gemm_group(a, x, weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
         b = gemm_group(
@@ -441,8 +454,10 @@ fn winograd_gemm64(
         w += 32u;
         v += 1u;
     }
-    store_acc32(xi, block, t0, a);
-    store_acc32(xi, block + 1u, t0, b);
+    if steps > 0u {
+        store_acc32(xi, block, t0, a);
+        store_acc32(xi, block + 1u, t0, b);
+    }
 }
 
 struct Four {

@@ -262,8 +262,9 @@ struct Quad {
     c3: vec4<f32>,
 }
 
+// One tap's contribution: `mac` from zero.
 fn tap_mac(x: vec4<f32>, k: TapW) -> vec4<f32> {
-    return k.w0 * x.x + k.w1 * x.y + k.w2 * x.z + k.w3 * x.w;
+    return mac(vec4<f32>(0.0), x, k.w0, k.w1, k.w2, k.w3);
 }
 
 // Adds one kernel row (taps k0, k1, k2) applied to patch row p to an output row's 4 pixels.

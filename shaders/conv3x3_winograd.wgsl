@@ -286,90 +286,108 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     output[base + 63u * stride] = c7.v7;
 }
 
-// Sixteen output channels of one tile at one ξ (the GEMM holds two per tile).
-struct Block {
-    a: vec4<f32>,
-    b: vec4<f32>,
-    c: vec4<f32>,
-    d: vec4<f32>,
+// Four vec4: the 4 tiles of a GEMM invocation (one value each), or their V.
+struct Four {
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    v3: vec4<f32>,
 }
 
-// Adds input channels x (one group) times the 16×4 weights lanes 0–7 hold in w0, w1, each weight
-// vec4 broadcast whole (on lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels").
-fn mac(acc: Block, x: vec4<f32>, w0: vec4<f32>, w1: vec4<f32>) -> Block {
-    var r = acc;
-    r.a = fma(subgroupBroadcast(w0, 0u), vec4<f32>(x.x), r.a);
-    r.b = fma(subgroupBroadcast(w1, 0u), vec4<f32>(x.x), r.b);
-    r.c = fma(subgroupBroadcast(w0, 1u), vec4<f32>(x.x), r.c);
-    r.d = fma(subgroupBroadcast(w1, 1u), vec4<f32>(x.x), r.d);
-    r.a = fma(subgroupBroadcast(w0, 2u), vec4<f32>(x.y), r.a);
-    r.b = fma(subgroupBroadcast(w1, 2u), vec4<f32>(x.y), r.b);
-    r.c = fma(subgroupBroadcast(w0, 3u), vec4<f32>(x.y), r.c);
-    r.d = fma(subgroupBroadcast(w1, 3u), vec4<f32>(x.y), r.d);
-    r.a = fma(subgroupBroadcast(w0, 4u), vec4<f32>(x.z), r.a);
-    r.b = fma(subgroupBroadcast(w1, 4u), vec4<f32>(x.z), r.b);
-    r.c = fma(subgroupBroadcast(w0, 5u), vec4<f32>(x.z), r.c);
-    r.d = fma(subgroupBroadcast(w1, 5u), vec4<f32>(x.z), r.d);
-    r.a = fma(subgroupBroadcast(w0, 6u), vec4<f32>(x.w), r.a);
-    r.b = fma(subgroupBroadcast(w1, 6u), vec4<f32>(x.w), r.b);
-    r.c = fma(subgroupBroadcast(w0, 7u), vec4<f32>(x.w), r.c);
-    r.d = fma(subgroupBroadcast(w1, 7u), vec4<f32>(x.w), r.d);
-    return r;
+// Adds weight vec4 w (one input channel, 4 output channels) times that input channel of the 4
+// tiles (x0 … x3) to the 4 tiles' accumulators of those output channels.
+fn quad(acc: Four, w: vec4<f32>, x0: f32, x1: f32, x2: f32, x3: f32) -> Four {
+    return Four(
+        fma(w, vec4<f32>(x0), acc.v0),
+        fma(w, vec4<f32>(x1), acc.v1),
+        fma(w, vec4<f32>(x2), acc.v2),
+        fma(w, vec4<f32>(x3), acc.v3),
+    );
 }
 
 // Stores 16 output channels (`block16`-th group of 16) of tile t at ξ.
-fn store_block(xi: u32, block16: u32, t: u32, acc: Block) {
+fn store_block(xi: u32, block16: u32, t: u32, a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, d: vec4<f32>) {
     let base = (xi * params.tiles_padded + t) * params.cout_groups + block16 * 4u;
-    output[base] = acc.a;
-    output[base + 1u] = acc.b;
-    output[base + 2u] = acc.c;
-    output[base + 3u] = acc.d;
+    output[base] = a;
+    output[base + 1u] = b;
+    output[base + 2u] = c;
+    output[base + 3u] = d;
 }
 
-// The accumulators of 4 tiles × 32 output channels: `s` the first 16 channels, `h` the second,
-// one Block per tile (t, t + 64, t + 128, t + 192).
+// The accumulators of 4 tiles × 32 output channels, one Four (the tiles t, t + 64, t + 128,
+// t + 192) per 4 channels: `s*` the first 16 channels, `h*` the second; a, b, c, d are channels
+// 0–3, 4–7, 8–11 and 12–15 of each 16.
 struct Acc32 {
-    s0: Block,
-    s1: Block,
-    s2: Block,
-    s3: Block,
-    h0: Block,
-    h1: Block,
-    h2: Block,
-    h3: Block,
+    sa: Four,
+    sb: Four,
+    sc: Four,
+    sd: Four,
+    ha: Four,
+    hb: Four,
+    hc: Four,
+    hd: Four,
 }
 
 fn zero_acc32() -> Acc32 {
-    let z = Block(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    let z = Four(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
     return Acc32(z, z, z, z, z, z, z, z);
 }
 
 // One input group: the 4 tiles' V vec4 in x times the 32-channel weight block whose 4 vec4
-// this lane holds in w0 … w3 (spread over the subgroup by `mac`).
+// this lane holds in w0 … w3, each weight vec4 broadcast whole from the lane that holds it (on
+// lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels"). Each broadcast weight is used
+// at once by the 4 tiles, so that it and the 4 accumulators it feeds stay in registers: measured
+// ~5 % faster on lavapipe than updating one tile's 16 channels at a time
+// (docs/PERFORMANCE.md). Every accumulator still adds input channels x, y, z, w in that order,
+// so the sums are the same bits.
 fn gemm_group(a: Acc32, x: Four, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>, w3: vec4<f32>) -> Acc32 {
-    return Acc32(
-        mac(a.s0, x.v0, w0, w1),
-        mac(a.s1, x.v1, w0, w1),
-        mac(a.s2, x.v2, w0, w1),
-        mac(a.s3, x.v3, w0, w1),
-        mac(a.h0, x.v0, w2, w3),
-        mac(a.h1, x.v1, w2, w3),
-        mac(a.h2, x.v2, w2, w3),
-        mac(a.h3, x.v3, w2, w3),
-    );
+    var r = a;
+    r.sa = quad(r.sa, subgroupBroadcast(w0, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.sa = quad(r.sa, subgroupBroadcast(w0, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.sa = quad(r.sa, subgroupBroadcast(w0, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.sa = quad(r.sa, subgroupBroadcast(w0, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.sb = quad(r.sb, subgroupBroadcast(w1, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.sb = quad(r.sb, subgroupBroadcast(w1, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.sb = quad(r.sb, subgroupBroadcast(w1, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.sb = quad(r.sb, subgroupBroadcast(w1, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.sc = quad(r.sc, subgroupBroadcast(w0, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.sc = quad(r.sc, subgroupBroadcast(w0, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.sc = quad(r.sc, subgroupBroadcast(w0, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.sc = quad(r.sc, subgroupBroadcast(w0, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.sd = quad(r.sd, subgroupBroadcast(w1, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.sd = quad(r.sd, subgroupBroadcast(w1, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.sd = quad(r.sd, subgroupBroadcast(w1, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.sd = quad(r.sd, subgroupBroadcast(w1, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.ha = quad(r.ha, subgroupBroadcast(w2, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.ha = quad(r.ha, subgroupBroadcast(w2, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.ha = quad(r.ha, subgroupBroadcast(w2, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.ha = quad(r.ha, subgroupBroadcast(w2, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.hb = quad(r.hb, subgroupBroadcast(w3, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.hb = quad(r.hb, subgroupBroadcast(w3, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.hb = quad(r.hb, subgroupBroadcast(w3, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.hb = quad(r.hb, subgroupBroadcast(w3, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.hc = quad(r.hc, subgroupBroadcast(w2, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.hc = quad(r.hc, subgroupBroadcast(w2, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.hc = quad(r.hc, subgroupBroadcast(w2, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.hc = quad(r.hc, subgroupBroadcast(w2, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.hd = quad(r.hd, subgroupBroadcast(w3, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
+    r.hd = quad(r.hd, subgroupBroadcast(w3, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
+    r.hd = quad(r.hd, subgroupBroadcast(w3, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
+    r.hd = quad(r.hd, subgroupBroadcast(w3, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    return r;
 }
 
 // Stores the 32 output channels (`block`-th group of 32) of tiles t0, t0 + 64, t0 + 128 and
 // t0 + 192 at ξ.
 fn store_acc32(xi: u32, block: u32, t0: u32, a: Acc32) {
-    store_block(xi, 2u * block, t0, a.s0);
-    store_block(xi, 2u * block, t0 + 64u, a.s1);
-    store_block(xi, 2u * block, t0 + 128u, a.s2);
-    store_block(xi, 2u * block, t0 + 192u, a.s3);
-    store_block(xi, 2u * block + 1u, t0, a.h0);
-    store_block(xi, 2u * block + 1u, t0 + 64u, a.h1);
-    store_block(xi, 2u * block + 1u, t0 + 128u, a.h2);
-    store_block(xi, 2u * block + 1u, t0 + 192u, a.h3);
+    store_block(xi, 2u * block, t0, a.sa.v0, a.sb.v0, a.sc.v0, a.sd.v0);
+    store_block(xi, 2u * block, t0 + 64u, a.sa.v1, a.sb.v1, a.sc.v1, a.sd.v1);
+    store_block(xi, 2u * block, t0 + 128u, a.sa.v2, a.sb.v2, a.sc.v2, a.sd.v2);
+    store_block(xi, 2u * block, t0 + 192u, a.sa.v3, a.sb.v3, a.sc.v3, a.sd.v3);
+    store_block(xi, 2u * block + 1u, t0, a.ha.v0, a.hb.v0, a.hc.v0, a.hd.v0);
+    store_block(xi, 2u * block + 1u, t0 + 64u, a.ha.v1, a.hb.v1, a.hc.v1, a.hd.v1);
+    store_block(xi, 2u * block + 1u, t0 + 128u, a.ha.v2, a.hb.v2, a.hc.v2, a.hd.v2);
+    store_block(xi, 2u * block + 1u, t0 + 192u, a.ha.v3, a.hb.v3, a.hc.v3, a.hd.v3);
 }
 
 // The V vec4 of group g (at `v`) for the invocation's 4 tiles, `step` apart.
@@ -458,13 +476,6 @@ fn winograd_gemm64(
         store_acc32(xi, block, t0, a);
         store_acc32(xi, block + 1u, t0, b);
     }
-}
-
-struct Four {
-    v0: vec4<f32>,
-    v1: vec4<f32>,
-    v2: vec4<f32>,
-    v3: vec4<f32>,
 }
 
 // Aᵀ applied to one line of 8 transformed values: the 6 outputs.

@@ -1,0 +1,244 @@
+//! Times entry points of a Winograd-family WGSL file (shaders/conv3x3_winograd.wgsl, or an older
+//! copy of it) on one 640×512 chunk of OPM block 2's shape: 3103 tiles of 6×6 pixels, 128 input
+//! and 128 output channels. Run two files in alternation to compare a kernel change:
+//!
+//!     git show 8f8a96b:shaders/conv3x3_winograd.wgsl > /tmp/before.wgsl
+//!     cargo run --release --example winograd_probe -- /tmp/before.wgsl winograd_gemm64@2x64x13
+//!     cargo run --release --example winograd_probe -- shaders/conv3x3_winograd.wgsl winograd_gemm64@2x64x13
+//!
+//! ENTRIES is a comma-separated list of `name@XxYxZ` (the workgroup grid: for the GEMMs, output
+//! blocks × 64 ξ × tile blocks of 256) or `name` (one invocation per tile and channel group, 64
+//! per workgroup: the transforms). Each entry is dispatched `--reps` times (default 7) per round,
+//! `--rounds` rounds (default 3), and the median and fastest dispatch of each round are printed.
+//! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
+//! arithmetic pattern. Set `MESA_SHADER_CACHE_DIR` to a scratch directory on lavapipe so that
+//! probe shaders stay out of the engine's cache.
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+/// Output pixels per tile side (`kernels::winograd::TILE`).
+const TILE: u32 = 6;
+/// Transformed values per tile (`kernels::winograd::XI_COUNT`).
+const XI_COUNT: u32 = 64;
+/// Tiles per GEMM workgroup, the multiple a chunk's tiles are padded to.
+const GEMM_TILES: u32 = 256;
+/// Channel groups of 4 on both sides (128 channels).
+const GROUPS: u32 = 32;
+const WIDTH: u32 = 640;
+const TILES_X: u32 = 107;
+const TILE_ROWS: u32 = 29;
+
+struct Entry {
+    name: String,
+    grid: Option<[u32; 3]>,
+}
+
+fn parse_entry(text: &str) -> Result<Entry, String> {
+    let Some((name, grid)) = text.split_once('@') else {
+        return Ok(Entry {
+            name: text.to_string(),
+            grid: None,
+        });
+    };
+    let dims: Vec<u32> = grid
+        .split('x')
+        .map(|d| {
+            d.parse()
+                .map_err(|_| format!("bad grid `{grid}` in `{text}`: want XxYxZ"))
+        })
+        .collect::<Result<_, _>>()?;
+    let [x, y, z] = dims[..] else {
+        return Err(format!("bad grid `{grid}` in `{text}`: want XxYxZ"));
+    };
+    Ok(Entry {
+        name: name.to_string(),
+        grid: Some([x, y, z]),
+    })
+}
+
+fn flag(args: &[String], name: &str, default: usize) -> Result<usize, String> {
+    match args.iter().position(|a| a == name) {
+        None => Ok(default),
+        Some(i) => args
+            .get(i + 1)
+            .and_then(|v| v.parse().ok())
+            .filter(|&v: &usize| v > 0)
+            .ok_or_else(|| format!("{name} needs a positive integer")),
+    }
+}
+
+fn main() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N]";
+    let (Some(path), Some(entries)) = (args.first(), args.get(1)) else {
+        return Err(usage.to_string());
+    };
+    let entries: Vec<Entry> = entries
+        .split(',')
+        .map(parse_entry)
+        .collect::<Result<_, _>>()?;
+    let rounds = flag(&args, "--rounds", 3)?;
+    let reps = flag(&args, "--reps", 7)?;
+    let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let common = include_str!("../shaders/common.wgsl");
+    let source = format!("{common}\n{shader}");
+
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.request_adapter(&Default::default()))
+        .map_err(|e| format!("no adapter: {e}"))?;
+    println!("{}", adapter.get_info().name);
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("winograd_probe"),
+        required_features: wgpu::Features::SUBGROUP,
+        required_limits: adapter.limits(),
+        ..Default::default()
+    }))
+    .map_err(|e| format!("no device with subgroups: {e}"))?;
+
+    let rows = TILE_ROWS * TILE + 2;
+    let tile_count = TILES_X * TILE_ROWS;
+    let tiles_padded = tile_count.next_multiple_of(GEMM_TILES);
+    // WinogradParams, field by field (shaders/conv3x3_winograd.wgsl).
+    let params: [u32; 16] = [
+        WIDTH,
+        512,
+        0,
+        rows,
+        GROUPS,
+        WIDTH,
+        TILE_ROWS * TILE,
+        1,
+        tile_count,
+        GROUPS,
+        0,
+        TILES_X,
+        1,
+        0,
+        0,
+        tiles_padded,
+    ];
+    let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("winograd_probe.params"),
+        contents: bytemuck::cast_slice(&params),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let vec4s = ((WIDTH * rows) as usize).max((XI_COUNT * tiles_padded) as usize) * GROUPS as usize;
+    let data: Vec<f32> = (0..vec4s * 4).map(|i| (i % 7) as f32).collect();
+    let storage = |label: &str, contents: &[f32]| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytemuck::cast_slice(contents),
+            usage: wgpu::BufferUsages::STORAGE,
+        })
+    };
+    let weights = storage(
+        "winograd_probe.weights",
+        &data[..(XI_COUNT * GROUPS * GROUPS * 16) as usize],
+    );
+    let input = storage("winograd_probe.input", &data);
+    let output = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("winograd_probe.output"),
+        size: u64::from(XI_COUNT * tiles_padded * GROUPS) * 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("winograd_probe.shader"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("winograd_probe.bind_group_layout"),
+        entries: &[
+            entry(0, wgpu::BufferBindingType::Uniform),
+            entry(1, wgpu::BufferBindingType::Storage { read_only: true }),
+            entry(2, wgpu::BufferBindingType::Storage { read_only: true }),
+            entry(3, wgpu::BufferBindingType::Storage { read_only: false }),
+        ],
+    });
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("winograd_probe.bind_group"),
+        layout: &layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: params.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: weights.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: input.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: output.as_entire_binding(),
+            },
+        ],
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("winograd_probe.pipeline_layout"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let pipelines: Vec<wgpu::ComputePipeline> = entries
+        .iter()
+        .map(|e| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(&e.name),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some(&e.name),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        })
+        .collect();
+
+    for round in 1..=rounds {
+        for (e, pipeline) in entries.iter().zip(&pipelines) {
+            let grid = e.grid.unwrap_or([(tile_count * GROUPS).div_ceil(64), 1, 1]);
+            let mut ms = Vec::with_capacity(reps);
+            for _ in 0..reps {
+                let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("winograd_probe.encoder"),
+                });
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("winograd_probe.pass"),
+                        timestamp_writes: None,
+                    });
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(0, &bind_group, &[]);
+                    pass.dispatch_workgroups(grid[0], grid[1], grid[2]);
+                }
+                let start = Instant::now();
+                queue.submit([encoder.finish()]);
+                device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| format!("device lost: {e}"))?;
+                ms.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+            ms.sort_by(f64::total_cmp);
+            println!(
+                "round {round}  {:28} median {:8.2} ms  fastest {:8.2} ms",
+                e.name,
+                ms[ms.len() / 2],
+                ms[0]
+            );
+        }
+    }
+    Ok(())
+}

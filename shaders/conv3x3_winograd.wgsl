@@ -336,10 +336,10 @@ fn zero_acc32() -> Acc32 {
 // One input group: the 4 tiles' V vec4 in x times the 32-channel weight block whose 4 vec4
 // this lane holds in w0 … w3, each weight vec4 broadcast whole from the lane that holds it (on
 // lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels"). Each broadcast weight is used
-// at once by the 4 tiles, so that it and the 4 accumulators it feeds stay in registers: measured
-// ~5 % faster on lavapipe than updating one tile's 16 channels at a time
-// (docs/PERFORMANCE.md). Every accumulator still adds input channels x, y, z, w in that order,
-// so the sums are the same bits.
+// at once by the 4 tiles, so that it and the 4 accumulators it feeds stay in registers: 8–14 %
+// faster per GEMM dispatch on lavapipe than updating one tile's 16 channels at a time
+// (docs/PERFORMANCE.md, "The GEMM's broadcast order"). Every accumulator still adds input
+// channels x, y, z, w in that order, so the sums are the same bits.
 fn gemm_group(a: Acc32, x: Four, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>, w3: vec4<f32>) -> Acc32 {
     var r = a;
     r.sa = quad(r.sa, subgroupBroadcast(w0, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);

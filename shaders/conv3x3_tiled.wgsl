@@ -250,10 +250,6 @@ struct Quad {
     b: Pair,
 }
 
-fn mac2(q: Quad, x: vec4<f32>, ta: Tap, tb: Tap) -> Quad {
-    return Quad(mac(q.a, x, ta), mac(q.b, x, tb));
-}
-
 // One weight per lane spread over the subgroup: input channel 0 of a tap for output channels
 // 0–3 (`lo`) and 4–7 (`hi`) of a pair.
 struct Tap1 {
@@ -279,6 +275,96 @@ struct Tile16 {
     a01: Quad,
     a10: Quad,
     a11: Quad,
+}
+
+// One tap for a 2×2 tile × 16 channels: this lane's weight vec4 of pair a (`wa`) and pair b
+// (`wb`) spread over the subgroup, times the tile's 4 input pixels. Each broadcast weight vec4
+// (4 output channels, one input channel) goes to the 4 pixels at once, so that it and the 4
+// accumulators it feeds stay in registers (as the Winograd GEMM's `quad`); every accumulator
+// adds input channels x, y, z, w in `mac`'s order, so the sums are the same bits.
+fn tap16(t: Tile16, x00: vec4<f32>, x01: vec4<f32>, x10: vec4<f32>, x11: vec4<f32>, wa: vec4<f32>, wb: vec4<f32>) -> Tile16 {
+    var r = t;
+    let walox = vec4<f32>(subgroupBroadcast(wa.x, 0u), subgroupBroadcast(wa.x, 1u), subgroupBroadcast(wa.x, 2u), subgroupBroadcast(wa.x, 3u));
+    r.a00.a.lo = fma(walox, vec4<f32>(x00.x), r.a00.a.lo);
+    r.a01.a.lo = fma(walox, vec4<f32>(x01.x), r.a01.a.lo);
+    r.a10.a.lo = fma(walox, vec4<f32>(x10.x), r.a10.a.lo);
+    r.a11.a.lo = fma(walox, vec4<f32>(x11.x), r.a11.a.lo);
+    let waloy = vec4<f32>(subgroupBroadcast(wa.y, 0u), subgroupBroadcast(wa.y, 1u), subgroupBroadcast(wa.y, 2u), subgroupBroadcast(wa.y, 3u));
+    r.a00.a.lo = fma(waloy, vec4<f32>(x00.y), r.a00.a.lo);
+    r.a01.a.lo = fma(waloy, vec4<f32>(x01.y), r.a01.a.lo);
+    r.a10.a.lo = fma(waloy, vec4<f32>(x10.y), r.a10.a.lo);
+    r.a11.a.lo = fma(waloy, vec4<f32>(x11.y), r.a11.a.lo);
+    let waloz = vec4<f32>(subgroupBroadcast(wa.z, 0u), subgroupBroadcast(wa.z, 1u), subgroupBroadcast(wa.z, 2u), subgroupBroadcast(wa.z, 3u));
+    r.a00.a.lo = fma(waloz, vec4<f32>(x00.z), r.a00.a.lo);
+    r.a01.a.lo = fma(waloz, vec4<f32>(x01.z), r.a01.a.lo);
+    r.a10.a.lo = fma(waloz, vec4<f32>(x10.z), r.a10.a.lo);
+    r.a11.a.lo = fma(waloz, vec4<f32>(x11.z), r.a11.a.lo);
+    let walow = vec4<f32>(subgroupBroadcast(wa.w, 0u), subgroupBroadcast(wa.w, 1u), subgroupBroadcast(wa.w, 2u), subgroupBroadcast(wa.w, 3u));
+    r.a00.a.lo = fma(walow, vec4<f32>(x00.w), r.a00.a.lo);
+    r.a01.a.lo = fma(walow, vec4<f32>(x01.w), r.a01.a.lo);
+    r.a10.a.lo = fma(walow, vec4<f32>(x10.w), r.a10.a.lo);
+    r.a11.a.lo = fma(walow, vec4<f32>(x11.w), r.a11.a.lo);
+    let wahix = vec4<f32>(subgroupBroadcast(wa.x, 4u), subgroupBroadcast(wa.x, 5u), subgroupBroadcast(wa.x, 6u), subgroupBroadcast(wa.x, 7u));
+    r.a00.a.hi = fma(wahix, vec4<f32>(x00.x), r.a00.a.hi);
+    r.a01.a.hi = fma(wahix, vec4<f32>(x01.x), r.a01.a.hi);
+    r.a10.a.hi = fma(wahix, vec4<f32>(x10.x), r.a10.a.hi);
+    r.a11.a.hi = fma(wahix, vec4<f32>(x11.x), r.a11.a.hi);
+    let wahiy = vec4<f32>(subgroupBroadcast(wa.y, 4u), subgroupBroadcast(wa.y, 5u), subgroupBroadcast(wa.y, 6u), subgroupBroadcast(wa.y, 7u));
+    r.a00.a.hi = fma(wahiy, vec4<f32>(x00.y), r.a00.a.hi);
+    r.a01.a.hi = fma(wahiy, vec4<f32>(x01.y), r.a01.a.hi);
+    r.a10.a.hi = fma(wahiy, vec4<f32>(x10.y), r.a10.a.hi);
+    r.a11.a.hi = fma(wahiy, vec4<f32>(x11.y), r.a11.a.hi);
+    let wahiz = vec4<f32>(subgroupBroadcast(wa.z, 4u), subgroupBroadcast(wa.z, 5u), subgroupBroadcast(wa.z, 6u), subgroupBroadcast(wa.z, 7u));
+    r.a00.a.hi = fma(wahiz, vec4<f32>(x00.z), r.a00.a.hi);
+    r.a01.a.hi = fma(wahiz, vec4<f32>(x01.z), r.a01.a.hi);
+    r.a10.a.hi = fma(wahiz, vec4<f32>(x10.z), r.a10.a.hi);
+    r.a11.a.hi = fma(wahiz, vec4<f32>(x11.z), r.a11.a.hi);
+    let wahiw = vec4<f32>(subgroupBroadcast(wa.w, 4u), subgroupBroadcast(wa.w, 5u), subgroupBroadcast(wa.w, 6u), subgroupBroadcast(wa.w, 7u));
+    r.a00.a.hi = fma(wahiw, vec4<f32>(x00.w), r.a00.a.hi);
+    r.a01.a.hi = fma(wahiw, vec4<f32>(x01.w), r.a01.a.hi);
+    r.a10.a.hi = fma(wahiw, vec4<f32>(x10.w), r.a10.a.hi);
+    r.a11.a.hi = fma(wahiw, vec4<f32>(x11.w), r.a11.a.hi);
+    let wblox = vec4<f32>(subgroupBroadcast(wb.x, 0u), subgroupBroadcast(wb.x, 1u), subgroupBroadcast(wb.x, 2u), subgroupBroadcast(wb.x, 3u));
+    r.a00.b.lo = fma(wblox, vec4<f32>(x00.x), r.a00.b.lo);
+    r.a01.b.lo = fma(wblox, vec4<f32>(x01.x), r.a01.b.lo);
+    r.a10.b.lo = fma(wblox, vec4<f32>(x10.x), r.a10.b.lo);
+    r.a11.b.lo = fma(wblox, vec4<f32>(x11.x), r.a11.b.lo);
+    let wbloy = vec4<f32>(subgroupBroadcast(wb.y, 0u), subgroupBroadcast(wb.y, 1u), subgroupBroadcast(wb.y, 2u), subgroupBroadcast(wb.y, 3u));
+    r.a00.b.lo = fma(wbloy, vec4<f32>(x00.y), r.a00.b.lo);
+    r.a01.b.lo = fma(wbloy, vec4<f32>(x01.y), r.a01.b.lo);
+    r.a10.b.lo = fma(wbloy, vec4<f32>(x10.y), r.a10.b.lo);
+    r.a11.b.lo = fma(wbloy, vec4<f32>(x11.y), r.a11.b.lo);
+    let wbloz = vec4<f32>(subgroupBroadcast(wb.z, 0u), subgroupBroadcast(wb.z, 1u), subgroupBroadcast(wb.z, 2u), subgroupBroadcast(wb.z, 3u));
+    r.a00.b.lo = fma(wbloz, vec4<f32>(x00.z), r.a00.b.lo);
+    r.a01.b.lo = fma(wbloz, vec4<f32>(x01.z), r.a01.b.lo);
+    r.a10.b.lo = fma(wbloz, vec4<f32>(x10.z), r.a10.b.lo);
+    r.a11.b.lo = fma(wbloz, vec4<f32>(x11.z), r.a11.b.lo);
+    let wblow = vec4<f32>(subgroupBroadcast(wb.w, 0u), subgroupBroadcast(wb.w, 1u), subgroupBroadcast(wb.w, 2u), subgroupBroadcast(wb.w, 3u));
+    r.a00.b.lo = fma(wblow, vec4<f32>(x00.w), r.a00.b.lo);
+    r.a01.b.lo = fma(wblow, vec4<f32>(x01.w), r.a01.b.lo);
+    r.a10.b.lo = fma(wblow, vec4<f32>(x10.w), r.a10.b.lo);
+    r.a11.b.lo = fma(wblow, vec4<f32>(x11.w), r.a11.b.lo);
+    let wbhix = vec4<f32>(subgroupBroadcast(wb.x, 4u), subgroupBroadcast(wb.x, 5u), subgroupBroadcast(wb.x, 6u), subgroupBroadcast(wb.x, 7u));
+    r.a00.b.hi = fma(wbhix, vec4<f32>(x00.x), r.a00.b.hi);
+    r.a01.b.hi = fma(wbhix, vec4<f32>(x01.x), r.a01.b.hi);
+    r.a10.b.hi = fma(wbhix, vec4<f32>(x10.x), r.a10.b.hi);
+    r.a11.b.hi = fma(wbhix, vec4<f32>(x11.x), r.a11.b.hi);
+    let wbhiy = vec4<f32>(subgroupBroadcast(wb.y, 4u), subgroupBroadcast(wb.y, 5u), subgroupBroadcast(wb.y, 6u), subgroupBroadcast(wb.y, 7u));
+    r.a00.b.hi = fma(wbhiy, vec4<f32>(x00.y), r.a00.b.hi);
+    r.a01.b.hi = fma(wbhiy, vec4<f32>(x01.y), r.a01.b.hi);
+    r.a10.b.hi = fma(wbhiy, vec4<f32>(x10.y), r.a10.b.hi);
+    r.a11.b.hi = fma(wbhiy, vec4<f32>(x11.y), r.a11.b.hi);
+    let wbhiz = vec4<f32>(subgroupBroadcast(wb.z, 4u), subgroupBroadcast(wb.z, 5u), subgroupBroadcast(wb.z, 6u), subgroupBroadcast(wb.z, 7u));
+    r.a00.b.hi = fma(wbhiz, vec4<f32>(x00.z), r.a00.b.hi);
+    r.a01.b.hi = fma(wbhiz, vec4<f32>(x01.z), r.a01.b.hi);
+    r.a10.b.hi = fma(wbhiz, vec4<f32>(x10.z), r.a10.b.hi);
+    r.a11.b.hi = fma(wbhiz, vec4<f32>(x11.z), r.a11.b.hi);
+    let wbhiw = vec4<f32>(subgroupBroadcast(wb.w, 4u), subgroupBroadcast(wb.w, 5u), subgroupBroadcast(wb.w, 6u), subgroupBroadcast(wb.w, 7u));
+    r.a00.b.hi = fma(wbhiw, vec4<f32>(x00.w), r.a00.b.hi);
+    r.a01.b.hi = fma(wbhiw, vec4<f32>(x01.w), r.a01.b.hi);
+    r.a10.b.hi = fma(wbhiw, vec4<f32>(x10.w), r.a10.b.hi);
+    r.a11.b.hi = fma(wbhiw, vec4<f32>(x11.w), r.a11.b.hi);
+    return r;
 }
 
 // OPM block 0's second input group, whose only channel is s (lanes M, 0, 0 have zero weights):
@@ -372,10 +458,8 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let col = (wg.x * 8u + local % 8u) * 2u;
     let ba = Pair(weights[params.bias_offset + og], weights[params.bias_offset + og + 1u]);
     let bb = Pair(weights[params.bias_offset + og + 2u], weights[params.bias_offset + og + 3u]);
-    var a00 = Quad(ba, bb);
-    var a01 = a00;
-    var a10 = a00;
-    var a11 = a00;
+    let bias = Quad(ba, bb);
+    var t = Tile16(bias, bias, bias, bias);
     let y = i32(row) - 1;
     let x = i32(col) - 1;
     let tap_stride = params.cin_groups * 8u;
@@ -402,57 +486,35 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
         let x32 = pixel(source, y + 3, x + 2, g);
         let x33 = pixel(source, y + 3, x + 3, g);
 
-        var ta = spread(weights[wa]);
-        var tb = spread(weights[wb]);
-        a00 = mac2(a00, x00, ta, tb); a01 = mac2(a01, x01, ta, tb); a10 = mac2(a10, x10, ta, tb); a11 = mac2(a11, x11, ta, tb);
-        ta = spread(weights[wa + tap_stride]);
-        tb = spread(weights[wb + tap_stride]);
-        a00 = mac2(a00, x01, ta, tb); a01 = mac2(a01, x02, ta, tb); a10 = mac2(a10, x11, ta, tb); a11 = mac2(a11, x12, ta, tb);
-        ta = spread(weights[wa + 2u * tap_stride]);
-        tb = spread(weights[wb + 2u * tap_stride]);
-        a00 = mac2(a00, x02, ta, tb); a01 = mac2(a01, x03, ta, tb); a10 = mac2(a10, x12, ta, tb); a11 = mac2(a11, x13, ta, tb);
-        ta = spread(weights[wa + 3u * tap_stride]);
-        tb = spread(weights[wb + 3u * tap_stride]);
-        a00 = mac2(a00, x10, ta, tb); a01 = mac2(a01, x11, ta, tb); a10 = mac2(a10, x20, ta, tb); a11 = mac2(a11, x21, ta, tb);
-        ta = spread(weights[wa + 4u * tap_stride]);
-        tb = spread(weights[wb + 4u * tap_stride]);
-        a00 = mac2(a00, x11, ta, tb); a01 = mac2(a01, x12, ta, tb); a10 = mac2(a10, x21, ta, tb); a11 = mac2(a11, x22, ta, tb);
-        ta = spread(weights[wa + 5u * tap_stride]);
-        tb = spread(weights[wb + 5u * tap_stride]);
-        a00 = mac2(a00, x12, ta, tb); a01 = mac2(a01, x13, ta, tb); a10 = mac2(a10, x22, ta, tb); a11 = mac2(a11, x23, ta, tb);
-        ta = spread(weights[wa + 6u * tap_stride]);
-        tb = spread(weights[wb + 6u * tap_stride]);
-        a00 = mac2(a00, x20, ta, tb); a01 = mac2(a01, x21, ta, tb); a10 = mac2(a10, x30, ta, tb); a11 = mac2(a11, x31, ta, tb);
-        ta = spread(weights[wa + 7u * tap_stride]);
-        tb = spread(weights[wb + 7u * tap_stride]);
-        a00 = mac2(a00, x21, ta, tb); a01 = mac2(a01, x22, ta, tb); a10 = mac2(a10, x31, ta, tb); a11 = mac2(a11, x32, ta, tb);
-        ta = spread(weights[wa + 8u * tap_stride]);
-        tb = spread(weights[wb + 8u * tap_stride]);
-        a00 = mac2(a00, x22, ta, tb); a01 = mac2(a01, x23, ta, tb); a10 = mac2(a10, x32, ta, tb); a11 = mac2(a11, x33, ta, tb);
+        t = tap16(t, x00, x01, x10, x11, weights[wa], weights[wb]);
+        t = tap16(t, x01, x02, x11, x12, weights[wa + tap_stride], weights[wb + tap_stride]);
+        t = tap16(t, x02, x03, x12, x13, weights[wa + 2u * tap_stride], weights[wb + 2u * tap_stride]);
+        t = tap16(t, x10, x11, x20, x21, weights[wa + 3u * tap_stride], weights[wb + 3u * tap_stride]);
+        t = tap16(t, x11, x12, x21, x22, weights[wa + 4u * tap_stride], weights[wb + 4u * tap_stride]);
+        t = tap16(t, x12, x13, x22, x23, weights[wa + 5u * tap_stride], weights[wb + 5u * tap_stride]);
+        t = tap16(t, x20, x21, x30, x31, weights[wa + 6u * tap_stride], weights[wb + 6u * tap_stride]);
+        t = tap16(t, x21, x22, x31, x32, weights[wa + 7u * tap_stride], weights[wb + 7u * tap_stride]);
+        t = tap16(t, x22, x23, x32, x33, weights[wa + 8u * tap_stride], weights[wb + 8u * tap_stride]);
         wa += 8u;
         wb += 8u;
     }
     if source == SOURCE_OPM_INPUT {
-        let t = stereo_group(Tile16(a00, a01, a10, a11), y, x, wa, wb, tap_stride);
-        a00 = t.a00;
-        a01 = t.a01;
-        a10 = t.a10;
-        a11 = t.a11;
+        t = stereo_group(t, y, x, wa, wb, tap_stride);
     }
     if source == SOURCE_OPM_INPUT && params.pos_per_axis > 0u {
-        a00 = add(a00, position_terms(row, col, og));
-        a01 = add(a01, position_terms(row, col + 1u, og));
-        a10 = add(a10, position_terms(row + 1u, col, og));
-        a11 = add(a11, position_terms(row + 1u, col + 1u, og));
+        t.a00 = add(t.a00, position_terms(row, col, og));
+        t.a01 = add(t.a01, position_terms(row, col + 1u, og));
+        t.a10 = add(t.a10, position_terms(row + 1u, col, og));
+        t.a11 = add(t.a11, position_terms(row + 1u, col + 1u, og));
     }
-    store(row, col, og, a00.a);
-    store(row, col + 1u, og, a01.a);
-    store(row + 1u, col, og, a10.a);
-    store(row + 1u, col + 1u, og, a11.a);
-    store(row, col, og + 2u, a00.b);
-    store(row, col + 1u, og + 2u, a01.b);
-    store(row + 1u, col, og + 2u, a10.b);
-    store(row + 1u, col + 1u, og + 2u, a11.b);
+    store(row, col, og, t.a00.a);
+    store(row, col + 1u, og, t.a01.a);
+    store(row + 1u, col, og, t.a10.a);
+    store(row + 1u, col + 1u, og, t.a11.a);
+    store(row, col, og + 2u, t.a00.b);
+    store(row, col + 1u, og + 2u, t.a01.b);
+    store(row + 1u, col, og + 2u, t.a10.b);
+    store(row + 1u, col + 1u, og + 2u, t.a11.b);
 }
 
 @compute @workgroup_size(64, 1, 1)

@@ -294,14 +294,24 @@ struct Four {
     v3: vec4<f32>,
 }
 
-// Adds weight vec4 w (one input channel, 4 output channels) times that input channel of the 4
-// tiles (x0 … x3) to the 4 tiles' accumulators of those output channels.
-fn quad(acc: Four, w: vec4<f32>, x0: f32, x1: f32, x2: f32, x3: f32) -> Four {
+// One tile's accumulator of 4 output channels plus its 4 input channels x times their broadcast
+// weight vec4 wx … ww (each: one input channel, the 4 output channels), added in the order x, y,
+// z, w.
+fn column(acc: vec4<f32>, x: vec4<f32>, wx: vec4<f32>, wy: vec4<f32>, wz: vec4<f32>, ww: vec4<f32>) -> vec4<f32> {
+    let a = fma(wx, vec4<f32>(x.x), acc);
+    let b = fma(wy, vec4<f32>(x.y), a);
+    let c = fma(wz, vec4<f32>(x.z), b);
+    return fma(ww, vec4<f32>(x.w), c);
+}
+
+// The 4 tiles' accumulators of 4 output channels plus their V times one input group's 4
+// broadcast weight vec4, tile by tile.
+fn block4(acc: Four, x: Four, wx: vec4<f32>, wy: vec4<f32>, wz: vec4<f32>, ww: vec4<f32>) -> Four {
     return Four(
-        fma(w, vec4<f32>(x0), acc.v0),
-        fma(w, vec4<f32>(x1), acc.v1),
-        fma(w, vec4<f32>(x2), acc.v2),
-        fma(w, vec4<f32>(x3), acc.v3),
+        column(acc.v0, x.v0, wx, wy, wz, ww),
+        column(acc.v1, x.v1, wx, wy, wz, ww),
+        column(acc.v2, x.v2, wx, wy, wz, ww),
+        column(acc.v3, x.v3, wx, wy, wz, ww),
     );
 }
 
@@ -335,45 +345,21 @@ fn zero_acc32() -> Acc32 {
 
 // One input group: the 4 tiles' V vec4 in x times the 32-channel weight block whose 4 vec4
 // this lane holds in w0 … w3, each weight vec4 broadcast whole from the lane that holds it (on
-// lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels"). Each broadcast weight is used
-// at once by the 4 tiles, so that it and the 4 accumulators it feeds stay in registers: 8–14 %
-// faster per GEMM dispatch on lavapipe than updating one tile's 16 channels at a time
-// (docs/PERFORMANCE.md, "The GEMM's broadcast order"). Every accumulator still adds input
-// channels x, y, z, w in that order, so the sums are the same bits.
+// lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels"). Block by block of 4 output
+// channels, tile by tile: each tile's accumulator takes its 4 input channels at once
+// (`column`), so one accumulator vec4 and the block's 4 broadcast weights are what must stay in
+// registers (docs/PERFORMANCE.md, "The GEMM's order on an AVX2 CPU"). Every accumulator still
+// adds input channels x, y, z, w in that order, so the sums are the same bits.
 fn gemm_group(a: Acc32, x: Four, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>, w3: vec4<f32>) -> Acc32 {
     var r = a;
-    r.sa = quad(r.sa, subgroupBroadcast(w0, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.sa = quad(r.sa, subgroupBroadcast(w0, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.sa = quad(r.sa, subgroupBroadcast(w0, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.sa = quad(r.sa, subgroupBroadcast(w0, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.sb = quad(r.sb, subgroupBroadcast(w1, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.sb = quad(r.sb, subgroupBroadcast(w1, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.sb = quad(r.sb, subgroupBroadcast(w1, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.sb = quad(r.sb, subgroupBroadcast(w1, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.sc = quad(r.sc, subgroupBroadcast(w0, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.sc = quad(r.sc, subgroupBroadcast(w0, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.sc = quad(r.sc, subgroupBroadcast(w0, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.sc = quad(r.sc, subgroupBroadcast(w0, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.sd = quad(r.sd, subgroupBroadcast(w1, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.sd = quad(r.sd, subgroupBroadcast(w1, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.sd = quad(r.sd, subgroupBroadcast(w1, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.sd = quad(r.sd, subgroupBroadcast(w1, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.ha = quad(r.ha, subgroupBroadcast(w2, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.ha = quad(r.ha, subgroupBroadcast(w2, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.ha = quad(r.ha, subgroupBroadcast(w2, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.ha = quad(r.ha, subgroupBroadcast(w2, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.hb = quad(r.hb, subgroupBroadcast(w3, 0u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.hb = quad(r.hb, subgroupBroadcast(w3, 2u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.hb = quad(r.hb, subgroupBroadcast(w3, 4u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.hb = quad(r.hb, subgroupBroadcast(w3, 6u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.hc = quad(r.hc, subgroupBroadcast(w2, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.hc = quad(r.hc, subgroupBroadcast(w2, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.hc = quad(r.hc, subgroupBroadcast(w2, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.hc = quad(r.hc, subgroupBroadcast(w2, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
-    r.hd = quad(r.hd, subgroupBroadcast(w3, 1u), x.v0.x, x.v1.x, x.v2.x, x.v3.x);
-    r.hd = quad(r.hd, subgroupBroadcast(w3, 3u), x.v0.y, x.v1.y, x.v2.y, x.v3.y);
-    r.hd = quad(r.hd, subgroupBroadcast(w3, 5u), x.v0.z, x.v1.z, x.v2.z, x.v3.z);
-    r.hd = quad(r.hd, subgroupBroadcast(w3, 7u), x.v0.w, x.v1.w, x.v2.w, x.v3.w);
+    r.sa = block4(r.sa, x, subgroupBroadcast(w0, 0u), subgroupBroadcast(w0, 2u), subgroupBroadcast(w0, 4u), subgroupBroadcast(w0, 6u));
+    r.sb = block4(r.sb, x, subgroupBroadcast(w1, 0u), subgroupBroadcast(w1, 2u), subgroupBroadcast(w1, 4u), subgroupBroadcast(w1, 6u));
+    r.sc = block4(r.sc, x, subgroupBroadcast(w0, 1u), subgroupBroadcast(w0, 3u), subgroupBroadcast(w0, 5u), subgroupBroadcast(w0, 7u));
+    r.sd = block4(r.sd, x, subgroupBroadcast(w1, 1u), subgroupBroadcast(w1, 3u), subgroupBroadcast(w1, 5u), subgroupBroadcast(w1, 7u));
+    r.ha = block4(r.ha, x, subgroupBroadcast(w2, 0u), subgroupBroadcast(w2, 2u), subgroupBroadcast(w2, 4u), subgroupBroadcast(w2, 6u));
+    r.hb = block4(r.hb, x, subgroupBroadcast(w3, 0u), subgroupBroadcast(w3, 2u), subgroupBroadcast(w3, 4u), subgroupBroadcast(w3, 6u));
+    r.hc = block4(r.hc, x, subgroupBroadcast(w2, 1u), subgroupBroadcast(w2, 3u), subgroupBroadcast(w2, 5u), subgroupBroadcast(w2, 7u));
+    r.hd = block4(r.hd, x, subgroupBroadcast(w3, 1u), subgroupBroadcast(w3, 3u), subgroupBroadcast(w3, 5u), subgroupBroadcast(w3, 7u));
     return r;
 }
 

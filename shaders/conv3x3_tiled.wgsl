@@ -280,8 +280,8 @@ struct Tile16 {
 // One tap for a 2×2 tile × 16 channels: this lane's weight vec4 of pair a (`wa`) and pair b
 // (`wb`) spread over the subgroup, times the tile's 4 input pixels. Each broadcast weight vec4
 // (4 output channels, one input channel) goes to the 4 pixels at once, so that it and the 4
-// accumulators it feeds stay in registers (as the Winograd GEMM's `quad`); every accumulator
-// adds input channels x, y, z, w in `mac`'s order, so the sums are the same bits.
+// accumulators it feeds stay in registers; every accumulator adds input channels x, y, z, w in
+// `mac`'s order, so the sums are the same bits.
 fn tap16(t: Tile16, x00: vec4<f32>, x01: vec4<f32>, x10: vec4<f32>, x11: vec4<f32>, wa: vec4<f32>, wb: vec4<f32>) -> Tile16 {
     var r = t;
     let walox = vec4<f32>(subgroupBroadcast(wa.x, 0u), subgroupBroadcast(wa.x, 1u), subgroupBroadcast(wa.x, 2u), subgroupBroadcast(wa.x, 3u));

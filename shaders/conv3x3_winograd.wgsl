@@ -346,9 +346,10 @@ fn zero_acc32() -> Acc32 {
 // One input group: the 4 tiles' V vec4 in x times the 32-channel weight block whose 4 vec4
 // this lane holds in w0 … w3, each weight vec4 broadcast whole from the lane that holds it (on
 // lavapipe at 8 lanes, four `vpermd`; ARCHITECTURE.md "Kernels"). Block by block of 4 output
-// channels, tile by tile: each tile's accumulator takes its 4 input channels at once
-// (`column`), so one accumulator vec4 and the block's 4 broadcast weights are what must stay in
-// registers (docs/PERFORMANCE.md, "The GEMM's order on an AVX2 CPU"). Every accumulator still
+// channels, tile by tile: each tile's accumulator takes its 4 input channels in one chain
+// (`column`), so an accumulator that does not fit in registers is loaded and stored once per
+// group rather than once per input channel; what spills instead is the read-only broadcast
+// weights (docs/PERFORMANCE.md, "The GEMM's order on an AVX2 CPU"). Every accumulator still
 // adds input channels x, y, z, w in that order, so the sums are the same bits.
 fn gemm_group(a: Acc32, x: Four, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>, w3: vec4<f32>) -> Acc32 {
     var r = a;

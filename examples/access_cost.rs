@@ -1,6 +1,8 @@
 //! What one invocation's vec4 memory access costs on the adapter, per access path: a storage
 //! buffer at a per-invocation index and at a workgroup-uniform one, a sampled texture, a
-//! uniform buffer, workgroup memory, and storage stores. On CPU adapters (lavapipe) these decide
+//! uniform buffer, workgroup memory, and storage stores; where the adapter has
+//! `Features::SHADER_INT64`, also a storage load and store of the same 16 bytes as two 64-bit
+//! words (shaders/storage_u64.wgsl's accesses, unpacked to a vec4<f32>). On CPU adapters (lavapipe) these decide
 //! the kernels' shapes (docs/PERFORMANCE.md, "What a memory access costs").
 //!
 //!     cargo run --release --example access_cost
@@ -65,6 +67,32 @@ fn store_div(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k < 256u; k++) { out[(id.x + k * 64u * 2048u) & 1048575u] = v; v += vec4<f32>(1.0); }
 }
 "#;
+/// The storage paths of `SRC` with each vec4 moved as two 64-bit words.
+const SRC_WORDS: &str = r#"
+@group(0) @binding(0) var<storage, read> buf: array<vec2<u64>>;
+@group(0) @binding(1) var<storage, read_write> out: array<vec2<u64>>;
+fn low(w: u64) -> f32 { return bitcast<f32>(u32(w & 0xFFFFFFFFlu)); }
+fn high(w: u64) -> f32 { return bitcast<f32>(u32(w >> 32u)); }
+fn words(v: vec4<f32>) -> vec2<u64> {
+    let b = bitcast<vec4<u32>>(v);
+    return vec2<u64>(u64(b.x) | (u64(b.y) << 32u), u64(b.z) | (u64(b.w) << 32u));
+}
+@compute @workgroup_size(64)
+fn ssbo_u64_div(@builtin(global_invocation_id) id: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = id.x * 17u;
+    for (var k = 0u; k < 256u; k++) {
+        let w = buf[(i + k * 64u) & 262143u];
+        acc += vec4<f32>(low(w.x), high(w.x), low(w.y), high(w.y));
+    }
+    out[id.x] = words(acc);
+}
+@compute @workgroup_size(64)
+fn store_u64(@builtin(global_invocation_id) id: vec3<u32>) {
+    var v = vec4<f32>(f32(id.x));
+    for (var k = 0u; k < 256u; k++) { out[(id.x + k * 64u * 2048u) & 1048575u] = words(v); v += vec4<f32>(1.0); }
+}
+"#;
 
 fn main() {
     let threads: f64 = std::env::var("LP_NUM_THREADS")
@@ -79,7 +107,7 @@ fn main() {
     println!("{}", adapter.get_info().name);
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("probe"),
-        required_features: wgpu::Features::empty(),
+        required_features: adapter.features() & wgpu::Features::SHADER_INT64,
         required_limits: adapter.limits(),
         ..Default::default()
     }))
@@ -128,18 +156,34 @@ fn main() {
         label: Some("probe"),
         source: wgpu::ShaderSource::Wgsl(SRC.into()),
     });
-    for entry in [
+    let mut entries: Vec<(&wgpu::ShaderModule, &str)> = [
         "ssbo_div",
         "ssbo_uni",
         "tex_div",
         "ubo_div",
         "shared_div",
         "store_div",
-    ] {
+    ]
+    .map(|entry| (&module, entry))
+    .to_vec();
+    let words = device
+        .features()
+        .contains(wgpu::Features::SHADER_INT64)
+        .then(|| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("probe.u64"),
+                source: wgpu::ShaderSource::Wgsl(SRC_WORDS.into()),
+            })
+        });
+    match &words {
+        Some(words) => entries.extend([(words, "ssbo_u64_div"), (words, "store_u64")]),
+        None => println!("no SHADER_INT64: the 64-bit word paths are not measured"),
+    }
+    for (module, entry) in entries {
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: None,
-            module: &module,
+            module,
             entry_point: Some(entry),
             compilation_options: Default::default(),
             cache: None,
@@ -147,7 +191,7 @@ fn main() {
         let bgl = pipeline.get_bind_group_layout(0);
         let mut entries = vec![];
         let used: &[usize] = match entry {
-            "ssbo_div" | "ssbo_uni" => &[0, 1],
+            "ssbo_div" | "ssbo_uni" | "ssbo_u64_div" => &[0, 1],
             "tex_div" => &[1, 2],
             "ubo_div" => &[1, 3],
             "shared_div" => &[0, 1],

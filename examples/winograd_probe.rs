@@ -11,7 +11,9 @@
 //! per workgroup: the transforms). Each entry is dispatched `--reps` times (default 7) per round,
 //! `--rounds` rounds (default 3), and the median and fastest dispatch of each round are printed.
 //! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
-//! arithmetic pattern. Set `MESA_SHADER_CACHE_DIR` to a scratch directory on lavapipe so that
+//! arithmetic pattern. `--words u64` puts shaders/storage_u64.wgsl before the file instead of
+//! storage_f32.wgsl (needs `Features::SHADER_INT64`; files older than those preludes declare
+//! their own bindings and get neither). Set `MESA_SHADER_CACHE_DIR` to a scratch directory on lavapipe so that
 //! probe shaders stay out of the engine's cache.
 use std::time::Instant;
 use wgpu::util::DeviceExt;
@@ -76,7 +78,7 @@ fn flag(args: &[String], name: &str, default: usize) -> Result<usize, String> {
 
 fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N]";
+    let usage = "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N] [--words f32|u64]";
     let (Some(path), Some(entries)) = (args.first(), args.get(1)) else {
         return Err(usage.to_string());
     };
@@ -88,7 +90,19 @@ fn main() -> Result<(), String> {
     let reps = flag(&args, "--reps", 7)?;
     let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
     let common = include_str!("../shaders/common.wgsl");
-    let source = format!("{common}\n{shader}");
+    // The storage prelude the engine would put before the file (src/gpu/kernels/storage.rs);
+    // none for older copies, which declare their bindings themselves.
+    let words = args
+        .iter()
+        .position(|a| a == "--words")
+        .map_or("f32", |i| args.get(i + 1).map_or("", String::as_str));
+    let prelude = match words {
+        _ if shader.contains("@binding(1)") => "",
+        "f32" => include_str!("../shaders/storage_f32.wgsl"),
+        "u64" => include_str!("../shaders/storage_u64.wgsl"),
+        other => return Err(format!("--words {other:?}: want f32 or u64")),
+    };
+    let source = format!("{common}\n{prelude}\n{shader}");
 
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -97,7 +111,8 @@ fn main() -> Result<(), String> {
     println!("{}", adapter.get_info().name);
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("winograd_probe"),
-        required_features: wgpu::Features::SUBGROUP,
+        required_features: wgpu::Features::SUBGROUP
+            | (adapter.features() & wgpu::Features::SHADER_INT64),
         required_limits: adapter.limits(),
         ..Default::default()
     }))

@@ -27,11 +27,9 @@
 // ConvParams: shaders/common.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
-// Only conv3x3_tiled_opm_input reads this: the row then column sine tables, as vec4.
-@group(0) @binding(4) var<storage, read> position: array<vec4<f32>>;
+// weights (binding 1), input (2), output (3) and the extra tensor (4: the row then column sine
+// tables as vec4, read only by conv3x3_tiled_opm_input) come from shaders/storage_f32.wgsl or
+// storage_u64.wgsl, read and written through their accessors.
 
 // Which source the current entry point reads its input channels from.
 const SOURCE_TENSOR: u32 = 0u;
@@ -46,7 +44,7 @@ fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
     let c = select(0u, u32(col), inside);
     var v: vec4<f32>;
     if source == SOURCE_TENSOR {
-        v = input[(r * params.in_width + c) * params.cin_groups + g];
+        v = load_input((r * params.in_width + c) * params.cin_groups + g);
     } else {
         // Group 0 = r g b d, group 1 = s (M masked out), groups 2.. = position rows, columns.
         let p = (r * params.in_width + c) * 2u;
@@ -58,11 +56,11 @@ fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
             k < n4,
         );
         if g == 0u {
-            v = input[p];
+            v = load_input(p);
         } else if g == 1u {
-            v = vec4<f32>(input[p + 1u].x, 0.0, 0.0, 0.0);
+            v = vec4<f32>(load_input_x(p + 1u), 0.0, 0.0, 0.0);
         } else {
-            v = position[table];
+            v = load_extra(table);
         }
     }
     return select(vec4<f32>(0.0), v, inside);
@@ -74,17 +72,17 @@ fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
 fn store(row: u32, col: u32, og: u32, p: Pair) {
     if row < params.out_row0 + params.out_rows && col < params.out_width {
         let base = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
-        output[base] = activate(p.lo, params.leaky);
+        store_output(base, activate(p.lo, params.leaky));
         if og + 1u < params.cout_groups {
-            output[base + 1u] = activate(p.hi, params.leaky);
+            store_output(base + 1u, activate(p.hi, params.leaky));
         }
     }
 }
 
 // The bias of output-channel pair `og / 2` (zero in the padded half).
 fn pair_bias(og: u32) -> Pair {
-    let hi = weights[params.bias_offset + min(og + 1u, params.cout_groups - 1u)];
-    return Pair(weights[params.bias_offset + og], select(vec4<f32>(0.0), hi, og + 1u < params.cout_groups));
+    let hi = load_weight(params.bias_offset + min(og + 1u, params.cout_groups - 1u));
+    return Pair(load_weight(params.bias_offset + og), select(vec4<f32>(0.0), hi, og + 1u < params.cout_groups));
 }
 
 fn run(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
@@ -121,23 +119,23 @@ fn run(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
         let x32 = pixel(source, y + 3, x + 2, g);
         let x33 = pixel(source, y + 3, x + 3, g);
 
-        var t = spread(weights[w]);
+        var t = spread(load_weight(w));
         a00 = mac(a00, x00, t); a01 = mac(a01, x01, t); a10 = mac(a10, x10, t); a11 = mac(a11, x11, t);
-        t = spread(weights[w + tap_stride]);
+        t = spread(load_weight(w + tap_stride));
         a00 = mac(a00, x01, t); a01 = mac(a01, x02, t); a10 = mac(a10, x11, t); a11 = mac(a11, x12, t);
-        t = spread(weights[w + 2u * tap_stride]);
+        t = spread(load_weight(w + 2u * tap_stride));
         a00 = mac(a00, x02, t); a01 = mac(a01, x03, t); a10 = mac(a10, x12, t); a11 = mac(a11, x13, t);
-        t = spread(weights[w + 3u * tap_stride]);
+        t = spread(load_weight(w + 3u * tap_stride));
         a00 = mac(a00, x10, t); a01 = mac(a01, x11, t); a10 = mac(a10, x20, t); a11 = mac(a11, x21, t);
-        t = spread(weights[w + 4u * tap_stride]);
+        t = spread(load_weight(w + 4u * tap_stride));
         a00 = mac(a00, x11, t); a01 = mac(a01, x12, t); a10 = mac(a10, x21, t); a11 = mac(a11, x22, t);
-        t = spread(weights[w + 5u * tap_stride]);
+        t = spread(load_weight(w + 5u * tap_stride));
         a00 = mac(a00, x12, t); a01 = mac(a01, x13, t); a10 = mac(a10, x22, t); a11 = mac(a11, x23, t);
-        t = spread(weights[w + 6u * tap_stride]);
+        t = spread(load_weight(w + 6u * tap_stride));
         a00 = mac(a00, x20, t); a01 = mac(a01, x21, t); a10 = mac(a10, x30, t); a11 = mac(a11, x31, t);
-        t = spread(weights[w + 7u * tap_stride]);
+        t = spread(load_weight(w + 7u * tap_stride));
         a00 = mac(a00, x21, t); a01 = mac(a01, x22, t); a10 = mac(a10, x31, t); a11 = mac(a11, x32, t);
-        t = spread(weights[w + 8u * tap_stride]);
+        t = spread(load_weight(w + 8u * tap_stride));
         a00 = mac(a00, x22, t); a01 = mac(a01, x23, t); a10 = mac(a10, x32, t); a11 = mac(a11, x33, t);
         w += 8u;
     }
@@ -209,23 +207,23 @@ fn run_stride2(wg: vec3<u32>, local: u32, lane: u32) {
         let x42 = pixel(SOURCE_TENSOR, y + 4, x + 2, g);
         let x43 = pixel(SOURCE_TENSOR, y + 4, x + 3, g);
         let x44 = pixel(SOURCE_TENSOR, y + 4, x + 4, g);
-        var t = spread(weights[w]);
+        var t = spread(load_weight(w));
         a00 = mac(a00, x00, t); a01 = mac(a01, x02, t); a10 = mac(a10, x20, t); a11 = mac(a11, x22, t);
-        t = spread(weights[w + tap_stride]);
+        t = spread(load_weight(w + tap_stride));
         a00 = mac(a00, x01, t); a01 = mac(a01, x03, t); a10 = mac(a10, x21, t); a11 = mac(a11, x23, t);
-        t = spread(weights[w + 2u * tap_stride]);
+        t = spread(load_weight(w + 2u * tap_stride));
         a00 = mac(a00, x02, t); a01 = mac(a01, x04, t); a10 = mac(a10, x22, t); a11 = mac(a11, x24, t);
-        t = spread(weights[w + 3u * tap_stride]);
+        t = spread(load_weight(w + 3u * tap_stride));
         a00 = mac(a00, x10, t); a01 = mac(a01, x12, t); a10 = mac(a10, x30, t); a11 = mac(a11, x32, t);
-        t = spread(weights[w + 4u * tap_stride]);
+        t = spread(load_weight(w + 4u * tap_stride));
         a00 = mac(a00, x11, t); a01 = mac(a01, x13, t); a10 = mac(a10, x31, t); a11 = mac(a11, x33, t);
-        t = spread(weights[w + 5u * tap_stride]);
+        t = spread(load_weight(w + 5u * tap_stride));
         a00 = mac(a00, x12, t); a01 = mac(a01, x14, t); a10 = mac(a10, x32, t); a11 = mac(a11, x34, t);
-        t = spread(weights[w + 6u * tap_stride]);
+        t = spread(load_weight(w + 6u * tap_stride));
         a00 = mac(a00, x20, t); a01 = mac(a01, x22, t); a10 = mac(a10, x40, t); a11 = mac(a11, x42, t);
-        t = spread(weights[w + 7u * tap_stride]);
+        t = spread(load_weight(w + 7u * tap_stride));
         a00 = mac(a00, x21, t); a01 = mac(a01, x23, t); a10 = mac(a10, x41, t); a11 = mac(a11, x43, t);
-        t = spread(weights[w + 8u * tap_stride]);
+        t = spread(load_weight(w + 8u * tap_stride));
         a00 = mac(a00, x22, t); a01 = mac(a01, x24, t); a10 = mac(a10, x42, t); a11 = mac(a11, x44, t);
         w += 8u;
     }
@@ -390,32 +388,32 @@ fn stereo_group(t: Tile16, y: i32, x: i32, wa: u32, wb: u32, tap_stride: u32) ->
     var a01 = t.a01;
     var a10 = t.a10;
     var a11 = t.a11;
-    var ta = spread1(weights[wa].x);
-    var tb = spread1(weights[wb].x);
+    var ta = spread1(load_weight_x(wa));
+    var tb = spread1(load_weight_x(wb));
     a00 = mac1(a00, s00, ta, tb); a01 = mac1(a01, s01, ta, tb); a10 = mac1(a10, s10, ta, tb); a11 = mac1(a11, s11, ta, tb);
-    ta = spread1(weights[wa + tap_stride].x);
-    tb = spread1(weights[wb + tap_stride].x);
+    ta = spread1(load_weight_x(wa + tap_stride));
+    tb = spread1(load_weight_x(wb + tap_stride));
     a00 = mac1(a00, s01, ta, tb); a01 = mac1(a01, s02, ta, tb); a10 = mac1(a10, s11, ta, tb); a11 = mac1(a11, s12, ta, tb);
-    ta = spread1(weights[wa + 2u * tap_stride].x);
-    tb = spread1(weights[wb + 2u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 2u * tap_stride));
+    tb = spread1(load_weight_x(wb + 2u * tap_stride));
     a00 = mac1(a00, s02, ta, tb); a01 = mac1(a01, s03, ta, tb); a10 = mac1(a10, s12, ta, tb); a11 = mac1(a11, s13, ta, tb);
-    ta = spread1(weights[wa + 3u * tap_stride].x);
-    tb = spread1(weights[wb + 3u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 3u * tap_stride));
+    tb = spread1(load_weight_x(wb + 3u * tap_stride));
     a00 = mac1(a00, s10, ta, tb); a01 = mac1(a01, s11, ta, tb); a10 = mac1(a10, s20, ta, tb); a11 = mac1(a11, s21, ta, tb);
-    ta = spread1(weights[wa + 4u * tap_stride].x);
-    tb = spread1(weights[wb + 4u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 4u * tap_stride));
+    tb = spread1(load_weight_x(wb + 4u * tap_stride));
     a00 = mac1(a00, s11, ta, tb); a01 = mac1(a01, s12, ta, tb); a10 = mac1(a10, s21, ta, tb); a11 = mac1(a11, s22, ta, tb);
-    ta = spread1(weights[wa + 5u * tap_stride].x);
-    tb = spread1(weights[wb + 5u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 5u * tap_stride));
+    tb = spread1(load_weight_x(wb + 5u * tap_stride));
     a00 = mac1(a00, s12, ta, tb); a01 = mac1(a01, s13, ta, tb); a10 = mac1(a10, s22, ta, tb); a11 = mac1(a11, s23, ta, tb);
-    ta = spread1(weights[wa + 6u * tap_stride].x);
-    tb = spread1(weights[wb + 6u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 6u * tap_stride));
+    tb = spread1(load_weight_x(wb + 6u * tap_stride));
     a00 = mac1(a00, s20, ta, tb); a01 = mac1(a01, s21, ta, tb); a10 = mac1(a10, s30, ta, tb); a11 = mac1(a11, s31, ta, tb);
-    ta = spread1(weights[wa + 7u * tap_stride].x);
-    tb = spread1(weights[wb + 7u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 7u * tap_stride));
+    tb = spread1(load_weight_x(wb + 7u * tap_stride));
     a00 = mac1(a00, s21, ta, tb); a01 = mac1(a01, s22, ta, tb); a10 = mac1(a10, s31, ta, tb); a11 = mac1(a11, s32, ta, tb);
-    ta = spread1(weights[wa + 8u * tap_stride].x);
-    tb = spread1(weights[wb + 8u * tap_stride].x);
+    ta = spread1(load_weight_x(wa + 8u * tap_stride));
+    tb = spread1(load_weight_x(wb + 8u * tap_stride));
     a00 = mac1(a00, s22, ta, tb); a01 = mac1(a01, s23, ta, tb); a10 = mac1(a10, s32, ta, tb); a11 = mac1(a11, s33, ta, tb);
     return Tile16(a00, a01, a10, a11);
 }
@@ -444,8 +442,8 @@ fn position_terms(row: u32, col: u32, og: u32) -> Quad {
     let rt = base + (r * 3u + edge(c, w)) * groups + og;
     let ct = base + h * 3u * groups + (c * 3u + edge(r, h)) * groups + og;
     return Quad(
-        Pair(position[rt] + position[ct], position[rt + 1u] + position[ct + 1u]),
-        Pair(position[rt + 2u] + position[ct + 2u], position[rt + 3u] + position[ct + 3u]),
+        Pair(load_extra(rt) + load_extra(ct), load_extra(rt + 1u) + load_extra(ct + 1u)),
+        Pair(load_extra(rt + 2u) + load_extra(ct + 2u), load_extra(rt + 3u) + load_extra(ct + 3u)),
     );
 }
 
@@ -456,8 +454,8 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let og = pair * 2u;
     let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
     let col = (wg.x * 8u + local % 8u) * 2u;
-    let ba = Pair(weights[params.bias_offset + og], weights[params.bias_offset + og + 1u]);
-    let bb = Pair(weights[params.bias_offset + og + 2u], weights[params.bias_offset + og + 3u]);
+    let ba = Pair(load_weight(params.bias_offset + og), load_weight(params.bias_offset + og + 1u));
+    let bb = Pair(load_weight(params.bias_offset + og + 2u), load_weight(params.bias_offset + og + 3u));
     let bias = Quad(ba, bb);
     var t = Tile16(bias, bias, bias, bias);
     let y = i32(row) - 1;
@@ -486,15 +484,15 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
         let x32 = pixel(source, y + 3, x + 2, g);
         let x33 = pixel(source, y + 3, x + 3, g);
 
-        t = tap16(t, x00, x01, x10, x11, weights[wa], weights[wb]);
-        t = tap16(t, x01, x02, x11, x12, weights[wa + tap_stride], weights[wb + tap_stride]);
-        t = tap16(t, x02, x03, x12, x13, weights[wa + 2u * tap_stride], weights[wb + 2u * tap_stride]);
-        t = tap16(t, x10, x11, x20, x21, weights[wa + 3u * tap_stride], weights[wb + 3u * tap_stride]);
-        t = tap16(t, x11, x12, x21, x22, weights[wa + 4u * tap_stride], weights[wb + 4u * tap_stride]);
-        t = tap16(t, x12, x13, x22, x23, weights[wa + 5u * tap_stride], weights[wb + 5u * tap_stride]);
-        t = tap16(t, x20, x21, x30, x31, weights[wa + 6u * tap_stride], weights[wb + 6u * tap_stride]);
-        t = tap16(t, x21, x22, x31, x32, weights[wa + 7u * tap_stride], weights[wb + 7u * tap_stride]);
-        t = tap16(t, x22, x23, x32, x33, weights[wa + 8u * tap_stride], weights[wb + 8u * tap_stride]);
+        t = tap16(t, x00, x01, x10, x11, load_weight(wa), load_weight(wb));
+        t = tap16(t, x01, x02, x11, x12, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
+        t = tap16(t, x02, x03, x12, x13, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
+        t = tap16(t, x10, x11, x20, x21, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
+        t = tap16(t, x11, x12, x21, x22, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
+        t = tap16(t, x12, x13, x22, x23, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
+        t = tap16(t, x20, x21, x30, x31, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
+        t = tap16(t, x21, x22, x31, x32, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
+        t = tap16(t, x22, x23, x32, x33, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
         wa += 8u;
         wb += 8u;
     }

@@ -62,9 +62,9 @@ const TILE: u32 = 6u;
 const XI_COUNT: u32 = 64u;
 
 @group(0) @binding(0) var<uniform> params: WinogradParams;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
+// weights (binding 1), input (2) and output (3) come from shaders/storage_f32.wgsl or
+// storage_u64.wgsl, read and written through load_weight, load_input and store_output (binding
+// 4, extra, is not used here).
 
 // Channel group `g` of input pixel (row, col); zero outside the tensor and outside the rows the
 // input band holds, so a tile reaching past the band reads zeros rather than stale data (one
@@ -74,7 +74,7 @@ fn pixel(row: i32, col: i32, g: u32) -> vec4<f32> {
         && row < i32(params.in_height) && col < i32(params.in_width);
     let r = select(0u, u32(row) - params.in_row0, inside);
     let c = select(0u, u32(col), inside);
-    let v = input[(r * params.in_width + c) * params.cin_groups + g];
+    let v = load_input((r * params.in_width + c) * params.cin_groups + g);
     return select(vec4<f32>(0.0), v, inside);
 }
 
@@ -213,77 +213,77 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     let stride = params.cin_groups * params.tiles_padded;
     let base = t * params.cin_groups + g;
     let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);
-    output[base + 0u * stride] = c0.v0;
-    output[base + 8u * stride] = c0.v1;
-    output[base + 16u * stride] = c0.v2;
-    output[base + 24u * stride] = c0.v3;
-    output[base + 32u * stride] = c0.v4;
-    output[base + 40u * stride] = c0.v5;
-    output[base + 48u * stride] = c0.v6;
-    output[base + 56u * stride] = c0.v7;
+    store_output(base + 0u * stride, c0.v0);
+    store_output(base + 8u * stride, c0.v1);
+    store_output(base + 16u * stride, c0.v2);
+    store_output(base + 24u * stride, c0.v3);
+    store_output(base + 32u * stride, c0.v4);
+    store_output(base + 40u * stride, c0.v5);
+    store_output(base + 48u * stride, c0.v6);
+    store_output(base + 56u * stride, c0.v7);
     let c1 = input_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1);
-    output[base + 1u * stride] = c1.v0;
-    output[base + 9u * stride] = c1.v1;
-    output[base + 17u * stride] = c1.v2;
-    output[base + 25u * stride] = c1.v3;
-    output[base + 33u * stride] = c1.v4;
-    output[base + 41u * stride] = c1.v5;
-    output[base + 49u * stride] = c1.v6;
-    output[base + 57u * stride] = c1.v7;
+    store_output(base + 1u * stride, c1.v0);
+    store_output(base + 9u * stride, c1.v1);
+    store_output(base + 17u * stride, c1.v2);
+    store_output(base + 25u * stride, c1.v3);
+    store_output(base + 33u * stride, c1.v4);
+    store_output(base + 41u * stride, c1.v5);
+    store_output(base + 49u * stride, c1.v6);
+    store_output(base + 57u * stride, c1.v7);
     let c2 = input_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2);
-    output[base + 2u * stride] = c2.v0;
-    output[base + 10u * stride] = c2.v1;
-    output[base + 18u * stride] = c2.v2;
-    output[base + 26u * stride] = c2.v3;
-    output[base + 34u * stride] = c2.v4;
-    output[base + 42u * stride] = c2.v5;
-    output[base + 50u * stride] = c2.v6;
-    output[base + 58u * stride] = c2.v7;
+    store_output(base + 2u * stride, c2.v0);
+    store_output(base + 10u * stride, c2.v1);
+    store_output(base + 18u * stride, c2.v2);
+    store_output(base + 26u * stride, c2.v3);
+    store_output(base + 34u * stride, c2.v4);
+    store_output(base + 42u * stride, c2.v5);
+    store_output(base + 50u * stride, c2.v6);
+    store_output(base + 58u * stride, c2.v7);
     let c3 = input_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3);
-    output[base + 3u * stride] = c3.v0;
-    output[base + 11u * stride] = c3.v1;
-    output[base + 19u * stride] = c3.v2;
-    output[base + 27u * stride] = c3.v3;
-    output[base + 35u * stride] = c3.v4;
-    output[base + 43u * stride] = c3.v5;
-    output[base + 51u * stride] = c3.v6;
-    output[base + 59u * stride] = c3.v7;
+    store_output(base + 3u * stride, c3.v0);
+    store_output(base + 11u * stride, c3.v1);
+    store_output(base + 19u * stride, c3.v2);
+    store_output(base + 27u * stride, c3.v3);
+    store_output(base + 35u * stride, c3.v4);
+    store_output(base + 43u * stride, c3.v5);
+    store_output(base + 51u * stride, c3.v6);
+    store_output(base + 59u * stride, c3.v7);
     let c4 = input_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4);
-    output[base + 4u * stride] = c4.v0;
-    output[base + 12u * stride] = c4.v1;
-    output[base + 20u * stride] = c4.v2;
-    output[base + 28u * stride] = c4.v3;
-    output[base + 36u * stride] = c4.v4;
-    output[base + 44u * stride] = c4.v5;
-    output[base + 52u * stride] = c4.v6;
-    output[base + 60u * stride] = c4.v7;
+    store_output(base + 4u * stride, c4.v0);
+    store_output(base + 12u * stride, c4.v1);
+    store_output(base + 20u * stride, c4.v2);
+    store_output(base + 28u * stride, c4.v3);
+    store_output(base + 36u * stride, c4.v4);
+    store_output(base + 44u * stride, c4.v5);
+    store_output(base + 52u * stride, c4.v6);
+    store_output(base + 60u * stride, c4.v7);
     let c5 = input_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5);
-    output[base + 5u * stride] = c5.v0;
-    output[base + 13u * stride] = c5.v1;
-    output[base + 21u * stride] = c5.v2;
-    output[base + 29u * stride] = c5.v3;
-    output[base + 37u * stride] = c5.v4;
-    output[base + 45u * stride] = c5.v5;
-    output[base + 53u * stride] = c5.v6;
-    output[base + 61u * stride] = c5.v7;
+    store_output(base + 5u * stride, c5.v0);
+    store_output(base + 13u * stride, c5.v1);
+    store_output(base + 21u * stride, c5.v2);
+    store_output(base + 29u * stride, c5.v3);
+    store_output(base + 37u * stride, c5.v4);
+    store_output(base + 45u * stride, c5.v5);
+    store_output(base + 53u * stride, c5.v6);
+    store_output(base + 61u * stride, c5.v7);
     let c6 = input_line(r0.v6, r1.v6, r2.v6, r3.v6, r4.v6, r5.v6, r6.v6, r7.v6);
-    output[base + 6u * stride] = c6.v0;
-    output[base + 14u * stride] = c6.v1;
-    output[base + 22u * stride] = c6.v2;
-    output[base + 30u * stride] = c6.v3;
-    output[base + 38u * stride] = c6.v4;
-    output[base + 46u * stride] = c6.v5;
-    output[base + 54u * stride] = c6.v6;
-    output[base + 62u * stride] = c6.v7;
+    store_output(base + 6u * stride, c6.v0);
+    store_output(base + 14u * stride, c6.v1);
+    store_output(base + 22u * stride, c6.v2);
+    store_output(base + 30u * stride, c6.v3);
+    store_output(base + 38u * stride, c6.v4);
+    store_output(base + 46u * stride, c6.v5);
+    store_output(base + 54u * stride, c6.v6);
+    store_output(base + 62u * stride, c6.v7);
     let c7 = input_line(r0.v7, r1.v7, r2.v7, r3.v7, r4.v7, r5.v7, r6.v7, r7.v7);
-    output[base + 7u * stride] = c7.v0;
-    output[base + 15u * stride] = c7.v1;
-    output[base + 23u * stride] = c7.v2;
-    output[base + 31u * stride] = c7.v3;
-    output[base + 39u * stride] = c7.v4;
-    output[base + 47u * stride] = c7.v5;
-    output[base + 55u * stride] = c7.v6;
-    output[base + 63u * stride] = c7.v7;
+    store_output(base + 7u * stride, c7.v0);
+    store_output(base + 15u * stride, c7.v1);
+    store_output(base + 23u * stride, c7.v2);
+    store_output(base + 31u * stride, c7.v3);
+    store_output(base + 39u * stride, c7.v4);
+    store_output(base + 47u * stride, c7.v5);
+    store_output(base + 55u * stride, c7.v6);
+    store_output(base + 63u * stride, c7.v7);
 }
 
 // Four vec4: the 4 tiles of a GEMM invocation (one value each), or their V.
@@ -318,10 +318,10 @@ fn block4(acc: Four, x: Four, wx: vec4<f32>, wy: vec4<f32>, wz: vec4<f32>, ww: v
 // Stores 16 output channels (`block16`-th group of 16) of tile t at ξ.
 fn store_block(xi: u32, block16: u32, t: u32, a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, d: vec4<f32>) {
     let base = (xi * params.tiles_padded + t) * params.cout_groups + block16 * 4u;
-    output[base] = a;
-    output[base + 1u] = b;
-    output[base + 2u] = c;
-    output[base + 3u] = d;
+    store_output(base, a);
+    store_output(base + 1u, b);
+    store_output(base + 2u, c);
+    store_output(base + 3u, d);
 }
 
 // The accumulators of 4 tiles × 32 output channels, one Four (the tiles t, t + 64, t + 128,
@@ -379,7 +379,7 @@ fn store_acc32(xi: u32, block: u32, t0: u32, a: Acc32) {
 
 // The V vec4 of group g (at `v`) for the invocation's 4 tiles, `step` apart.
 fn load_tiles(v: u32, step: u32) -> Four {
-    return Four(input[v], input[v + step], input[v + 2u * step], input[v + 3u * step]);
+    return Four(load_input(v), load_input(v + step), load_input(v + 2u * step), load_input(v + 3u * step));
 }
 
 // The input groups a GEMM invocation whose first (lowest) tile is t0 runs: all of them, or none
@@ -411,7 +411,7 @@ fn winograd_gemm32(
     let steps = live_groups(t0, groups);
     for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
-        a = gemm_group(a, x, weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
+        a = gemm_group(a, x, load_weight(w), load_weight(w + 1u), load_weight(w + 2u), load_weight(w + 3u));
         w += 32u;
         v += 1u;
     }
@@ -447,14 +447,14 @@ fn winograd_gemm64(
     let steps = live_groups(t0, groups);
     for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
-        a = gemm_group(a, x, weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
+        a = gemm_group(a, x, load_weight(w), load_weight(w + 1u), load_weight(w + 2u), load_weight(w + 3u));
         b = gemm_group(
             b,
             x,
-            weights[w + next],
-            weights[w + next + 1u],
-            weights[w + next + 2u],
-            weights[w + next + 3u],
+            load_weight(w + next),
+            load_weight(w + next + 1u),
+            load_weight(w + next + 2u),
+            load_weight(w + next + 3u),
         );
         w += 32u;
         v += 1u;
@@ -486,7 +486,7 @@ fn output_line(m0: vec4<f32>, m1: vec4<f32>, m2: vec4<f32>, m3: vec4<f32>, m4: v
 fn store_pixel(row: u32, col: u32, og: u32, v: vec4<f32>) {
     if row < params.out_row0 + params.out_rows && col < params.out_width {
         let i = ((row - params.out_buf_row0) * params.out_width + col) * params.cout_groups + og;
-        output[i] = activate(v, params.leaky);
+        store_output(i, activate(v, params.leaky));
     }
 }
 
@@ -500,87 +500,87 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let stride = params.cout_groups * params.tiles_padded;
     let base = t * params.cout_groups + og;
-    let bias = weights[params.bias_offset + og];
+    let bias = load_weight(params.bias_offset + og);
 
     let r0 = output_line(
-        input[base + 0u * stride],
-        input[base + 1u * stride],
-        input[base + 2u * stride],
-        input[base + 3u * stride],
-        input[base + 4u * stride],
-        input[base + 5u * stride],
-        input[base + 6u * stride],
-        input[base + 7u * stride],
+        load_input(base + 0u * stride),
+        load_input(base + 1u * stride),
+        load_input(base + 2u * stride),
+        load_input(base + 3u * stride),
+        load_input(base + 4u * stride),
+        load_input(base + 5u * stride),
+        load_input(base + 6u * stride),
+        load_input(base + 7u * stride),
     );
     let r1 = output_line(
-        input[base + 8u * stride],
-        input[base + 9u * stride],
-        input[base + 10u * stride],
-        input[base + 11u * stride],
-        input[base + 12u * stride],
-        input[base + 13u * stride],
-        input[base + 14u * stride],
-        input[base + 15u * stride],
+        load_input(base + 8u * stride),
+        load_input(base + 9u * stride),
+        load_input(base + 10u * stride),
+        load_input(base + 11u * stride),
+        load_input(base + 12u * stride),
+        load_input(base + 13u * stride),
+        load_input(base + 14u * stride),
+        load_input(base + 15u * stride),
     );
     let r2 = output_line(
-        input[base + 16u * stride],
-        input[base + 17u * stride],
-        input[base + 18u * stride],
-        input[base + 19u * stride],
-        input[base + 20u * stride],
-        input[base + 21u * stride],
-        input[base + 22u * stride],
-        input[base + 23u * stride],
+        load_input(base + 16u * stride),
+        load_input(base + 17u * stride),
+        load_input(base + 18u * stride),
+        load_input(base + 19u * stride),
+        load_input(base + 20u * stride),
+        load_input(base + 21u * stride),
+        load_input(base + 22u * stride),
+        load_input(base + 23u * stride),
     );
     let r3 = output_line(
-        input[base + 24u * stride],
-        input[base + 25u * stride],
-        input[base + 26u * stride],
-        input[base + 27u * stride],
-        input[base + 28u * stride],
-        input[base + 29u * stride],
-        input[base + 30u * stride],
-        input[base + 31u * stride],
+        load_input(base + 24u * stride),
+        load_input(base + 25u * stride),
+        load_input(base + 26u * stride),
+        load_input(base + 27u * stride),
+        load_input(base + 28u * stride),
+        load_input(base + 29u * stride),
+        load_input(base + 30u * stride),
+        load_input(base + 31u * stride),
     );
     let r4 = output_line(
-        input[base + 32u * stride],
-        input[base + 33u * stride],
-        input[base + 34u * stride],
-        input[base + 35u * stride],
-        input[base + 36u * stride],
-        input[base + 37u * stride],
-        input[base + 38u * stride],
-        input[base + 39u * stride],
+        load_input(base + 32u * stride),
+        load_input(base + 33u * stride),
+        load_input(base + 34u * stride),
+        load_input(base + 35u * stride),
+        load_input(base + 36u * stride),
+        load_input(base + 37u * stride),
+        load_input(base + 38u * stride),
+        load_input(base + 39u * stride),
     );
     let r5 = output_line(
-        input[base + 40u * stride],
-        input[base + 41u * stride],
-        input[base + 42u * stride],
-        input[base + 43u * stride],
-        input[base + 44u * stride],
-        input[base + 45u * stride],
-        input[base + 46u * stride],
-        input[base + 47u * stride],
+        load_input(base + 40u * stride),
+        load_input(base + 41u * stride),
+        load_input(base + 42u * stride),
+        load_input(base + 43u * stride),
+        load_input(base + 44u * stride),
+        load_input(base + 45u * stride),
+        load_input(base + 46u * stride),
+        load_input(base + 47u * stride),
     );
     let r6 = output_line(
-        input[base + 48u * stride],
-        input[base + 49u * stride],
-        input[base + 50u * stride],
-        input[base + 51u * stride],
-        input[base + 52u * stride],
-        input[base + 53u * stride],
-        input[base + 54u * stride],
-        input[base + 55u * stride],
+        load_input(base + 48u * stride),
+        load_input(base + 49u * stride),
+        load_input(base + 50u * stride),
+        load_input(base + 51u * stride),
+        load_input(base + 52u * stride),
+        load_input(base + 53u * stride),
+        load_input(base + 54u * stride),
+        load_input(base + 55u * stride),
     );
     let r7 = output_line(
-        input[base + 56u * stride],
-        input[base + 57u * stride],
-        input[base + 58u * stride],
-        input[base + 59u * stride],
-        input[base + 60u * stride],
-        input[base + 61u * stride],
-        input[base + 62u * stride],
-        input[base + 63u * stride],
+        load_input(base + 56u * stride),
+        load_input(base + 57u * stride),
+        load_input(base + 58u * stride),
+        load_input(base + 59u * stride),
+        load_input(base + 60u * stride),
+        load_input(base + 61u * stride),
+        load_input(base + 62u * stride),
+        load_input(base + 63u * stride),
     );
     let row = params.out_row0 + (t / params.tiles_x) * TILE;
     let col = (t % params.tiles_x) * TILE;

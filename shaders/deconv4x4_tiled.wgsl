@@ -19,10 +19,9 @@
 // ConvParams: shaders/common.wgsl. Tap, spread, Pair, mac: shaders/broadcast.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> skip: array<vec4<f32>>;
+// weights (binding 1), input (2), output (3) and the extra tensor (4: the skip input, added
+// before the activation) come from shaders/storage_f32.wgsl or storage_u64.wgsl, read and
+// written through their accessors.
 
 // Channel group `g` of input pixel (row, col), zero outside the tensor; the load always happens
 // (at a clamped address) so that no lane branches.
@@ -31,7 +30,7 @@ fn pixel(row: i32, col: i32, g: u32) -> vec4<f32> {
         && col < i32(params.in_width);
     let r = select(0u, u32(row) - params.in_row0, inside);
     let c = select(0u, u32(col), inside);
-    let v = input[(r * params.in_width + c) * params.cin_groups + g];
+    let v = load_input((r * params.in_width + c) * params.cin_groups + g);
     return select(vec4<f32>(0.0), v, inside);
 }
 
@@ -55,15 +54,15 @@ fn store(row: u32, col: u32, og: u32, p: Pair) {
     var lo = p.lo;
     var hi = p.hi;
     if params.skip != 0u {
-        lo += skip[base];
+        lo += load_extra(base);
     }
-    output[base] = activate(lo, params.leaky);
+    store_output(base, activate(lo, params.leaky));
     // The pair's upper half is padding where cout is not a multiple of 8.
     if og + 1u < params.cout_groups {
         if params.skip != 0u {
-            hi += skip[base + 1u];
+            hi += load_extra(base + 1u);
         }
-        output[base + 1u] = activate(hi, params.leaky);
+        store_output(base + 1u, activate(hi, params.leaky));
     }
 }
 
@@ -88,8 +87,8 @@ fn deconv4x4_tiled(
     // Block row p covers output rows 2p and 2p + 1; the first holds out_row0.
     let p = params.out_row0 / 2u + wg.y * 8u + local / 8u;
     let q0 = (wg.x * 8u + local % 8u) * 4u;
-    let hi_bias = select(vec4<f32>(0.0), weights[params.bias_offset + og + 1u], og + 1u < params.cout_groups);
-    let bias = Pair(weights[params.bias_offset + og], hi_bias);
+    let hi_bias = select(vec4<f32>(0.0), load_weight(params.bias_offset + og + 1u), og + 1u < params.cout_groups);
+    let bias = Pair(load_weight(params.bias_offset + og), hi_bias);
     let b = Blocks(bias, bias, bias, bias);
     var a00 = b;
     var a01 = b;
@@ -121,37 +120,37 @@ fn deconv4x4_tiled(
         let x23 = pixel(y + 2, x + 3, g);
         let x24 = pixel(y + 2, x + 4, g);
         let x25 = pixel(y + 2, x + 5, g);
-        t = spread(weights[w + 5u * tap_stride]);
+        t = spread(load_weight(w + 5u * tap_stride));
         a00 = mac_blocks(a00, x11, x12, x13, x14, t);
-        t = spread(weights[w + 7u * tap_stride]);
+        t = spread(load_weight(w + 7u * tap_stride));
         a00 = mac_blocks(a00, x10, x11, x12, x13, t);
-        t = spread(weights[w + 4u * tap_stride]);
+        t = spread(load_weight(w + 4u * tap_stride));
         a01 = mac_blocks(a01, x12, x13, x14, x15, t);
-        t = spread(weights[w + 6u * tap_stride]);
+        t = spread(load_weight(w + 6u * tap_stride));
         a01 = mac_blocks(a01, x11, x12, x13, x14, t);
-        t = spread(weights[w + 13u * tap_stride]);
+        t = spread(load_weight(w + 13u * tap_stride));
         a00 = mac_blocks(a00, x01, x02, x03, x04, t);
-        t = spread(weights[w + 15u * tap_stride]);
+        t = spread(load_weight(w + 15u * tap_stride));
         a00 = mac_blocks(a00, x00, x01, x02, x03, t);
-        t = spread(weights[w + 12u * tap_stride]);
+        t = spread(load_weight(w + 12u * tap_stride));
         a01 = mac_blocks(a01, x02, x03, x04, x05, t);
-        t = spread(weights[w + 14u * tap_stride]);
+        t = spread(load_weight(w + 14u * tap_stride));
         a01 = mac_blocks(a01, x01, x02, x03, x04, t);
-        t = spread(weights[w + 1u * tap_stride]);
+        t = spread(load_weight(w + 1u * tap_stride));
         a10 = mac_blocks(a10, x21, x22, x23, x24, t);
-        t = spread(weights[w + 3u * tap_stride]);
+        t = spread(load_weight(w + 3u * tap_stride));
         a10 = mac_blocks(a10, x20, x21, x22, x23, t);
-        t = spread(weights[w]);
+        t = spread(load_weight(w));
         a11 = mac_blocks(a11, x22, x23, x24, x25, t);
-        t = spread(weights[w + 2u * tap_stride]);
+        t = spread(load_weight(w + 2u * tap_stride));
         a11 = mac_blocks(a11, x21, x22, x23, x24, t);
-        t = spread(weights[w + 9u * tap_stride]);
+        t = spread(load_weight(w + 9u * tap_stride));
         a10 = mac_blocks(a10, x11, x12, x13, x14, t);
-        t = spread(weights[w + 11u * tap_stride]);
+        t = spread(load_weight(w + 11u * tap_stride));
         a10 = mac_blocks(a10, x10, x11, x12, x13, t);
-        t = spread(weights[w + 8u * tap_stride]);
+        t = spread(load_weight(w + 8u * tap_stride));
         a11 = mac_blocks(a11, x12, x13, x14, x15, t);
-        t = spread(weights[w + 10u * tap_stride]);
+        t = spread(load_weight(w + 10u * tap_stride));
         a11 = mac_blocks(a11, x11, x12, x13, x14, t);
         w += 8u;
     }

@@ -104,7 +104,8 @@ pub use frame::{DepthKind, Frame, Refined, Size};
 pub use gpu::lavapipe;
 pub use gpu::{
     create_device, AdapterSelection, BandOptions, ConvAlgorithm, GpuContext, GpuFrame, GpuMap,
-    OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution,
+    OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution, StorageWords,
+    OPTIONAL_FEATURES,
 };
 pub use model::{DepthAlignment, ModelConfig};
 pub use weights::Weights;

@@ -1,5 +1,7 @@
-//! Every kernel variant against the golden fixtures and the CPU reference, the half-resolution
-//! mode against a CPU implementation of its definition, and "no per-frame setup".
+//! Every kernel variant (each convolution variant, and Winograd with 64-bit storage words too)
+//! against the golden fixtures and the CPU reference, the two word sizes against each other
+//! (the same bits), the half-resolution mode against a CPU implementation of its definition, and
+//! "no per-frame setup".
 //!
 //! Tolerances as for the default engine: ≤ 1e-3 px on refined disparity and refined inverse
 //! depth, ≤ 1e-4 on occlusion; banded output equals whole-frame output to ≤ 1e-4.
@@ -14,15 +16,54 @@ use dgor_gpu::preprocess::position_map;
 use dgor_gpu::weights::FoldedLayer;
 use dgor_gpu::{
     cpu, BandOptions, ConvAlgorithm, DepthAlignment, DepthKind, Frame, ModelConfig, Refined,
-    Refiner, RefinerOptions, Resolution, Size, Weights,
+    Refiner, RefinerOptions, Resolution, Size, StorageWords, Weights,
 };
 
+/// One kernel variant: a convolution variant and the word size of the subgroup kernels' storage
+/// accesses (the direct kernels always use vec4<f32>).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Variant {
+    conv: ConvAlgorithm,
+    words: StorageWords,
+}
+
+impl Variant {
+    fn options(self) -> RefinerOptions {
+        RefinerOptions {
+            conv_algorithm: self.conv,
+            storage_words: self.words,
+            ..Default::default()
+        }
+    }
+}
+
+impl std::fmt::Display for Variant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.words {
+            StorageWords::U64 => write!(f, "{:?} (u64 words)", self.conv),
+            _ => write!(f, "{:?}", self.conv),
+        }
+    }
+}
+
 /// The explicit variants this device runs (Auto resolves to one of them).
-fn variants(device: &wgpu::Device) -> Vec<ConvAlgorithm> {
-    let mut v = vec![ConvAlgorithm::Direct];
+fn variants(device: &wgpu::Device) -> Vec<Variant> {
+    let f32 = |conv| Variant {
+        conv,
+        words: StorageWords::F32,
+    };
+    let mut v = vec![f32(ConvAlgorithm::Direct)];
     if supports_tiled(device) {
-        v.push(ConvAlgorithm::Tiled);
-        v.push(ConvAlgorithm::Winograd);
+        v.push(f32(ConvAlgorithm::Tiled));
+        v.push(f32(ConvAlgorithm::Winograd));
+        if device.features().contains(wgpu::Features::SHADER_INT64) {
+            v.push(Variant {
+                conv: ConvAlgorithm::Winograd,
+                words: StorageWords::U64,
+            });
+        } else {
+            report("device lacks SHADER_INT64: Winograd with u64 storage words not tested");
+        }
     } else {
         report("device lacks subgroups ≥ 8: ConvAlgorithm::Tiled and Winograd not tested");
     }
@@ -48,17 +89,15 @@ fn every_variant_matches_golden_fixtures() {
     let Some(ctx) = gpu() else { return };
     let weights = Weights::from_file(common::weights_path()).expect("fixture weights load");
     let mut failures = Vec::new();
-    for conv in variants(&ctx.device) {
-        let options = RefinerOptions {
-            conv_algorithm: conv,
-            ..Default::default()
-        };
-        let mut r = refiner(&weights, options).unwrap();
+    for variant in variants(&ctx.device) {
+        let mut r = refiner(&weights, variant.options()).unwrap();
         for path in case_paths(3) {
             let case = Case::load(&path);
             let out = r.refine(&case.frame()).expect("refine");
-            assert_eq!(r.plan().unwrap().conv_algorithm, conv);
-            let mut line = format!("{conv:?} golden {}:", case.name);
+            let plan = r.plan().unwrap();
+            assert_eq!(plan.conv_algorithm, variant.conv);
+            assert_eq!(plan.storage_words, variant.words);
+            let mut line = format!("{variant} golden {}:", case.name);
             for (name, ours, tol) in [
                 ("refined_disparity", &out.refined_disparity, 1e-3),
                 ("occlusion", &out.occlusion, 1e-4),
@@ -67,7 +106,7 @@ fn every_variant_matches_golden_fixtures() {
                 let c = compare(&case, name, None, ours).expect("comparable");
                 line += &format!(" {name} {:.2e}", c.max_abs_error);
                 if c.max_abs_error > tol {
-                    failures.push(format!("{conv:?} {}: {c:?} > {tol:e}", case.name));
+                    failures.push(format!("{variant} {}: {c:?} > {tol:e}", case.name));
                 }
             }
             report(&line);
@@ -79,7 +118,8 @@ fn every_variant_matches_golden_fixtures() {
 #[test]
 fn every_variant_matches_cpu_whole_and_banded() {
     let Some(ctx) = gpu() else { return };
-    for conv in variants(&ctx.device) {
+    for variant in variants(&ctx.device) {
+        let conv = variant.conv;
         // 80×72 has 360 Winograd tiles: more than one GEMM workgroup (256 tiles) per chunk.
         for (i, &(w, h)) in [(1, 1), (9, 5), (37, 50), (64, 17), (23, 61), (80, 72)]
             .iter()
@@ -111,10 +151,7 @@ fn every_variant_matches_cpu_whole_and_banded() {
             };
             let frame = data.frame(kind);
             let reference = cpu::refine(&weights, &frame).expect("cpu");
-            let options = RefinerOptions {
-                conv_algorithm: conv,
-                ..Default::default()
-            };
+            let options = variant.options();
             let whole = refiner(&weights, options).unwrap().refine(&frame).unwrap();
             let banded_options = RefinerOptions {
                 bands: BandOptions {
@@ -133,7 +170,7 @@ fn every_variant_matches_cpu_whole_and_banded() {
             let (bd, bo, bi) = errors(&banded, &whole);
             let (rd, ro, ri) = errors(&banded, &reference);
             report(&format!(
-                "{conv:?} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs cpu {:.2e} / {ro:.2e}, vs whole {:.2e} (largest disparity {:.0} px)",
+                "{variant} {w}×{h} vs cpu: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e}; 3-row bands vs cpu {:.2e} / {ro:.2e}, vs whole {:.2e} (largest disparity {:.0} px)",
                 rd.max(ri),
                 bd.max(bo).max(bi),
                 max_abs(&reference.refined_disparity)
@@ -152,9 +189,12 @@ fn every_variant_matches_cpu_whole_and_banded() {
             for (what, d, o, i) in [("whole", ed, eo, ei), ("3-row bands", rd, ro, ri)] {
                 assert!(
                     d <= tol_d && i <= tol_i,
-                    "{conv:?} {w}×{h} {what}: {d:e} / {i:e} > {tol_d:e} / {tol_i:e}"
+                    "{variant} {w}×{h} {what}: {d:e} / {i:e} > {tol_d:e} / {tol_i:e}"
                 );
-                assert!(o <= 1e-4, "{conv:?} {w}×{h} {what}: occlusion {o:e} > 1e-4");
+                assert!(
+                    o <= 1e-4,
+                    "{variant} {w}×{h} {what}: occlusion {o:e} > 1e-4"
+                );
             }
             // Direct and Tiled compute each pixel the same way in any band (bit-identical so
             // far). Winograd tiles start where a band's rows start, so bands change its rounding,
@@ -162,10 +202,74 @@ fn every_variant_matches_cpu_whole_and_banded() {
             if conv != ConvAlgorithm::Winograd {
                 assert!(
                     bd.max(bo).max(bi) <= 1e-4,
-                    "{conv:?} {w}×{h}: banded differs by {:e}",
+                    "{variant} {w}×{h}: banded differs by {:e}",
                     bd.max(bo).max(bi)
                 );
             }
+        }
+    }
+}
+
+/// 64-bit storage words move the same bytes as vec4<f32> (shaders/storage_u64.wgsl), so the
+/// subgroup families (tiled, tiled deconvolution, Winograd) give the same bits with either word
+/// size: whole frames and 3-row bands with several Winograd chunks, at sizes with one and with
+/// several GEMM workgroups per chunk.
+#[test]
+fn storage_words_give_the_same_bits() {
+    let Some(ctx) = gpu() else { return };
+    if !supports_tiled(&ctx.device) || !ctx.device.features().contains(wgpu::Features::SHADER_INT64)
+    {
+        report("device lacks subgroups ≥ 8 or SHADER_INT64: storage words not compared");
+        return;
+    }
+    let options = |conv, words, banded: bool| RefinerOptions {
+        conv_algorithm: conv,
+        storage_words: words,
+        bands: if banded {
+            BandOptions {
+                max_band_rows: Some(3),
+                max_winograd_tile_rows: Some(1),
+                ..Default::default()
+            }
+        } else {
+            BandOptions::default()
+        },
+        ..Default::default()
+    };
+    for (i, &(w, h)) in [(9, 5), (37, 50), (80, 72)].iter().enumerate() {
+        let seed = 300 + i as u64;
+        let weights = Weights::random(ModelConfig::default(), seed);
+        let data = RandomFrame::new(w, h, seed);
+        let frame = data.frame(DepthKind::Depth);
+        for (conv, banded) in [
+            (ConvAlgorithm::Tiled, false),
+            (ConvAlgorithm::Winograd, false),
+            (ConvAlgorithm::Winograd, true),
+        ] {
+            let f32 = refiner(&weights, options(conv, StorageWords::F32, banded))
+                .unwrap()
+                .refine(&frame)
+                .unwrap();
+            let u64 = refiner(&weights, options(conv, StorageWords::U64, banded))
+                .unwrap()
+                .refine(&frame)
+                .unwrap();
+            let bits = |r: &Refined| {
+                [&r.refined_disparity, &r.occlusion, &r.refined_inverse_depth]
+                    .iter()
+                    .flat_map(|m| m.iter().map(|v| v.to_bits()))
+                    .collect::<Vec<u32>>()
+            };
+            let (a, b) = (bits(&f32), bits(&u64));
+            let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+            report(&format!(
+                "{conv:?} {w}×{h} (banded: {banded}): u64 words vs f32, {differing} of {} values differ",
+                a.len()
+            ));
+            assert_eq!(
+                differing, 0,
+                "{conv:?} {w}×{h} banded {banded}: u64 words changed the output"
+            );
         }
     }
 }
@@ -429,11 +533,10 @@ fn half_resolution_matches_its_cpu_definition() {
         let frame = data.frame(DepthKind::Depth);
         let reference = refine_half(&weights, &frame);
         let full_cpu = cpu::refine(&weights, &frame).unwrap();
-        for conv in variants(&ctx.device) {
+        for variant in variants(&ctx.device) {
             let options = RefinerOptions {
                 resolution: Resolution::Half,
-                conv_algorithm: conv,
-                ..Default::default()
+                ..variant.options()
             };
             let mut r = refiner(&weights, options).unwrap();
             let out = r.refine(&frame).expect("half-resolution refine");
@@ -441,7 +544,7 @@ fn half_resolution_matches_its_cpu_definition() {
             let (ed, eo, ei) = errors(&out, &reference);
             let (fd, _, _) = errors(&out, &full_cpu);
             report(&format!(
-                "half resolution {conv:?} {w}×{h} vs its cpu definition: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e} (vs full resolution: disparity {fd:.2e})"
+                "half resolution {variant} {w}×{h} vs its cpu definition: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e} (vs full resolution: disparity {fd:.2e})"
             ));
             assert!(ed <= 1e-3 && ei <= 1e-3, "{w}×{h}: {ed:e} / {ei:e} > 1e-3");
             assert!(eo <= 1e-4, "{w}×{h}: occlusion {eo:e} > 1e-4");

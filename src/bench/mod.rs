@@ -16,6 +16,7 @@ use std::time::Instant;
 
 use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::ConvAlgorithm;
+use crate::gpu::StorageWords;
 use crate::gpu::{GpuFrame, GpuMap};
 use crate::{DepthKind, Error, Frame, Refiner, RefinerOptions, Result, Weights};
 
@@ -94,6 +95,8 @@ pub struct BenchReport {
     pub height: usize,
     /// The convolution variant the plan chose.
     pub conv_algorithm: ConvAlgorithm,
+    /// The word size of the tiled and Winograd kernels' storage accesses.
+    pub storage_words: StorageWords,
     /// Whether the network ran at half resolution.
     pub half_resolution: bool,
     /// Wall milliseconds of the first frame (plan building included).
@@ -141,11 +144,12 @@ impl fmt::Display for BenchReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{}×{} on {} — conv {:?}{}",
+            "{}×{} on {} — conv {:?}, storage words {:?}{}",
             self.width,
             self.height,
             self.adapter,
             self.conv_algorithm,
+            self.storage_words,
             if self.half_resolution {
                 ", half resolution"
             } else {
@@ -388,6 +392,7 @@ pub fn run(
 
     let plan = refiner.current_plan().expect("a frame was refined");
     let conv_algorithm = plan.conv_algorithm;
+    let storage_words = plan.storage_words;
     let half_resolution = plan.layout.half_resolution;
     let gflop_per_frame = 2.0 * plan.macs() as f64 * 1e-9;
     let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
@@ -422,6 +427,7 @@ pub fn run(
         width: options.width,
         height: options.height,
         conv_algorithm,
+        storage_words,
         half_resolution,
         first_frame_ms,
         median_ms: median(&frame_ms),

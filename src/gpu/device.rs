@@ -5,6 +5,15 @@
 
 use crate::{Error, Result};
 
+/// The optional features the engine uses where the device has them: timestamps for per-layer
+/// timing, subgroups for the tiled and Winograd kernels ([`crate::ConvAlgorithm`]), 64-bit
+/// integers for the storage accesses that are faster on lavapipe ([`crate::StorageWords`]). A
+/// host creating its own device passes `adapter.features() & OPTIONAL_FEATURES` (or more) to
+/// `request_device`; without them the engine still runs, on slower kernels.
+pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY
+    .union(wgpu::Features::SUBGROUP)
+    .union(wgpu::Features::SHADER_INT64);
+
 /// Environment variable that overrides adapter selection: a name substring or an index.
 pub const ADAPTER_ENV: &str = "DGOR_ADAPTER";
 
@@ -108,11 +117,9 @@ pub fn create_device(selection: &AdapterSelection) -> Result<GpuContext> {
     let index = pick_adapter(&adapters, selection)?;
     let adapter = &adapters[index];
     let info = adapter.get_info();
-    // Optional features that later kernels and timing use when present.
-    let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SUBGROUP;
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("dgor.device"),
-        required_features: adapter.features() & wanted,
+        required_features: adapter.features() & OPTIONAL_FEATURES,
         // wgpu's defaults cap storage bindings at 128 MiB; ask for what the adapter can do.
         required_limits: adapter.limits(),
         ..Default::default()

@@ -16,7 +16,9 @@ mod weights;
 
 pub use device::{
     create_device, list_adapters, pick_adapter, AdapterSelection, GpuContext, ADAPTER_ENV,
+    OPTIONAL_FEATURES,
 };
 pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures};
+pub use kernels::storage::StorageWords;
 pub use plan::{BandOptions, ConvAlgorithm, PlanSummary};
 pub use refiner::{Refiner, RefinerOptions, Resolution};

@@ -1,6 +1,7 @@
 //! The public GPU refiner: pipelines built once, a plan per frame size, errors as values.
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
+use super::kernels::storage::StorageWords;
 use super::kernels::Kernels;
 use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanContext, PlanOptions, PlanSummary};
 use super::resources::Resources;
@@ -50,6 +51,8 @@ pub struct RefinerOptions {
     pub conv_algorithm: ConvAlgorithm,
     /// The network's resolution.
     pub resolution: Resolution,
+    /// How the tiled and Winograd kernels move their vec4s (the same results either way).
+    pub storage_words: StorageWords,
 }
 
 impl RefinerOptions {
@@ -105,9 +108,10 @@ impl Refiner {
         options: RefinerOptions,
     ) -> Result<Self> {
         let resources = Resources::new(device);
+        let storage_words = options.storage_words.resolve(device)?;
         let (kernels, weights) = scoped(device, "creating pipelines", || {
             Ok((
-                Kernels::new(device),
+                Kernels::new(device, storage_words),
                 DeviceWeights::upload(&resources, weights),
             ))
         })?;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 use dgor_gpu::DepthKind;
 #[cfg(feature = "profiling")]
-use dgor_gpu::{ConvAlgorithm, Resolution};
+use dgor_gpu::{ConvAlgorithm, Resolution, StorageWords};
 
 #[derive(Parser)]
 #[command(
@@ -44,6 +44,10 @@ pub struct BenchArgs {
     /// Convolution kernels.
     #[arg(long, value_enum, default_value_t = ConvAlgorithm::Auto)]
     pub conv: ConvAlgorithm,
+    /// How the tiled and Winograd kernels move their vec4s: auto (64-bit words on CPU adapters
+    /// with SHADER_INT64), f32 or u64. The results are the same bits.
+    #[arg(long, value_enum, default_value_t = StorageWords::Auto)]
+    pub storage_words: StorageWords,
     /// The network's resolution: full (1) or half (2; an approximation, ARCHITECTURE.md).
     #[arg(long = "resolution", visible_alias = "scale", value_enum, default_value_t = Resolution::Full)]
     pub resolution: Resolution,

@@ -22,6 +22,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), Failure> {
         frames: args.frames,
         refiner: RefinerOptions {
             conv_algorithm: args.conv,
+            storage_words: args.storage_words,
             resolution: args.resolution,
             ..Default::default()
         },

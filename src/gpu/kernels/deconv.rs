@@ -8,6 +8,7 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 pub const FAMILY: Family = Family {
     file: "deconv4x4.wgsl",
     source: shader!("deconv4x4.wgsl"),
+    source_u64: None,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4,

@@ -12,7 +12,8 @@ use crate::weights::FoldedLayer;
 /// deconv4x4_tiled.wgsl (needs subgroups of at least 8 lanes).
 pub const FAMILY: Family = Family {
     file: "deconv4x4_tiled.wgsl",
-    source: shader!(broadcast "deconv4x4_tiled.wgsl"),
+    source: shader!(broadcast storage "f32" "deconv4x4_tiled.wgsl"),
+    source_u64: Some(shader!(broadcast storage "u64" "deconv4x4_tiled.wgsl")),
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4Tiled,

@@ -13,6 +13,7 @@ use crate::weights::FoldedLayer;
 pub const FAMILY: Family = Family {
     file: "conv3x3.wgsl",
     source: shader!("conv3x3.wgsl"),
+    source_u64: None,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

@@ -9,6 +9,7 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 pub const FAMILY: Family = Family {
     file: "fuse.wgsl",
     source: shader!("fuse.wgsl"),
+    source_u64: None,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Fuse,

@@ -9,7 +9,10 @@
 /// A shader module's source: shaders/common.wgsl (the shared uniform struct, LeakyReLU,
 /// validity, fusion maths), then the family's own file, both embedded at compile time;
 /// `shader!(broadcast "file")` puts shaders/broadcast.wgsl (subgroup-shared weights) between
-/// them, for the families that need subgroups anyway.
+/// them, for the families that need subgroups anyway; `shader!(storage "f32" "file")` puts
+/// shaders/storage_f32.wgsl there (or storage_u64.wgsl for `"u64"`): the family's storage
+/// bindings 1–4 and their accessors ([`storage::StorageWords`]); `shader!(broadcast storage
+/// "f32" "file")` both, the storage prelude first.
 macro_rules! shader {
     ($file:literal) => {
         concat!(
@@ -28,6 +31,28 @@ macro_rules! shader {
             include_str!(concat!("../../../shaders/", $file))
         )
     };
+    // A subgroup family whose storage bindings come from a storage prelude.
+    (broadcast storage $words:literal $file:literal) => {
+        concat!(
+            include_str!("../../../shaders/common.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/storage_", $words, ".wgsl")),
+            "\n",
+            include_str!("../../../shaders/broadcast.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/", $file))
+        )
+    };
+    // A family whose storage bindings 1–4 come from a storage prelude.
+    (storage $words:literal $file:literal) => {
+        concat!(
+            include_str!("../../../shaders/common.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/storage_", $words, ".wgsl")),
+            "\n",
+            include_str!(concat!("../../../shaders/", $file))
+        )
+    };
 }
 
 pub mod deconv;
@@ -38,6 +63,7 @@ pub mod pack;
 pub mod position;
 pub mod reduce;
 pub mod resample;
+pub mod storage;
 pub mod tiled;
 pub mod winograd;
 
@@ -45,6 +71,8 @@ pub mod winograd;
 mod tests;
 
 use std::borrow::Cow;
+
+use storage::StorageWords;
 
 /// Which pipeline a dispatch uses (each is one [`EntryPoint`] of one [`Family`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -183,6 +211,10 @@ pub struct Family {
     pub file: &'static str,
     /// The assembled source (shaders/common.wgsl + the file).
     pub source: &'static str,
+    /// The source with shaders/storage_u64.wgsl where `source` has storage_f32.wgsl, for a
+    /// family that reads its storage through those preludes ([`StorageWords::U64`]); `None`
+    /// for the others, which compile `source` whatever the word size.
+    pub source_u64: Option<&'static str>,
     /// The module uses subgroup operations (compiled only where [`supports_tiled`] holds).
     pub needs_subgroups: bool,
     /// Its pipelines.
@@ -209,7 +241,9 @@ pub mod source {
     /// profiling side's FMA-peak kernel is `bench::FMA_PEAK_SOURCE`).
     #[cfg(test)]
     pub fn all() -> impl Iterator<Item = (&'static str, &'static str)> {
-        super::FAMILIES.iter().map(|f| (f.file, f.source))
+        super::FAMILIES.iter().flat_map(|f| {
+            std::iter::once((f.file, f.source)).chain(f.source_u64.map(|u64| (f.file, u64)))
+        })
     }
 }
 
@@ -307,6 +341,7 @@ pub struct Kernels {
     /// Indexed by `Kernel as usize`; `None` only for subgroup kernels on devices without them.
     pipelines: Vec<Option<wgpu::ComputePipeline>>,
     tiled: bool,
+    storage_words: StorageWords,
 }
 
 /// True when `device` can run the subgroup families (conv3x3_tiled.wgsl, conv3x3_winograd.wgsl):
@@ -390,8 +425,9 @@ fn pipeline(
 }
 
 impl Kernels {
-    /// Compiles every family the device supports (the slow part of creating a Refiner).
-    pub fn new(device: &wgpu::Device) -> Self {
+    /// Compiles every family the device supports (the slow part of creating a Refiner), the
+    /// storage-prelude families with `storage_words` (resolved: never `Auto`).
+    pub fn new(device: &wgpu::Device, storage_words: StorageWords) -> Self {
         let layouts = Layouts::new(device);
         let pipeline_layouts = pipeline_layouts(device, &layouts);
         let tiled = supports_tiled(device);
@@ -399,9 +435,13 @@ impl Kernels {
             (0..Kernel::COUNT).map(|_| None).collect();
         for family in FAMILIES.iter().filter(|f| tiled || !f.needs_subgroups) {
             let name = family.file.trim_end_matches(".wgsl");
+            let (source, label) = match (storage_words, family.source_u64) {
+                (StorageWords::U64, Some(u64)) => (u64, format!("dgor.shader.{name}.u64")),
+                _ => (family.source, format!("dgor.shader.{name}")),
+            };
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&format!("dgor.shader.{name}")),
-                source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(family.source)),
+                label: Some(&label),
+                source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
             });
             for entry in family.entry_points {
                 let layout = &pipeline_layouts[entry.layout as usize];
@@ -413,7 +453,13 @@ impl Kernels {
             layouts,
             pipelines,
             tiled,
+            storage_words,
         }
+    }
+
+    /// The word size the storage-prelude families were compiled with (never `Auto`).
+    pub fn storage_words(&self) -> StorageWords {
+        self.storage_words
     }
 
     /// True when the subgroup families were compiled (see [`supports_tiled`]).

@@ -9,6 +9,7 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 pub const FAMILY: Family = Family {
     file: "position.wgsl",
     source: shader!("position.wgsl"),
+    source_u64: None,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Position,

@@ -10,6 +10,7 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 pub const FAMILY: Family = Family {
     file: "reduce.wgsl",
     source: shader!("reduce.wgsl"),
+    source_u64: None,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

@@ -9,6 +9,7 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 pub const FAMILY: Family = Family {
     file: "resample.wgsl",
     source: shader!("resample.wgsl"),
+    source_u64: None,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

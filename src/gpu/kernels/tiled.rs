@@ -11,7 +11,8 @@ use crate::weights::FoldedLayer;
 /// conv3x3_tiled.wgsl (needs subgroups of at least 8 lanes).
 pub const FAMILY: Family = Family {
     file: "conv3x3_tiled.wgsl",
-    source: shader!(broadcast "conv3x3_tiled.wgsl"),
+    source: shader!(broadcast storage "f32" "conv3x3_tiled.wgsl"),
+    source_u64: Some(shader!(broadcast storage "u64" "conv3x3_tiled.wgsl")),
     needs_subgroups: true,
     entry_points: &[
         EntryPoint {

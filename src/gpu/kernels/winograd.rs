@@ -12,7 +12,8 @@ use crate::weights::FoldedLayer;
 /// conv3x3_winograd.wgsl (the GEMM needs subgroups of at least 8 lanes).
 pub const FAMILY: Family = Family {
     file: "conv3x3_winograd.wgsl",
-    source: shader!("conv3x3_winograd.wgsl"),
+    source: shader!(storage "f32" "conv3x3_winograd.wgsl"),
+    source_u64: Some(shader!(storage "u64" "conv3x3_winograd.wgsl")),
     needs_subgroups: true,
     entry_points: &[
         EntryPoint {

@@ -27,6 +27,7 @@ pub use groups::GroupId;
 pub use layout::WINOGRAD_SCRATCH_BYTES;
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
+use super::kernels::storage::StorageWords;
 use super::kernels::{tiled, Kernel, Kernels};
 use super::resources::Resources;
 use super::weights::DeviceWeights;
@@ -213,6 +214,8 @@ pub struct PlanSummary {
     pub band_count: usize,
     /// The convolution variant the OPM runs (never `Auto`).
     pub conv_algorithm: ConvAlgorithm,
+    /// The word size of the tiled and Winograd kernels' storage accesses (never `Auto`).
+    pub storage_words: StorageWords,
     /// The network's resolution.
     pub resolution: Resolution,
     /// Bytes of every device buffer and texture the plan owns.
@@ -233,6 +236,8 @@ pub(crate) struct Plan {
     pub layout: BandLayout,
     /// The convolution variant the OPM runs (never `Auto`).
     pub conv_algorithm: ConvAlgorithm,
+    /// The word size the tiled and Winograd kernels were compiled with (never `Auto`).
+    pub storage_words: StorageWords,
     /// Bytes of all device buffers this plan owns.
     pub device_bytes: u64,
     /// Where each frame's results land.
@@ -313,6 +318,7 @@ impl Plan {
             depth_kind,
             layout,
             conv_algorithm,
+            storage_words: ctx.kernels.storage_words(),
             device_bytes: alloc.bytes,
             outputs,
             dispatches,
@@ -467,6 +473,7 @@ impl Plan {
             band_rows: layout.band_rows,
             band_count: layout.band_count,
             conv_algorithm: self.conv_algorithm,
+            storage_words: self.storage_words,
             resolution: if layout.half_resolution {
                 Resolution::Half
             } else {

@@ -1,0 +1,40 @@
+// The storage bindings 1–4 of a convolution family (weights, input, output, and the extra
+// tensor: block 0's position tables or the DRM's skip input) as vec4<f32>, and the accessors the
+// family reads and writes them through. shaders/storage_u64.wgsl declares the
+// same bytes as 64-bit words; src/gpu/kernels/storage.rs picks one when the module is assembled
+// (ARCHITECTURE.md "Kernels").
+
+@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> extra: array<vec4<f32>>;
+
+// Weight vec4 `i`.
+fn load_weight(i: u32) -> vec4<f32> {
+    return weights[i];
+}
+
+// The first component of weight vec4 `i`.
+fn load_weight_x(i: u32) -> f32 {
+    return weights[i].x;
+}
+
+// Input vec4 `i`.
+fn load_input(i: u32) -> vec4<f32> {
+    return input[i];
+}
+
+// The first component of input vec4 `i`.
+fn load_input_x(i: u32) -> f32 {
+    return input[i].x;
+}
+
+// Extra-tensor vec4 `i`.
+fn load_extra(i: u32) -> vec4<f32> {
+    return extra[i];
+}
+
+// Writes output vec4 `i`.
+fn store_output(i: u32, v: vec4<f32>) {
+    output[i] = v;
+}

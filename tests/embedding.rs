@@ -1,14 +1,17 @@
 //! The GPU-resident path: frames that live on the GPU, encoded into the host's encoder.
 //!
 //! Checks: same result as the CPU path (≤ 1e-5), no allocation after the first frame,
-//! texture and buffer inputs agree, two Refiners share a device, a size change re-plans.
+//! texture and buffer inputs agree, two Refiners share a device, a size change re-plans, a
+//! device without the optional features refines (and refuses 64-bit storage words).
 
 mod common;
 
 use common::random_frame::{max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{gpu, report};
 use dgor_gpu::low_level::read_f32;
-use dgor_gpu::{DepthAlignment, DepthKind, Error, ModelConfig, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{
+    DepthAlignment, DepthKind, Error, ModelConfig, Refiner, RefinerOptions, StorageWords, Weights,
+};
 use dgor_gpu::{GpuFrame, GpuMap, RefinedTextures, Size};
 use wgpu::util::DeviceExt;
 
@@ -374,4 +377,53 @@ fn a_frame_over_the_device_limits_is_an_error_not_a_panic() {
     let small = RandomFrame::new(13, 9, 1);
     refiner.refine(&small.frame(DepthKind::Depth)).unwrap();
     assert!(refiner.last_stats().is_some(), "a refined frame sets stats");
+}
+
+/// A host whose device has none of `OPTIONAL_FEATURES` still refines (direct kernels, vec4<f32>
+/// storage words), matching the CPU reference; asking such a device for 64-bit storage words is
+/// a device-limit error when the Refiner is created, not a shader-compilation panic.
+#[test]
+fn a_device_without_the_optional_features_refines_and_refuses_u64_words() {
+    if gpu().is_none() {
+        return;
+    }
+    let adapters = dgor_gpu::gpu::list_adapters();
+    let index = dgor_gpu::gpu::pick_adapter(&adapters, &dgor_gpu::AdapterSelection::Auto)
+        .expect("the adapter the other tests use");
+    let adapter = &adapters[index];
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("host.device.bare"),
+        required_limits: adapter.limits(),
+        ..Default::default()
+    }))
+    .expect("a device with no optional features");
+    assert!(device.features().is_empty());
+    let weights = Weights::random(ModelConfig::default(), 11);
+    let u64_words = RefinerOptions {
+        storage_words: StorageWords::U64,
+        ..Default::default()
+    };
+    let err = Refiner::new(&device, &queue, &weights, u64_words)
+        .err()
+        .expect("u64 words need SHADER_INT64");
+    assert!(
+        matches!(&err, Error::DeviceLimit(m) if m.contains("SHADER_INT64")),
+        "expected a device-limit error, got: {err}"
+    );
+    let mut refiner = Refiner::new(&device, &queue, &weights, RefinerOptions::default()).unwrap();
+    let data = RandomFrame::new(21, 13, 11);
+    let frame = data.frame(DepthKind::Depth);
+    let out = refiner.refine(&frame).unwrap();
+    let plan = refiner.plan().unwrap();
+    assert_eq!(plan.storage_words, StorageWords::F32);
+    assert_eq!(plan.conv_algorithm, dgor_gpu::ConvAlgorithm::Direct);
+    let reference = dgor_gpu::cpu::refine(&weights, &frame).unwrap();
+    let err_d = max_abs_diff(&out.refined_disparity, &reference.refined_disparity);
+    // 32 ulps of the largest value: the direct kernels' tolerance in tests/variants.rs.
+    let tol = random_tolerance(&reference.refined_disparity, 32.0);
+    report(&format!(
+        "bare device: {:?} with {:?} words, disparity {err_d:.2e} from the CPU reference (tolerance {tol:.2e})",
+        plan.conv_algorithm, plan.storage_words
+    ));
+    assert!(err_d <= tol, "{err_d:e} > {tol:e}");
 }

@@ -2,7 +2,7 @@
 // 64-bit words: the same 16 bytes per vec4 as shaders/storage_f32.wgsl, so buffers, offsets and
 // results are unchanged (a bitcast is exact). lavapipe (Mesa 25.0) moves every lane's storage
 // access one component at a time behind a bounds check; two 64-bit components cost measurably
-// less than four 32-bit ones (docs/PERFORMANCE.md, "64-bit words"). Needs
+// less than four 32-bit ones (docs/PERFORMANCE.md, "64-bit storage words"). Needs
 // `Features::SHADER_INT64`.
 
 @group(0) @binding(1) var<storage, read> weights: array<vec2<u64>>;

@@ -13,7 +13,7 @@ use crate::{Error, Result};
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum StorageWords {
     /// [`StorageWords::U64`] on CPU adapters (lavapipe) that offer `Features::SHADER_INT64`,
-    /// where it was measured faster (docs/PERFORMANCE.md, "64-bit words"); else
+    /// where it was measured faster (docs/PERFORMANCE.md, "64-bit storage words"); else
     /// [`StorageWords::F32`].
     #[default]
     Auto,

@@ -2,8 +2,8 @@
 //! buffer at a per-invocation index and at a workgroup-uniform one, a sampled texture, a
 //! uniform buffer, workgroup memory, and storage stores; where the adapter has
 //! `Features::SHADER_INT64`, also a storage load and store of the same 16 bytes as two 64-bit
-//! words (shaders/storage_u64.wgsl's accesses, unpacked to a vec4<f32>). On CPU adapters (lavapipe) these decide
-//! the kernels' shapes (docs/PERFORMANCE.md, "What a memory access costs").
+//! words (the engine's accessors in shaders/storage_u64.wgsl). On CPU adapters (lavapipe) these
+//! decide the kernels' shapes (docs/PERFORMANCE.md, "What a memory access costs").
 //!
 //!     cargo run --release --example access_cost
 //!
@@ -67,30 +67,20 @@ fn store_div(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k < 256u; k++) { out[(id.x + k * 64u * 2048u) & 1048575u] = v; v += vec4<f32>(1.0); }
 }
 "#;
-/// The storage paths of `SRC` with each vec4 moved as two 64-bit words.
+/// The storage paths of `SRC` through the engine's 64-bit accessors (shaders/storage_u64.wgsl,
+/// prepended: `input` at binding 2, `output` at 3).
 const SRC_WORDS: &str = r#"
-@group(0) @binding(0) var<storage, read> buf: array<vec2<u64>>;
-@group(0) @binding(1) var<storage, read_write> out: array<vec2<u64>>;
-fn low(w: u64) -> f32 { return bitcast<f32>(u32(w & 0xFFFFFFFFlu)); }
-fn high(w: u64) -> f32 { return bitcast<f32>(u32(w >> 32u)); }
-fn words(v: vec4<f32>) -> vec2<u64> {
-    let b = bitcast<vec4<u32>>(v);
-    return vec2<u64>(u64(b.x) | (u64(b.y) << 32u), u64(b.z) | (u64(b.w) << 32u));
-}
 @compute @workgroup_size(64)
 fn ssbo_u64_div(@builtin(global_invocation_id) id: vec3<u32>) {
     var acc = vec4<f32>(0.0);
     var i = id.x * 17u;
-    for (var k = 0u; k < 256u; k++) {
-        let w = buf[(i + k * 64u) & 262143u];
-        acc += vec4<f32>(low(w.x), high(w.x), low(w.y), high(w.y));
-    }
-    out[id.x] = words(acc);
+    for (var k = 0u; k < 256u; k++) { acc += load_input((i + k * 64u) & 262143u); }
+    store_output(id.x, acc);
 }
 @compute @workgroup_size(64)
 fn store_u64(@builtin(global_invocation_id) id: vec3<u32>) {
     var v = vec4<f32>(f32(id.x));
-    for (var k = 0u; k < 256u; k++) { out[(id.x + k * 64u * 2048u) & 1048575u] = words(v); v += vec4<f32>(1.0); }
+    for (var k = 0u; k < 256u; k++) { store_output((id.x + k * 64u * 2048u) & 1048575u, v); v += vec4<f32>(1.0); }
 }
 "#;
 
@@ -156,7 +146,8 @@ fn main() {
         label: Some("probe"),
         source: wgpu::ShaderSource::Wgsl(SRC.into()),
     });
-    let mut entries: Vec<(&wgpu::ShaderModule, &str)> = [
+    // (module, entry point, whether it reads and writes through the 64-bit accessors)
+    let mut entries: Vec<(&wgpu::ShaderModule, &str, bool)> = [
         "ssbo_div",
         "ssbo_uni",
         "tex_div",
@@ -164,7 +155,7 @@ fn main() {
         "shared_div",
         "store_div",
     ]
-    .map(|entry| (&module, entry))
+    .map(|entry| (&module, entry, false))
     .to_vec();
     let words = device
         .features()
@@ -172,14 +163,20 @@ fn main() {
         .then(|| {
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("probe.u64"),
-                source: wgpu::ShaderSource::Wgsl(SRC_WORDS.into()),
+                source: wgpu::ShaderSource::Wgsl(
+                    format!(
+                        "{}\n{SRC_WORDS}",
+                        include_str!("../shaders/storage_u64.wgsl")
+                    )
+                    .into(),
+                ),
             })
         });
     match &words {
-        Some(words) => entries.extend([(words, "ssbo_u64_div"), (words, "store_u64")]),
+        Some(words) => entries.extend([(words, "ssbo_u64_div", true), (words, "store_u64", true)]),
         None => println!("no SHADER_INT64: the 64-bit word paths are not measured"),
     }
-    for (module, entry) in entries {
+    for (module, entry, words) in entries {
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: None,
@@ -191,18 +188,20 @@ fn main() {
         let bgl = pipeline.get_bind_group_layout(0);
         let mut entries = vec![];
         let used: &[usize] = match entry {
-            "ssbo_div" | "ssbo_uni" | "ssbo_u64_div" => &[0, 1],
+            "ssbo_u64_div" => &[2, 3],
+            "store_u64" => &[3],
+            "ssbo_div" | "ssbo_uni" => &[0, 1],
             "tex_div" => &[1, 2],
             "ubo_div" => &[1, 3],
             "shared_div" => &[0, 1],
             _ => &[1],
         };
         for &b in used {
-            let resource = match b {
-                0 => buf.as_entire_binding(),
-                1 => out.as_entire_binding(),
-                2 => wgpu::BindingResource::TextureView(&view),
-                _ => ubo.as_entire_binding(),
+            let resource = match (words, b) {
+                (true, 2) | (false, 0) => buf.as_entire_binding(),
+                (true, _) | (false, 1) => out.as_entire_binding(),
+                (false, 2) => wgpu::BindingResource::TextureView(&view),
+                (false, _) => ubo.as_entire_binding(),
             };
             entries.push(wgpu::BindGroupEntry {
                 binding: b as u32,

@@ -13,8 +13,8 @@
 //! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
 //! arithmetic pattern. `--words u64` puts shaders/storage_u64.wgsl before the file instead of
 //! storage_f32.wgsl (needs `Features::SHADER_INT64`; files older than those preludes declare
-//! their own bindings and get neither). Set `MESA_SHADER_CACHE_DIR` to a scratch directory on lavapipe so that
-//! probe shaders stay out of the engine's cache.
+//! their own bindings and get neither). Set `MESA_SHADER_CACHE_DIR` to a scratch directory on
+//! lavapipe so that probe shaders stay out of the engine's cache.
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 

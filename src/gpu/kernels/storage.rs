@@ -7,8 +7,9 @@ use crate::{Error, Result};
 
 /// The word size of the subgroup kernels' storage accesses (conv3x3_tiled.wgsl,
 /// deconv4x4_tiled.wgsl, conv3x3_winograd.wgsl; the direct kernels always use vec4<f32>). The
-/// buffers, their layout and every result are the same either way (the 64-bit words are the vec4's bytes, bitcast back exactly); what
-/// changes is the code the driver generates for each access.
+/// buffers, their layout and every result are the same either way (the 64-bit words are the
+/// vec4's bytes, bitcast back exactly); what changes is the code the driver generates for each
+/// access.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum StorageWords {
@@ -25,26 +26,10 @@ pub enum StorageWords {
     U64,
 }
 
-impl std::str::FromStr for StorageWords {
-    type Err = Error;
-
-    /// `auto`, `f32` or `u64` (the command line's spelling).
-    fn from_str(text: &str) -> Result<Self> {
-        match text.trim().to_ascii_lowercase().as_str() {
-            "auto" => Ok(Self::Auto),
-            "f32" => Ok(Self::F32),
-            "u64" => Ok(Self::U64),
-            other => Err(Error::InvalidInput(format!(
-                "storage words {other:?}: expected auto, f32 or u64"
-            ))),
-        }
-    }
-}
-
 impl StorageWords {
     /// The word size the kernels use on `device` (never `Auto`), or why the device cannot use
     /// the one asked for.
-    pub fn resolve(self, device: &wgpu::Device) -> Result<Self> {
+    pub(crate) fn resolve(self, device: &wgpu::Device) -> Result<Self> {
         let int64 = device.features().contains(wgpu::Features::SHADER_INT64);
         let cpu = device.adapter_info().device_type == wgpu::DeviceType::Cpu;
         match self {
@@ -55,19 +40,5 @@ impl StorageWords {
             )),
             other => Ok(other),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn parses_the_command_line_spelling() {
-        assert_eq!("auto".parse::<StorageWords>().unwrap(), StorageWords::Auto);
-        assert_eq!(" F32 ".parse::<StorageWords>().unwrap(), StorageWords::F32);
-        assert_eq!("u64".parse::<StorageWords>().unwrap(), StorageWords::U64);
-        let err = "f16".parse::<StorageWords>().unwrap_err().to_string();
-        assert!(err.contains("expected auto, f32 or u64"), "{err}");
     }
 }

@@ -2,8 +2,10 @@
 //! buffer at a per-invocation index and at a workgroup-uniform one, a sampled texture, a
 //! uniform buffer, workgroup memory, and storage stores; where the adapter has
 //! `Features::SHADER_INT64`, also a storage load and store of the same 16 bytes as two 64-bit
-//! words (the engine's accessors in shaders/storage_u64.wgsl). On CPU adapters (lavapipe) these
-//! decide the kernels' shapes (docs/PERFORMANCE.md, "What a memory access costs").
+//! words (the engine's accessors in shaders/storage_u64.wgsl), and of 32 bytes as four
+//! (`vec4<u64>`, two vec4 per access). On CPU adapters (lavapipe) these decide the kernels'
+//! shapes (docs/PERFORMANCE.md, "What a memory access costs"). It also prints the adapter's
+//! largest uniform and storage bindings.
 //!
 //!     cargo run --release --example access_cost
 //!
@@ -70,6 +72,30 @@ fn store_div(@builtin(global_invocation_id) id: vec3<u32>) {
 /// The storage paths of `SRC` through the engine's 64-bit accessors (shaders/storage_u64.wgsl,
 /// prepended: `input` at binding 2, `output` at 3).
 const SRC_WORDS: &str = r#"
+@group(0) @binding(5) var<storage, read> input_wide: array<vec4<u64>>;
+@group(0) @binding(6) var<storage, read_write> output_wide: array<vec4<u64>>;
+
+// Two vec4 (32 bytes) as four 64-bit words per access; the cost is per two invocation-vec4s.
+@compute @workgroup_size(64)
+fn ssbo_u64x4_div(@builtin(global_invocation_id) id: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = id.x * 17u;
+    for (var k = 0u; k < 128u; k++) {
+        let w = input_wide[(i + k * 64u) & 131071u];
+        acc += words_to_vec4(w.xy) + words_to_vec4(w.zw);
+    }
+    store_output(id.x, acc);
+}
+@compute @workgroup_size(64)
+fn store_u64x4(@builtin(global_invocation_id) id: vec3<u32>) {
+    var v = vec4<f32>(f32(id.x));
+    for (var k = 0u; k < 128u; k++) {
+        let a = vec4_to_words(v);
+        let b = vec4_to_words(v + vec4<f32>(1.0));
+        output_wide[(id.x + k * 64u * 2048u) & 524287u] = vec4<u64>(a, b);
+        v += vec4<f32>(2.0);
+    }
+}
 @compute @workgroup_size(64)
 fn ssbo_u64_div(@builtin(global_invocation_id) id: vec3<u32>) {
     var acc = vec4<f32>(0.0);
@@ -95,6 +121,11 @@ fn main() {
         pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
             .unwrap();
     println!("{}", adapter.get_info().name);
+    println!(
+        "max uniform binding {} KiB, max storage binding {} MiB",
+        adapter.limits().max_uniform_buffer_binding_size >> 10,
+        adapter.limits().max_storage_buffer_binding_size >> 20
+    );
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("probe"),
         required_features: adapter.features() & wgpu::Features::SHADER_INT64,
@@ -173,7 +204,12 @@ fn main() {
             })
         });
     match &words {
-        Some(words) => entries.extend([(words, "ssbo_u64_div", true), (words, "store_u64", true)]),
+        Some(words) => entries.extend([
+            (words, "ssbo_u64_div", true),
+            (words, "store_u64", true),
+            (words, "ssbo_u64x4_div", true),
+            (words, "store_u64x4", true),
+        ]),
         None => println!("no SHADER_INT64: the 64-bit word paths are not measured"),
     }
     for (module, entry, words) in entries {
@@ -190,6 +226,8 @@ fn main() {
         let used: &[usize] = match entry {
             "ssbo_u64_div" => &[2, 3],
             "store_u64" => &[3],
+            "ssbo_u64x4_div" => &[3, 5],
+            "store_u64x4" => &[6],
             "ssbo_div" | "ssbo_uni" => &[0, 1],
             "tex_div" => &[1, 2],
             "ubo_div" => &[1, 3],
@@ -198,7 +236,7 @@ fn main() {
         };
         for &b in used {
             let resource = match (words, b) {
-                (true, 2) | (false, 0) => buf.as_entire_binding(),
+                (true, 2) | (true, 5) | (false, 0) => buf.as_entire_binding(),
                 (true, _) | (false, 1) => out.as_entire_binding(),
                 (false, 2) => wgpu::BindingResource::TextureView(&view),
                 (false, _) => ubo.as_entire_binding(),

@@ -7,8 +7,11 @@
 //!     cargo run --release --example winograd_probe -- shaders/conv3x3_winograd.wgsl winograd_gemm64@2x64x13
 //!
 //! ENTRIES is a comma-separated list of `name@XxYxZ` (the workgroup grid: for the GEMMs, output
-//! blocks × 64 ξ × tile blocks of 256) or `name` (one invocation per tile and channel group, 64
-//! per workgroup: the transforms). Each entry is dispatched `--reps` times (default 7) per round,
+//! blocks × 64 ξ × tile blocks of 256; a Z of 0 takes the chunk's tile blocks) or `name` (one
+//! invocation per tile and channel group, 64 per workgroup: the transforms). `--tile-rows N`
+//! (default 29, a 128 MiB scratch's chunk) sets the chunk's tile rows of 107 tiles, so that a
+//! chunk small enough to stay in the CPU's caches can be timed against one that is not; each
+//! line also prints the fastest dispatch per tile of the chunk. Each entry is dispatched `--reps` times (default 7) per round,
 //! `--rounds` rounds (default 3), and the median and fastest dispatch of each round are printed.
 //! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
 //! arithmetic pattern. `--words u64` puts shaders/storage_u64.wgsl before the file instead of
@@ -28,6 +31,7 @@ const GEMM_TILES: u32 = 256;
 const GROUPS: u32 = 32;
 const WIDTH: u32 = 640;
 const TILES_X: u32 = 107;
+/// Tile rows of the chunk unless `--tile-rows` says otherwise (a 128 MiB scratch's chunk).
 const TILE_ROWS: u32 = 29;
 
 struct Entry {
@@ -78,7 +82,9 @@ fn flag(args: &[String], name: &str, default: usize) -> Result<usize, String> {
 
 fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N] [--words f32|u64]";
+    let usage =
+        "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N] [--words f32|u64] \
+                 [--tile-rows N]";
     let (Some(path), Some(entries)) = (args.first(), args.get(1)) else {
         return Err(usage.to_string());
     };
@@ -88,6 +94,12 @@ fn main() -> Result<(), String> {
         .collect::<Result<_, _>>()?;
     let rounds = flag(&args, "--rounds", 3)?;
     let reps = flag(&args, "--reps", 7)?;
+    let tile_rows = flag(&args, "--tile-rows", TILE_ROWS as usize)?;
+    // The frame is 512 rows high: 85 tile rows of 6.
+    if tile_rows > 85 {
+        return Err(format!("--tile-rows {tile_rows}: at most 85 (512 rows)"));
+    }
+    let tile_rows = tile_rows as u32;
     let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
     let common = include_str!("../shaders/common.wgsl");
     // The storage prelude the engine would put before the file (src/gpu/kernels/storage.rs);
@@ -118,8 +130,8 @@ fn main() -> Result<(), String> {
     }))
     .map_err(|e| format!("no device with subgroups: {e}"))?;
 
-    let rows = TILE_ROWS * TILE + 2;
-    let tile_count = TILES_X * TILE_ROWS;
+    let rows = tile_rows * TILE + 2;
+    let tile_count = TILES_X * tile_rows;
     let tiles_padded = tile_count.next_multiple_of(GEMM_TILES);
     // WinogradParams, field by field (shaders/conv3x3_winograd.wgsl).
     let params: [u32; 16] = [
@@ -129,7 +141,7 @@ fn main() -> Result<(), String> {
         rows,
         GROUPS,
         WIDTH,
-        TILE_ROWS * TILE,
+        tile_rows * TILE,
         1,
         tile_count,
         GROUPS,
@@ -219,7 +231,12 @@ fn main() -> Result<(), String> {
 
     for round in 1..=rounds {
         for (e, pipeline) in entries.iter().zip(&pipelines) {
-            let grid = e.grid.unwrap_or([(tile_count * GROUPS).div_ceil(64), 1, 1]);
+            // A GEMM grid whose z is 0 takes the chunk's tile blocks.
+            let grid = match e.grid {
+                Some([x, y, 0]) => [x, y, tiles_padded / GEMM_TILES],
+                Some(grid) => grid,
+                None => [(tile_count * GROUPS).div_ceil(64), 1, 1],
+            };
             let mut ms = Vec::with_capacity(reps);
             for _ in 0..reps {
                 let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -242,11 +259,13 @@ fn main() -> Result<(), String> {
                 ms.push(start.elapsed().as_secs_f64() * 1e3);
             }
             ms.sort_by(f64::total_cmp);
+            // Per tile of the chunk (the GEMMs also compute the padding up to a multiple of 256).
             println!(
-                "round {round}  {:28} median {:8.2} ms  fastest {:8.2} ms",
+                "round {round}  {:28} median {:8.2} ms  fastest {:8.2} ms  {:6.1} µs per tile",
                 e.name,
                 ms[ms.len() / 2],
-                ms[0]
+                ms[0],
+                ms[0] * 1e3 / f64::from(tile_count)
             );
         }
     }

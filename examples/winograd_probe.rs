@@ -1,6 +1,9 @@
 //! Times entry points of a Winograd-family WGSL file (shaders/conv3x3_winograd.wgsl, or an older
 //! copy of it) on one 640×512 chunk of OPM block 2's shape: 3103 tiles of 6×6 pixels, 128 input
-//! and 128 output channels. Run two files in alternation to compare a kernel change:
+//! and 128 output channels. `--against OTHER.wgsl` compiles a second file and alternates the two
+//! files' dispatches in one process (the order swapping every rep), printing the median of the
+//! per-dispatch-pair ratios OTHER / FILE and their range: on a host whose speed drifts, this
+//! compares a kernel change better than separate runs. Or run two files in alternation:
 //!
 //!     git show 8f8a96b:shaders/conv3x3_winograd.wgsl > /tmp/before.wgsl
 //!     cargo run --release --example winograd_probe -- /tmp/before.wgsl winograd_gemm64@2x64x13
@@ -69,6 +72,26 @@ fn bind(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
     }
 }
 
+/// `path` with what the engine would put before it: shaders/common.wgsl and the storage
+/// prelude for `words` (src/gpu/kernels/storage.rs), none for older copies, which declare
+/// their bindings themselves.
+fn probe_source(path: &str, words: &str) -> Result<String, String> {
+    let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let common = include_str!("../shaders/common.wgsl");
+    let prelude = match words {
+        _ if shader.contains("@binding(1)") => "",
+        "f32" => include_str!("../shaders/storage_f32.wgsl"),
+        "u64" => include_str!("../shaders/storage_u64.wgsl"),
+        other => return Err(format!("--words {other:?}: want f32 or u64")),
+    };
+    Ok(format!("{common}\n{prelude}\n{shader}"))
+}
+
+fn sorted(mut values: Vec<f64>) -> Vec<f64> {
+    values.sort_by(f64::total_cmp);
+    values
+}
+
 fn flag(args: &[String], name: &str, default: usize) -> Result<usize, String> {
     match args.iter().position(|a| a == name) {
         None => Ok(default),
@@ -84,7 +107,7 @@ fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage =
         "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N] [--words f32|u64] \
-                 [--tile-rows N]";
+                 [--tile-rows N] [--against OTHER.wgsl]";
     let (Some(path), Some(entries)) = (args.first(), args.get(1)) else {
         return Err(usage.to_string());
     };
@@ -100,21 +123,16 @@ fn main() -> Result<(), String> {
         return Err(format!("--tile-rows {tile_rows}: at most 85 (512 rows)"));
     }
     let tile_rows = tile_rows as u32;
-    let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-    let common = include_str!("../shaders/common.wgsl");
-    // The storage prelude the engine would put before the file (src/gpu/kernels/storage.rs);
-    // none for older copies, which declare their bindings themselves.
-    let words = args
-        .iter()
-        .position(|a| a == "--words")
-        .map_or("f32", |i| args.get(i + 1).map_or("", String::as_str));
-    let prelude = match words {
-        _ if shader.contains("@binding(1)") => "",
-        "f32" => include_str!("../shaders/storage_f32.wgsl"),
-        "u64" => include_str!("../shaders/storage_u64.wgsl"),
-        other => return Err(format!("--words {other:?}: want f32 or u64")),
+    let value = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .map(|i| args.get(i + 1).map_or("", String::as_str))
     };
-    let source = format!("{common}\n{prelude}\n{shader}");
+    let words = value("--words").unwrap_or("f32");
+    let mut sources = vec![probe_source(path, words)?];
+    if let Some(other) = value("--against") {
+        sources.push(probe_source(other, words)?);
+    }
 
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -177,10 +195,15 @@ fn main() -> Result<(), String> {
         usage: wgpu::BufferUsages::STORAGE,
         mapped_at_creation: false,
     });
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("winograd_probe.shader"),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
+    let modules: Vec<wgpu::ShaderModule> = sources
+        .into_iter()
+        .map(|source| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("winograd_probe.shader"),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+        })
+        .collect();
     let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -215,58 +238,88 @@ fn main() -> Result<(), String> {
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let pipelines: Vec<wgpu::ComputePipeline> = entries
+    // pipelines[m][e]: entry e of module m.
+    let pipelines: Vec<Vec<wgpu::ComputePipeline>> = modules
         .iter()
-        .map(|e| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(&e.name),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(&e.name),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+        .map(|module| {
+            entries
+                .iter()
+                .map(|e| {
+                    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                        label: Some(&e.name),
+                        layout: Some(&pipeline_layout),
+                        module,
+                        entry_point: Some(&e.name),
+                        compilation_options: Default::default(),
+                        cache: None,
+                    })
+                })
+                .collect()
         })
         .collect();
+    let time = |pipeline: &wgpu::ComputePipeline, grid: [u32; 3]| -> Result<f64, String> {
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("winograd_probe.encoder"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("winograd_probe.pass"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(grid[0], grid[1], grid[2]);
+        }
+        let start = Instant::now();
+        queue.submit([encoder.finish()]);
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| format!("device lost: {e}"))?;
+        Ok(start.elapsed().as_secs_f64() * 1e3)
+    };
 
     for round in 1..=rounds {
-        for (e, pipeline) in entries.iter().zip(&pipelines) {
+        for (i, e) in entries.iter().enumerate() {
             // A GEMM grid whose z is 0 takes the chunk's tile blocks.
             let grid = match e.grid {
                 Some([x, y, 0]) => [x, y, tiles_padded / GEMM_TILES],
                 Some(grid) => grid,
                 None => [(tile_count * GROUPS).div_ceil(64), 1, 1],
             };
-            let mut ms = Vec::with_capacity(reps);
-            for _ in 0..reps {
-                let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("winograd_probe.encoder"),
-                });
-                {
-                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                        label: Some("winograd_probe.pass"),
-                        timestamp_writes: None,
-                    });
-                    pass.set_pipeline(pipeline);
-                    pass.set_bind_group(0, &bind_group, &[]);
-                    pass.dispatch_workgroups(grid[0], grid[1], grid[2]);
+            // ms[m][rep]; with --against, the two files' dispatches alternate, their order
+            // swapping every rep, so that a slow spell of the host falls on both alike.
+            let mut ms = vec![Vec::with_capacity(reps); modules.len()];
+            for rep in 0..reps {
+                for k in 0..modules.len() {
+                    let m = (k + rep) % modules.len();
+                    ms[m].push(time(&pipelines[m][i], grid)?);
                 }
-                let start = Instant::now();
-                queue.submit([encoder.finish()]);
-                device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| format!("device lost: {e}"))?;
-                ms.push(start.elapsed().as_secs_f64() * 1e3);
             }
-            ms.sort_by(f64::total_cmp);
-            // Per tile of the chunk (the GEMMs also compute the padding up to a multiple of 256).
-            println!(
-                "round {round}  {:28} median {:8.2} ms  fastest {:8.2} ms  {:6.1} µs per tile",
-                e.name,
-                ms[ms.len() / 2],
-                ms[0],
-                ms[0] * 1e3 / f64::from(tile_count)
-            );
+            let ratios: Vec<f64> = match &ms[..] {
+                [a, b] => sorted(a.iter().zip(b).map(|(a, b)| b / a).collect()),
+                _ => Vec::new(),
+            };
+            for (m, times) in ms.into_iter().enumerate() {
+                let times = sorted(times);
+                // Per tile of the chunk (the GEMMs also compute the padding up to a multiple
+                // of 256).
+                println!(
+                    "round {round}  {:28} {} median {:8.2} ms  fastest {:8.2} ms  {:6.1} µs per tile",
+                    e.name,
+                    if m == 0 { "FILE " } else { "OTHER" },
+                    times[times.len() / 2],
+                    times[0],
+                    times[0] * 1e3 / f64::from(tile_count)
+                );
+            }
+            if let [lowest, .., highest] = ratios[..] {
+                println!(
+                    "round {round}  {:28} OTHER / FILE, dispatch by dispatch: median {:.3} \
+                     (range {lowest:.3}–{highest:.3})",
+                    e.name,
+                    ratios[ratios.len() / 2],
+                );
+            }
         }
     }
     Ok(())

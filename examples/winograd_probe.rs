@@ -13,9 +13,9 @@
 //! blocks × 64 ξ × tile blocks of 256; a Z of 0 takes the chunk's tile blocks) or `name` (one
 //! invocation per tile and channel group, 64 per workgroup: the transforms). `--tile-rows N`
 //! (default 29, a 128 MiB scratch's chunk) sets the chunk's tile rows of 107 tiles, so that a
-//! chunk small enough to stay in the CPU's caches can be timed against one that is not; each
-//! line also prints the fastest dispatch per tile of the chunk. Each entry is dispatched `--reps` times (default 7) per round,
-//! `--rounds` rounds (default 3), and the median and fastest dispatch of each round are printed.
+//! chunk small enough to stay in the CPU's caches can be timed against one that is not. Each
+//! entry is dispatched `--reps` times (default 7) per round, `--rounds` rounds (default 3), and
+//! the median and fastest dispatch of each round are printed, the fastest also per tile.
 //! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
 //! arithmetic pattern. `--words u64` puts shaders/storage_u64.wgsl before the file instead of
 //! storage_f32.wgsl (needs `Features::SHADER_INT64`; files older than those preludes declare

@@ -1,6 +1,7 @@
 //! What one invocation's vec4 memory access costs on the adapter, per access path: a storage
 //! buffer at a per-invocation index and at a workgroup-uniform one, a sampled texture, a
-//! uniform buffer, workgroup memory, and storage stores; where the adapter has
+//! uniform buffer, workgroup memory, storage stores, and a read-only and a write-only
+//! `rgba32float` storage texture (`stex_load`, `stex_store`); where the adapter has
 //! `Features::SHADER_INT64`, also a storage load and store of the same 16 bytes as two 64-bit
 //! words (the engine's accessors in shaders/storage_u64.wgsl), and of 32 bytes as four
 //! (`vec4<u64>`, two vec4 per access). On CPU adapters (lavapipe) these decide the kernels'
@@ -21,6 +22,8 @@ const SRC: &str = r#"
 @group(0) @binding(1) var<storage, read_write> out: array<vec4<f32>>;
 @group(0) @binding(2) var tex: texture_2d<f32>;
 @group(0) @binding(3) var<uniform> ubo: array<vec4<f32>, 1024>;
+@group(0) @binding(4) var stex_out: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(7) var stex_in: texture_storage_2d<rgba32float, read>;
 var<workgroup> shared_v: array<vec4<f32>, 1024>;
 
 @compute @workgroup_size(64)
@@ -67,6 +70,25 @@ fn shared_div(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invoc
 fn store_div(@builtin(global_invocation_id) id: vec3<u32>) {
     var v = vec4<f32>(f32(id.x));
     for (var k = 0u; k < 256u; k++) { out[(id.x + k * 64u * 2048u) & 1048575u] = v; v += vec4<f32>(1.0); }
+}
+@compute @workgroup_size(64)
+fn stex_load(@builtin(global_invocation_id) id: vec3<u32>) {
+    var acc = vec4<f32>(0.0);
+    var i = id.x * 17u;
+    for (var k = 0u; k < 256u; k++) {
+        let j = (i + k * 64u) & 262143u;
+        acc += textureLoad(stex_in, vec2<u32>(j & 511u, j >> 9u));
+    }
+    out[id.x] = acc;
+}
+@compute @workgroup_size(64)
+fn stex_store(@builtin(global_invocation_id) id: vec3<u32>) {
+    var v = vec4<f32>(f32(id.x));
+    for (var k = 0u; k < 256u; k++) {
+        let j = (id.x + k * 64u * 2048u) & 1048575u;
+        textureStore(stex_out, vec2<u32>(j & 1023u, j >> 10u), v);
+        v += vec4<f32>(1.0);
+    }
 }
 "#;
 /// The storage paths of `SRC` through the engine's 64-bit accessors (shaders/storage_u64.wgsl,
@@ -163,7 +185,7 @@ fn main() {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: wgpu::TextureFormat::Rgba32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::LayerMajor,
@@ -171,6 +193,24 @@ fn main() {
     );
     let view = tex.create_view(&wgpu::TextureViewDescriptor {
         label: Some("tex"),
+        ..Default::default()
+    });
+    let stex = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("stex"),
+        size: wgpu::Extent3d {
+            width: 1024,
+            height: 1024,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::STORAGE_BINDING,
+        view_formats: &[],
+    });
+    let stex_view = stex.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("stex"),
         ..Default::default()
     });
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -185,6 +225,8 @@ fn main() {
         "ubo_div",
         "shared_div",
         "store_div",
+        "stex_load",
+        "stex_store",
     ]
     .map(|entry| (&module, entry, false))
     .to_vec();
@@ -232,13 +274,16 @@ fn main() {
             "tex_div" => &[1, 2],
             "ubo_div" => &[1, 3],
             "shared_div" => &[0, 1],
+            "stex_load" => &[1, 7],
+            "stex_store" => &[4],
             _ => &[1],
         };
         for &b in used {
             let resource = match (words, b) {
                 (true, 2) | (true, 5) | (false, 0) => buf.as_entire_binding(),
                 (true, _) | (false, 1) => out.as_entire_binding(),
-                (false, 2) => wgpu::BindingResource::TextureView(&view),
+                (false, 2) | (false, 7) => wgpu::BindingResource::TextureView(&view),
+                (false, 4) => wgpu::BindingResource::TextureView(&stex_view),
                 (false, _) => ubo.as_entire_binding(),
             };
             entries.push(wgpu::BindGroupEntry {

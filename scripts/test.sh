@@ -6,7 +6,8 @@
 #   DGOR_REQUIRE_GPU=1  make GPU tests fail instead of skip when no adapter exists (CI sets it)
 #   DGOR_VENV=DIR       where the Python venv lives (default ~/.cache/dgor-gpu/venv)
 #   DGOR_SKIP_PYTHON=1  run only the Rust tests
-#   DGOR_SKIP_WIDE=1    skip the second, 512-bit lavapipe run of the kernel variants
+#   DGOR_SKIP_WIDE=1    skip the second, 512-bit lavapipe run (the whole Rust suite on an
+#                       AVX-512 CPU, the kernel variants' golden tests elsewhere)
 #   DGOR_SKIP_C=1       leave out the C binding (bindings/c: its unit tests, the header check,
 #                       and examples/c built with cmake and compared with the CLI on the sample)
 set -euo pipefail
@@ -47,17 +48,23 @@ if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ]; then
   fi
 fi
 cargo test --release "${packages[@]}"
-# Every kernel variant against the golden fixtures at 16-lane subgroups too (llvmpipe's 512-bit
-# mode), whatever width the run above used. The kernels are slower there (subgroup broadcasts
-# become loops over the lanes) and on a CPU without AVX-512 llvmpipe emulates the width, so only
-# these two tests run twice; the first run compiles their shaders for minutes, later runs find them
-# cached. The same packages as above, so cargo reuses that build (another package set unifies
-# features differently and rebuilds the engine).
+# The GPU suite again at 16-lane subgroups (llvmpipe's 512-bit mode), whatever width the run
+# above used. On a CPU with AVX-512 that is the whole Rust suite (the engine, the CLI, bands,
+# GPU-resident frames, the C binding: ~3.5 min with a warm shader cache, ~12-16 min cold, on the
+# 2-vCPU Zen 4 VM of docs/PERFORMANCE.md). Without AVX-512 (or with it masked off above) llvmpipe
+# emulates the width, several times slower, so only the two tests of every kernel variant against
+# the golden fixtures run twice; their first run compiles for minutes, later runs find the cache.
+# The same packages as above, so cargo reuses that build (another package set unifies features
+# differently and rebuilds the engine).
 if [ "${DGOR_SKIP_WIDE:-0}" != 1 ]; then
   wide_cache=${user_cache:+$user_cache/lp512}
+  wide_tests=(--test variants -- every_variant_matches_golden_fixtures shaders_run_at_the_adapters_subgroup_size)
+  if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ] && grep -qw avx512f /proc/cpuinfo 2>/dev/null; then
+    wide_tests=()
+  fi
+  echo "test.sh: the 512-bit lavapipe run: ${wide_tests[*]:-the whole Rust suite}" >&2
   LP_NATIVE_VECTOR_WIDTH=512 MESA_SHADER_CACHE_DIR="${wide_cache:-$cache_home/dgor-gpu/mesa-shader-cache-lp512}" \
-    cargo test --release "${packages[@]}" --test variants -- every_variant_matches_golden_fixtures \
-    shaders_run_at_the_adapters_subgroup_size
+    cargo test --release "${packages[@]}" "${wide_tests[@]}"
 fi
 if [ "${DGOR_SKIP_PYTHON:-0}" != 1 ]; then
   venv=${DGOR_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv}

@@ -5,16 +5,20 @@
 
 PyTorch runs `DGORNet.forward_canvas` (network + fusion on the padded canvas, eval mode,
 inference_mode) on the CPU with `--threads` threads (default 2), in float32 and under
-`torch.autocast("cpu", dtype=torch.bfloat16)`, and on CUDA when present. dgor-gpu runs
+`torch.autocast("cpu", dtype=torch.bfloat16)`, and on CUDA when present. Where the `onnx` and
+`onnxruntime` packages are installed (python/requirements.txt has them), the same network is
+exported to ONNX for each size (python/dgornet/onnx_export.py) and ONNX Runtime runs it on its
+CPU provider with the same threads, every graph optimisation on; its largest difference from
+PyTorch fp32 on the refined disparity is printed once per size. dgor-gpu runs
 `cargo test --release --test perf_report -- --ignored` (lavapipe by default, with
 `LP_NUM_THREADS=--threads`): `Refiner::refine` end to end (upload, GPU work, readback) and the
 GPU-resident frame (`Refiner::encode` into the caller's encoder, no transfers).
 
 The machine a CPU benchmark runs on is noisy, so the sizes are measured in `--rounds` rounds
-(default 5), each round dgor-gpu, then PyTorch float32, then PyTorch bf16, so that every
-engine sees the same load; every round's numbers are printed, and the table gives the medians
-over the rounds and the median of the per-round ratios (PyTorch ms / dgor-gpu ms: above 1 means
-dgor-gpu is faster). The load average is printed before and after each size.
+(default 5), each round dgor-gpu, then PyTorch float32, then PyTorch bf16, then ONNX Runtime, so
+that every engine sees the same load; every round's numbers are printed, and the table gives the
+medians over the rounds and the median of the per-round ratios (other engine's ms / dgor-gpu ms:
+above 1 means dgor-gpu is faster). The load average is printed before and after each size.
 """
 
 from __future__ import annotations
@@ -67,6 +71,42 @@ def time_torch(model, device: str, width: int, height: int, repeats: int, warmup
     return times
 
 
+def onnx_runtime_available() -> bool:
+    try:
+        import onnx  # noqa: F401
+        import onnxruntime  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def prepare_onnx(model, width: int, height: int, threads: int, folder: Path):
+    """An ONNX Runtime session of `model` on this size's canvas, and its largest difference from
+    PyTorch fp32 on the normalised refined disparity."""
+    import torch
+    from dgornet.onnx_export import canvas_inputs, export_onnx, run, session
+
+    hp, wp = 4 * -(-height // 4), 4 * -(-width // 4)
+    sess = session(export_onnx(model, hp, wp, folder / f"dgornet_{wp}x{hp}.onnx"), threads)
+    inputs = canvas_inputs(model, hp, wp)
+    with torch.inference_mode():
+        want = model.forward_canvas(*inputs)["refined_disparity_normalized"].numpy()
+    got = run(sess, inputs)[0]
+    return sess, inputs, float(abs(got - want).max())
+
+
+def time_onnx(sess, inputs, repeats: int, warmup: int) -> list[float]:
+    from dgornet.onnx_export import run
+
+    times = []
+    for i in range(warmup + repeats):
+        start = time.perf_counter()
+        run(sess, inputs)
+        if i >= warmup:
+            times.append((time.perf_counter() - start) * 1e3)
+    return times
+
+
 def run_dgor(width: int, height: int, frames: int, threads: int, conv: str, scale: int,
              layers: bool) -> dict:
     with tempfile.NamedTemporaryFile(suffix=".jsonl", delete=False) as f:
@@ -114,6 +154,7 @@ def main() -> None:
                     help="after one bf16 pass slower than this many fp32 passes (no native bf16 "
                          "on the CPU), report that pass and stop timing bf16 at that size")
     ap.add_argument("--no-cuda", action="store_true")
+    ap.add_argument("--no-onnx", action="store_true", help="skip ONNX Runtime")
     ap.add_argument("--layer-sizes", default="640x512",
                     help="sizes at which dgor-gpu also times each layer (last round, one frame)")
     ap.add_argument("--json", type=Path, help="write every round's numbers here")
@@ -129,6 +170,14 @@ def main() -> None:
     capability = getattr(torch.backends.cpu, "get_cpu_capability", lambda: "?")()
     print(f"torch {torch.__version__}, CPU capability {capability}, CPU threads "
           f"{torch.get_num_threads()}, CUDA {'yes: ' + torch.cuda.get_device_name() if cuda else 'no'}")
+    onnx_on = not args.no_onnx and onnx_runtime_available()
+    if onnx_on:
+        import onnxruntime
+
+        print(f"onnxruntime {onnxruntime.__version__}, CPU provider, {args.threads} intra-op threads")
+    elif not args.no_onnx:
+        print("onnxruntime or onnx not installed: no ONNX Runtime column")
+    onnx_dir = tempfile.TemporaryDirectory(prefix="dgor-onnx-")
     print("load average:", load(), flush=True)
 
     med = statistics.median
@@ -138,6 +187,11 @@ def main() -> None:
         per_layer = size in args.layer_sizes.split(",")
         rounds = []
         bf16_on = not args.no_bf16
+        onnx_diff = None
+        if onnx_on:
+            sess, onnx_inputs, onnx_diff = prepare_onnx(model, w, h, args.threads, Path(onnx_dir.name))
+            print(f"{w}x{h}: ONNX Runtime against PyTorch fp32, refined disparity (normalised): "
+                  f"largest difference {onnx_diff:.2e}", flush=True)
         load_before = load()
         for r in range(args.rounds):
             row = {"round": r}
@@ -156,24 +210,28 @@ def main() -> None:
                     bf16_on = False
                 else:
                     row["bf16_ms"] = med(time_torch(model, "cpu", w, h, args.repeats, 0, bf16=True))
+            if onnx_on:
+                row["onnx_ms"] = med(time_onnx(sess, onnx_inputs, args.repeats, args.warmup))
             rounds.append(row)
             print(f"{w}x{h} round {r + 1}: " + (
                 f"dgor-gpu {row['dgor_ms']:.0f} ms (GPU-resident {row['dgor_gpu_ms']:.0f}, encode "
                 f"{row['encode_ms']:.3f} ms, FMA peak {row['fma_peak']:.1f} GFLOP/s), "
                 if args.with_dgor else "") + f"PyTorch fp32 {row['fp32_ms']:.0f} ms" +
                 (f", bf16 {row['bf16_ms']:.0f} ms" if "bf16_ms" in row else "") +
-                (f" ({row['bf16_note']})" if "bf16_note" in row else ""), flush=True)
+                (f" ({row['bf16_note']})" if "bf16_note" in row else "") +
+                (f", ONNX Runtime {row['onnx_ms']:.0f} ms" if "onnx_ms" in row else ""), flush=True)
         cuda_ms = None
         if cuda:
             cuda_ms = med(time_torch(model.to("cuda"), "cuda", w, h, 20, 3))
             model.to("cpu")
         results.append({"width": w, "height": h, "rounds": rounds, "cuda_ms": cuda_ms,
-                        "load_before": load_before, "load_after": load()})
+                        "onnx_max_diff": onnx_diff, "load_before": load_before, "load_after": load()})
 
     print()
     dgor = args.with_dgor
     header = ("| size | " + ("dgor-gpu ms (end to end) | dgor-gpu GPU-resident ms | " if dgor else "")
-              + "PyTorch fp32 ms | PyTorch bf16 ms | " + ("ratio fp32 | ratio bf16 | " if dgor else "")
+              + "PyTorch fp32 ms | PyTorch bf16 ms | " + ("ONNX Runtime ms | " if onnx_on else "")
+              + ("ratio fp32 | ratio bf16 | " if dgor else "") + ("ratio ONNX Runtime | " if dgor and onnx_on else "")
               + "rounds | load before → after |" + (" PyTorch CUDA ms |" if cuda else ""))
     print(header)
     print("|---" * (header.count("|") - 1) + "|")
@@ -186,10 +244,14 @@ def main() -> None:
         if dgor:
             line += f"{med(x['dgor_ms'] for x in rs):.0f} | {med(x['dgor_gpu_ms'] for x in rs):.0f} | "
         line += f"{fp32:.0f} | {bf_text} | "
+        if onnx_on:
+            line += f"{med(x['onnx_ms'] for x in rs):.0f} | "
         if dgor:
             ratio = med(x["fp32_ms"] / x["dgor_ms"] for x in rs)
             rb = [x["bf16_ms"] / x["dgor_ms"] for x in rs if "bf16_ms" in x]
             line += f"{ratio:.2f} | " + (f"{med(rb):.2f}" if rb else "—") + " | "
+            if onnx_on:
+                line += f"{med(x['onnx_ms'] / x['dgor_ms'] for x in rs):.2f} | "
         line += f"{len(rs)} | {res['load_before']} → {res['load_after']} |"
         if cuda:
             line += f" {res['cuda_ms']:.2f} |"

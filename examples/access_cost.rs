@@ -26,6 +26,12 @@ const SRC: &str = r#"
 @group(0) @binding(7) var stex_in: texture_storage_2d<rgba32float, read>;
 var<workgroup> shared_v: array<vec4<f32>, 1024>;
 
+// The k-th texel invocation `inv` reads from a 512×512 texture: the storage paths' index pattern.
+fn texel(inv: u32, k: u32) -> vec2<u32> {
+    let j = (inv * 17u + k * 64u) & 262143u;
+    return vec2<u32>(j & 511u, j >> 9u);
+}
+
 @compute @workgroup_size(64)
 fn ssbo_div(@builtin(global_invocation_id) id: vec3<u32>) {
     var acc = vec4<f32>(0.0);
@@ -43,11 +49,7 @@ fn ssbo_uni(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id)
 @compute @workgroup_size(64)
 fn tex_div(@builtin(global_invocation_id) id: vec3<u32>) {
     var acc = vec4<f32>(0.0);
-    var i = id.x * 17u;
-    for (var k = 0u; k < 256u; k++) {
-        let j = (i + k * 64u) & 262143u;
-        acc += textureLoad(tex, vec2<u32>(j & 511u, j >> 9u), 0);
-    }
+    for (var k = 0u; k < 256u; k++) { acc += textureLoad(tex, texel(id.x, k), 0); }
     out[id.x] = acc;
 }
 @compute @workgroup_size(64)
@@ -74,11 +76,7 @@ fn store_div(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn stex_load(@builtin(global_invocation_id) id: vec3<u32>) {
     var acc = vec4<f32>(0.0);
-    var i = id.x * 17u;
-    for (var k = 0u; k < 256u; k++) {
-        let j = (i + k * 64u) & 262143u;
-        acc += textureLoad(stex_in, vec2<u32>(j & 511u, j >> 9u));
-    }
+    for (var k = 0u; k < 256u; k++) { acc += textureLoad(stex_in, texel(id.x, k)); }
     out[id.x] = acc;
 }
 @compute @workgroup_size(64)

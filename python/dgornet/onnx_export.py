@@ -11,7 +11,7 @@ Runtime folds it into the convolutions when it optimises the graph.
 python/bench_torch.py times it next to PyTorch and dgor-gpu.
 
 Usage, from the repository root (needs the `onnx` and `onnxruntime` packages):
-    PYTHONPATH=python python -m dgornet.onnx_export CHECKPOINT.safetensors OUT.onnx --size 640x512
+    PYTHONPATH=python python -m dgornet.onnx_export weights/dgornet-synthetic.safetensors OUT.onnx --size 641x480
 """
 
 from __future__ import annotations
@@ -96,20 +96,43 @@ def run(sess, inputs: tuple[torch.Tensor, ...]) -> list:
     return sess.run(list(OUTPUTS), {name: t.numpy() for name, t in zip(INPUTS, inputs)})
 
 
+def parse_frame_size(text: str) -> tuple[int, int]:
+    """`WxH` → (width, height), both positive."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size {text!r}: want WxH, for example 640x512") from None
+    if width < 1 or height < 1:
+        raise ValueError(f"--size {text!r}: width and height must be positive")
+    return width, height
+
+
 def main() -> None:
     from .export import load
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint", type=Path, help="a checkpoint of docs/MODEL.md §6")
-    ap.add_argument("out", type=Path, help="the ONNX file to write")
-    ap.add_argument("--size", default="640x512", help="the canvas, WxH (multiples of 4)")
+    ap.add_argument("out", type=Path, help="the ONNX file to write (never overwritten)")
+    ap.add_argument("--size", default="640x512",
+                    help="the frame, WxH; the graph is for its canvas (each side rounded up to a "
+                         "multiple of 4, MODEL.md §2 step 4)")
     args = ap.parse_args()
-    width, height = (int(v) for v in args.size.lower().split("x"))
-    if args.out.exists():
-        raise SystemExit(f"error: {args.out} exists; not overwriting it")
-    model = load(args.checkpoint)[0]
-    export_onnx(model, height, width, args.out)
-    print(f"wrote {args.out} ({width}x{height} canvas, opset {OPSET})")
+    try:
+        width, height = parse_frame_size(args.size)
+        if args.out.exists():
+            raise ValueError(f"{args.out} exists; not overwriting it")
+        model = load(args.checkpoint)[0]
+        canvas_h, canvas_w = 4 * -(-height // 4), 4 * -(-width // 4)
+        # Written next to the output and renamed into place, so a failed export leaves nothing.
+        partial = args.out.with_name(args.out.name + ".partial")
+        try:
+            export_onnx(model, canvas_h, canvas_w, partial)
+            partial.replace(args.out)
+        finally:
+            partial.unlink(missing_ok=True)
+    except Exception as err:  # noqa: BLE001 - the command line's one error line, never a traceback
+        raise SystemExit(f"error: {err}") from None
+    print(f"wrote {args.out} ({canvas_w}x{canvas_h} canvas for {width}x{height} frames, opset {OPSET})")
 
 
 if __name__ == "__main__":

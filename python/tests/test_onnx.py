@@ -1,5 +1,9 @@
 """The ONNX export (dgornet.onnx_export) against the PyTorch reference, run by ONNX Runtime."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -55,3 +59,48 @@ def test_the_graph_is_for_its_canvas(model, tmp_path):
 def test_a_canvas_that_is_not_a_multiple_of_4_is_refused(model, tmp_path):
     with pytest.raises(ValueError, match="multiple of 4"):
         export_onnx(model, 25, 32, tmp_path / "dgornet.onnx")
+
+
+PYTHON_DIR = Path(__file__).resolve().parent.parent
+DEFAULT_WEIGHTS = PYTHON_DIR.parent / "weights" / "dgornet-synthetic.safetensors"
+
+
+def export_cli(*args):
+    return subprocess.run(
+        [sys.executable, "-W", "ignore", "-m", "dgornet.onnx_export", *map(str, args)],
+        cwd=PYTHON_DIR, capture_output=True, text=True,
+    )
+
+
+def test_the_command_line_exports_the_default_weights_for_a_frame_size(tmp_path):
+    out = tmp_path / "default.onnx"
+    done = export_cli(DEFAULT_WEIGHTS, out, "--size", "41x22")
+    assert done.returncode == 0, done.stderr
+    assert "44x24 canvas for 41x22 frames" in done.stdout
+    sess = session(out, threads=1)
+    assert sess.get_inputs()[0].shape == [1, 3, 24, 44]
+    assert [p.name for p in tmp_path.iterdir()] == ["default.onnx"]
+
+
+@pytest.mark.parametrize("case", ["exists", "bad size", "missing checkpoint", "not a checkpoint"])
+def test_the_command_line_refuses_bad_input_in_one_line(tmp_path, case):
+    out = tmp_path / "out.onnx"
+    checkpoint, size = DEFAULT_WEIGHTS, "64x48"
+    if case == "exists":
+        out.write_bytes(b"mine")
+    elif case == "bad size":
+        size = "64by48"
+    elif case == "missing checkpoint":
+        checkpoint = tmp_path / "nope.safetensors"
+    else:
+        checkpoint = tmp_path / "notes.safetensors"
+        checkpoint.write_text("not a checkpoint")
+    done = export_cli(checkpoint, out, "--size", size)
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    if case == "exists":
+        assert out.read_bytes() == b"mine"
+    else:
+        assert not out.exists()
+    assert not any(p.name.endswith(".partial") for p in tmp_path.iterdir())

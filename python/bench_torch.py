@@ -48,14 +48,10 @@ def time_torch(model, device: str, width: int, height: int, repeats: int, warmup
 
     import torch
 
-    hp, wp = 4 * -(-height // 4), 4 * -(-width // 4)
-    n = model.position_channels_per_axis
-    gen = torch.Generator().manual_seed(0)
+    from dgornet.onnx_export import canvas_inputs
+    from dgornet.preprocess import canvas_size
 
-    def t(c):
-        return torch.rand(1, c, hp, wp, generator=gen).to(device)
-
-    x, pos, d, s = t(3), t(2 * n), t(1) + 0.5, t(1) + 0.5
+    x, pos, d, s = (t.to(device) for t in canvas_inputs(model, *canvas_size(height, width)))
     times = []
     autocast = torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
     with torch.inference_mode(), autocast:
@@ -85,8 +81,9 @@ def prepare_onnx(model, width: int, height: int, threads: int, folder: Path):
     PyTorch fp32 on the normalised refined disparity."""
     import torch
     from dgornet.onnx_export import canvas_inputs, export_onnx, run, session
+    from dgornet.preprocess import canvas_size
 
-    hp, wp = 4 * -(-height // 4), 4 * -(-width // 4)
+    hp, wp = canvas_size(height, width)
     sess = session(export_onnx(model, hp, wp, folder / f"dgornet_{wp}x{hp}.onnx"), threads)
     inputs = canvas_inputs(model, hp, wp)
     with torch.inference_mode():

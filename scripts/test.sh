@@ -50,8 +50,8 @@ fi
 cargo test --release "${packages[@]}"
 # The GPU suite again at 16-lane subgroups (llvmpipe's 512-bit mode), whatever width the run
 # above used. On a CPU with AVX-512 that is the whole Rust suite (the engine, the CLI, bands,
-# GPU-resident frames, the C binding: ~3.5 min with a warm shader cache, ~12-16 min cold, on the
-# 2-vCPU Zen 4 VM of docs/PERFORMANCE.md). Without AVX-512 (or with it masked off above) llvmpipe
+# GPU-resident frames, the C binding: 3.3 min with a warm shader cache, 16.5 min cold beside a
+# cargo build, on the 2-vCPU Zen 4 VM of docs/PERFORMANCE.md). Without AVX-512 (or with it masked off above) llvmpipe
 # emulates the width, several times slower, so only the two tests of every kernel variant against
 # the golden fixtures run twice; their first run compiles for minutes, later runs find the cache.
 # The same packages as above, so cargo reuses that build (another package set unifies features

@@ -97,18 +97,17 @@ def run(sess, inputs: tuple[torch.Tensor, ...]) -> list:
 
 
 def parse_frame_size(text: str) -> tuple[int, int]:
-    """`WxH` → (width, height), both positive."""
+    """`WxH` → (width, height); `canvas_size` checks that both are positive."""
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size {text!r}: want WxH, for example 640x512") from None
-    if width < 1 or height < 1:
-        raise ValueError(f"--size {text!r}: width and height must be positive")
     return width, height
 
 
 def main() -> None:
     from .export import load
+    from .preprocess import canvas_size
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint", type=Path, help="a checkpoint of docs/MODEL.md §6")
@@ -119,10 +118,10 @@ def main() -> None:
     args = ap.parse_args()
     try:
         width, height = parse_frame_size(args.size)
+        canvas_h, canvas_w = canvas_size(height, width)
         if args.out.exists():
             raise ValueError(f"{args.out} exists; not overwriting it")
         model = load(args.checkpoint)[0]
-        canvas_h, canvas_w = 4 * -(-height // 4), 4 * -(-width // 4)
         # Written next to the output and renamed into place, so a failed export leaves nothing.
         partial = args.out.with_name(args.out.name + ".partial")
         try:

@@ -454,9 +454,7 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let og = pair * 2u;
     let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
     let col = (wg.x * 8u + local % 8u) * 2u;
-    let ba = Pair(load_weight(params.bias_offset + og), load_weight(params.bias_offset + og + 1u));
-    let bb = Pair(load_weight(params.bias_offset + og + 2u), load_weight(params.bias_offset + og + 3u));
-    let bias = Quad(ba, bb);
+    let bias = Quad(pair_bias(og), pair_bias(og + 2u));
     var t = Tile16(bias, bias, bias, bias);
     let y = i32(row) - 1;
     let x = i32(col) - 1;
@@ -505,14 +503,77 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
         t.a10 = add(t.a10, position_terms(row + 1u, col, og));
         t.a11 = add(t.a11, position_terms(row + 1u, col + 1u, og));
     }
+    store16(row, col, og, t);
+}
+
+// The 2×2 tile's 16 channels from output group `og` on; the second pair is padding (not
+// stored) in the DRM's 12-channel layers.
+fn store16(row: u32, col: u32, og: u32, t: Tile16) {
     store(row, col, og, t.a00.a);
     store(row, col + 1u, og, t.a01.a);
     store(row + 1u, col, og, t.a10.a);
     store(row + 1u, col + 1u, og, t.a11.a);
-    store(row, col, og + 2u, t.a00.b);
-    store(row, col + 1u, og + 2u, t.a01.b);
-    store(row + 1u, col, og + 2u, t.a10.b);
-    store(row + 1u, col + 1u, og + 2u, t.a11.b);
+    if og + 2u < params.cout_groups {
+        store(row, col, og + 2u, t.a00.b);
+        store(row, col + 1u, og + 2u, t.a01.b);
+        store(row + 1u, col, og + 2u, t.a10.b);
+        store(row + 1u, col + 1u, og + 2u, t.a11.b);
+    }
+}
+
+// As `run16` for a stride-2 layer (the DRM's conv1 and conv3): the 2×2 output tile reads a
+// 5×5 input patch per input group, as `run_stride2` does, for both pairs at once.
+fn run16_stride2(wg: vec3<u32>, local: u32, lane: u32) {
+    let pair = wg.z * 2u;
+    let og = pair * 2u;
+    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
+    let col = (wg.x * 8u + local % 8u) * 2u;
+    let bias = Quad(pair_bias(og), pair_bias(og + 2u));
+    var t = Tile16(bias, bias, bias, bias);
+    let y = 2 * i32(row) - 1;
+    let x = 2 * i32(col) - 1;
+    let tap_stride = params.cin_groups * 8u;
+    var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
+    var wb = wa + 9u * tap_stride;
+    for (var g = 0u; g < params.cin_groups; g++) {
+        let x00 = pixel(SOURCE_TENSOR, y, x, g);
+        let x01 = pixel(SOURCE_TENSOR, y, x + 1, g);
+        let x02 = pixel(SOURCE_TENSOR, y, x + 2, g);
+        let x03 = pixel(SOURCE_TENSOR, y, x + 3, g);
+        let x04 = pixel(SOURCE_TENSOR, y, x + 4, g);
+        let x10 = pixel(SOURCE_TENSOR, y + 1, x, g);
+        let x11 = pixel(SOURCE_TENSOR, y + 1, x + 1, g);
+        let x12 = pixel(SOURCE_TENSOR, y + 1, x + 2, g);
+        let x13 = pixel(SOURCE_TENSOR, y + 1, x + 3, g);
+        let x14 = pixel(SOURCE_TENSOR, y + 1, x + 4, g);
+        let x20 = pixel(SOURCE_TENSOR, y + 2, x, g);
+        let x21 = pixel(SOURCE_TENSOR, y + 2, x + 1, g);
+        let x22 = pixel(SOURCE_TENSOR, y + 2, x + 2, g);
+        let x23 = pixel(SOURCE_TENSOR, y + 2, x + 3, g);
+        let x24 = pixel(SOURCE_TENSOR, y + 2, x + 4, g);
+        let x30 = pixel(SOURCE_TENSOR, y + 3, x, g);
+        let x31 = pixel(SOURCE_TENSOR, y + 3, x + 1, g);
+        let x32 = pixel(SOURCE_TENSOR, y + 3, x + 2, g);
+        let x33 = pixel(SOURCE_TENSOR, y + 3, x + 3, g);
+        let x34 = pixel(SOURCE_TENSOR, y + 3, x + 4, g);
+        let x40 = pixel(SOURCE_TENSOR, y + 4, x, g);
+        let x41 = pixel(SOURCE_TENSOR, y + 4, x + 1, g);
+        let x42 = pixel(SOURCE_TENSOR, y + 4, x + 2, g);
+        let x43 = pixel(SOURCE_TENSOR, y + 4, x + 3, g);
+        let x44 = pixel(SOURCE_TENSOR, y + 4, x + 4, g);
+        t = tap16(t, x00, x02, x20, x22, load_weight(wa), load_weight(wb));
+        t = tap16(t, x01, x03, x21, x23, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
+        t = tap16(t, x02, x04, x22, x24, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
+        t = tap16(t, x10, x12, x30, x32, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
+        t = tap16(t, x11, x13, x31, x33, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
+        t = tap16(t, x12, x14, x32, x34, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
+        t = tap16(t, x20, x22, x40, x42, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
+        t = tap16(t, x21, x23, x41, x43, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
+        t = tap16(t, x22, x24, x42, x44, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
+        wa += 8u;
+        wb += 8u;
+    }
+    store16(row, col, og, t);
 }
 
 @compute @workgroup_size(64, 1, 1)
@@ -531,4 +592,13 @@ fn conv3x3_tiled16_opm_input(
     @builtin(subgroup_invocation_id) lane: u32,
 ) {
     run16(SOURCE_OPM_INPUT, wg, local, lane);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled16_stride2(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    run16_stride2(wg, local, lane);
 }

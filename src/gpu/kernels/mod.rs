@@ -121,6 +121,8 @@ pub enum Kernel {
     Conv3x3Tiled16,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
     Conv3x3Tiled16OpmInput,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16_stride2` (the DRM's 12-channel stride-2 layers).
+    Conv3x3Tiled16Stride2,
     /// deconv4x4_tiled.wgsl (needs subgroups of at least 8 lanes).
     Deconv4x4Tiled,
     /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).

@@ -40,6 +40,11 @@ pub const FAMILY: Family = Family {
             name: "conv3x3_tiled16_opm_input",
             layout: LayoutKind::Layer,
         },
+        EntryPoint {
+            kernel: Kernel::Conv3x3Tiled16Stride2,
+            name: "conv3x3_tiled16_stride2",
+            layout: LayoutKind::Layer,
+        },
     ],
 };
 
@@ -50,18 +55,28 @@ pub fn eligible(layer: &LayerSpec) -> bool {
     matches!(layer.kind, LayerKind::Conv3x3 { .. }) && layer.cout % OUT_CHANNELS == 0
 }
 
-/// The entry point for a generic (not OPM-input) layer of `stride` with 8 output channels per
-/// invocation.
-pub fn kernel(stride: u32) -> Kernel {
-    match stride {
-        2 => Kernel::Conv3x3TiledStride2,
-        _ => Kernel::Conv3x3Tiled,
+/// The entry point for a generic (not OPM-input) layer of `stride`, with 16 output channels per
+/// invocation when `wide`, else 8.
+pub fn kernel(stride: u32, wide: bool) -> Kernel {
+    match (stride, wide) {
+        (2, true) => Kernel::Conv3x3Tiled16Stride2,
+        (2, false) => Kernel::Conv3x3TiledStride2,
+        (_, true) => Kernel::Conv3x3Tiled16,
+        (_, false) => Kernel::Conv3x3Tiled,
     }
 }
 
-/// True when a layer with `cout_groups` output groups runs the 16-channel entry points.
+/// True when an OPM layer with `cout_groups` output groups runs the 16-channel entry points.
 pub fn wide(cout_groups: u32) -> bool {
     cout_groups % 4 == 0
+}
+
+/// True when a DRM layer with `cout_groups` output groups runs the 16-channel entry points:
+/// an even number of output-channel pairs, the last one possibly padded (the 12-channel layers:
+/// one 16-channel invocation instead of two 8-channel ones that each load the input patch,
+/// measured 20–30 % faster on lavapipe, docs/PERFORMANCE.md).
+pub fn wide_drm(cout_groups: u32) -> bool {
+    cout_groups.div_ceil(2) % 2 == 0
 }
 
 /// Workgroups of a tiled dispatch: 2×2 px × 8 channels (16 when `wide`) per invocation, 8×8
@@ -71,7 +86,7 @@ pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32, wide: bool) -
     [
         out_width.div_ceil(2).div_ceil(8) as u32,
         rows.div_ceil(2).div_ceil(8) as u32,
-        if wide { pairs / 2 } else { pairs },
+        if wide { pairs.div_ceil(2) } else { pairs },
     ]
 }
 

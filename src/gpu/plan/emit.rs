@@ -466,8 +466,9 @@ impl<'a> Emitter<'a> {
                     }
                     (_, Some(offset)) => {
                         params.weight_offset = offset;
-                        let groups = tiled::workgroups(width, rows, slot.cout_groups, false);
-                        (tiled::kernel(stride), groups, 9)
+                        let wide = tiled::wide_drm(slot.cout_groups);
+                        let groups = tiled::workgroups(width, rows, slot.cout_groups, wide);
+                        (tiled::kernel(stride, wide), groups, 9)
                     }
                     (_, None) => (kernel, direct::workgroups(width, rows, slot.cout_groups), 9),
                 };

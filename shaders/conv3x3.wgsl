@@ -131,8 +131,10 @@ fn conv3x3_opm_input(@builtin(global_invocation_id) id: vec3<u32>) {
 fn store_mask(row: u32, col: u32, logit: f32) {
     if col < params.out_width {
         let slot = ((row - params.out_buf_row0) * params.out_width + col) * 2u + 1u;
-        let m = 1.0 / (1.0 + exp(-logit));
-        output[slot] = vec4<f32>(output[slot].x, m, 0.0, 0.0);
+        // Lane M alone: pack.wgsl and resample.wgsl write the vec4 as [s 0 0 0], so this one
+        // component store replaces a vec4 load and store (on lavapipe each component of a lane's
+        // access is its own bounds-checked move).
+        output[slot].y = 1.0 / (1.0 + exp(-logit));
     }
 }
 

@@ -15,7 +15,7 @@
 //       [r g b d | s M 0 0] and the position tables where they lie (N a multiple of 4, so
 //       each position group is one vec4 of one table); the 16-channel one convolves only the
 //       frame's two groups and adds the position channels' precomputed terms instead
-//       (`position_terms`)
+//       (`add_position_terms`)
 //   conv3x3_tiled_stride2                                stride 2 (the DRM's conv1, conv3)
 // The DRM's layers (12, 6 or 2 output channels) pad their last pair with zero weights; the
 // padded half is neither biased nor stored.
@@ -418,8 +418,13 @@ fn stereo_group(t: Tile16, y: i32, x: i32, wa: u32, wb: u32, tap_stride: u32) ->
     return Tile16(a00, a01, a10, a11);
 }
 
-fn add(a: Quad, b: Quad) -> Quad {
-    return Quad(Pair(a.a.lo + b.a.lo, a.a.hi + b.a.hi), Pair(a.b.lo + b.b.lo, a.b.hi + b.b.hi));
+// The accumulators `a` plus a pixel's row term and column term (their sum first, as the terms
+// are one convolution).
+fn add_terms(a: Quad, rt: Quad, ct: Quad) -> Quad {
+    return Quad(
+        Pair(a.a.lo + (rt.a.lo + ct.a.lo), a.a.hi + (rt.a.hi + ct.a.hi)),
+        Pair(a.b.lo + (rt.b.lo + ct.b.lo), a.b.hi + (rt.b.hi + ct.b.hi)),
+    );
 }
 
 // Which column (row) taps of a 3×3 window at line `i` of `len` stay inside the canvas: 0 for the
@@ -428,23 +433,84 @@ fn edge(i: u32, len: u32) -> u32 {
     return select(select(1u, 2u, i + 1u == len), 0u, i == 0u);
 }
 
-// Block 0's position channels convolved at network pixel (row, col), output groups og … og+3:
-// the map is separable, so this is a row term (by the row, and which column taps exist) plus
-// a column term, precomputed per plan after the position tables. Pixels beyond the canvas read
-// the edge's terms (they are not stored).
-fn position_terms(row: u32, col: u32, og: u32) -> Quad {
+// One precomputed position term: output groups og … og+3 from vec4 `i` of the extra tensor.
+fn term(i: u32) -> Quad {
+    return Quad(Pair(load_extra(i), load_extra(i + 1u)), Pair(load_extra(i + 2u), load_extra(i + 3u)));
+}
+
+// Block 0's position channels convolved over the 2×2 tile at (row, col), added to its
+// accumulators. The map is separable, so at each pixel this is a row term (by the row, and which
+// column taps exist: `edge`) plus a column term, precomputed per plan after the position
+// tables. The tile's two columns share their row terms unless one of them is the canvas's first
+// or last column, and its two rows their column terms likewise, so the second loads happen only
+// there, in a branch the other lanes skip (16 loads per tile instead of 32). Pixels beyond the
+// canvas read the edge's terms (they are not stored).
+fn add_position_terms(t: Tile16, row: u32, col: u32, og: u32) -> Tile16 {
     let h = params.in_height;
     let w = params.in_width;
     let groups = params.cout_groups;
-    let r = min(row, h - 1u);
-    let c = min(col, w - 1u);
-    let base = (h + w) * params.pos_per_axis / 4u;
-    let rt = base + (r * 3u + edge(c, w)) * groups + og;
-    let ct = base + h * 3u * groups + (c * 3u + edge(r, h)) * groups + og;
-    return Quad(
-        Pair(load_extra(rt) + load_extra(ct), load_extra(rt + 1u) + load_extra(ct + 1u)),
-        Pair(load_extra(rt + 2u) + load_extra(ct + 2u), load_extra(rt + 3u) + load_extra(ct + 3u)),
+    let r0 = min(row, h - 1u);
+    let r1 = min(row + 1u, h - 1u);
+    let c0 = min(col, w - 1u);
+    let c1 = min(col + 1u, w - 1u);
+    let er0 = edge(r0, h);
+    let er1 = edge(r1, h);
+    let ec0 = edge(c0, w);
+    let ec1 = edge(c1, w);
+    let row_terms = (h + w) * params.pos_per_axis / 4u;
+    let col_terms = row_terms + h * 3u * groups;
+    let rt00 = term(row_terms + (r0 * 3u + ec0) * groups + og);
+    let rt10 = term(row_terms + (r1 * 3u + ec0) * groups + og);
+    var rt01 = rt00;
+    var rt11 = rt10;
+    if ec1 != ec0 {
+        rt01 = term(row_terms + (r0 * 3u + ec1) * groups + og);
+        rt11 = term(row_terms + (r1 * 3u + ec1) * groups + og);
+    }
+    let ct00 = term(col_terms + (c0 * 3u + er0) * groups + og);
+    let ct01 = term(col_terms + (c1 * 3u + er0) * groups + og);
+    var ct10 = ct00;
+    var ct11 = ct01;
+    if er1 != er0 {
+        ct10 = term(col_terms + (c0 * 3u + er1) * groups + og);
+        ct11 = term(col_terms + (c1 * 3u + er1) * groups + og);
+    }
+    return Tile16(
+        add_terms(t.a00, rt00, ct00),
+        add_terms(t.a01, rt01, ct01),
+        add_terms(t.a10, rt10, ct10),
+        add_terms(t.a11, rt11, ct11),
     );
+}
+
+// One input group `g` of `run16`: the 2×2 tile's 4×4 input patch times the group's 9 taps
+// (this lane's weight vec4 of pair a at `wa`, of pair b at `wb`).
+fn group16(t: Tile16, source: u32, y: i32, x: i32, g: u32, wa: u32, wb: u32, tap_stride: u32) -> Tile16 {
+    let x00 = pixel(source, y, x, g);
+    let x01 = pixel(source, y, x + 1, g);
+    let x02 = pixel(source, y, x + 2, g);
+    let x03 = pixel(source, y, x + 3, g);
+    let x10 = pixel(source, y + 1, x, g);
+    let x11 = pixel(source, y + 1, x + 1, g);
+    let x12 = pixel(source, y + 1, x + 2, g);
+    let x13 = pixel(source, y + 1, x + 3, g);
+    let x20 = pixel(source, y + 2, x, g);
+    let x21 = pixel(source, y + 2, x + 1, g);
+    let x22 = pixel(source, y + 2, x + 2, g);
+    let x23 = pixel(source, y + 2, x + 3, g);
+    let x30 = pixel(source, y + 3, x, g);
+    let x31 = pixel(source, y + 3, x + 1, g);
+    let x32 = pixel(source, y + 3, x + 2, g);
+    let x33 = pixel(source, y + 3, x + 3, g);
+    var r = tap16(t, x00, x01, x10, x11, load_weight(wa), load_weight(wb));
+    r = tap16(r, x01, x02, x11, x12, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
+    r = tap16(r, x02, x03, x12, x13, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
+    r = tap16(r, x10, x11, x20, x21, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
+    r = tap16(r, x11, x12, x21, x22, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
+    r = tap16(r, x12, x13, x22, x23, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
+    r = tap16(r, x20, x21, x30, x31, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
+    r = tap16(r, x21, x22, x31, x32, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
+    return tap16(r, x22, x23, x32, x33, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
 }
 
 // As `run`, with two output-channel pairs (16 channels) per invocation: every input load feeds
@@ -461,47 +527,21 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let tap_stride = params.cin_groups * 8u;
     var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
     var wb = wa + 9u * tap_stride;
-    // OPM block 0 convolves the frame's first group (r g b d) here, its second (s alone) in
-    // `stereo_group`, and adds its position groups from the precomputed terms.
-    let groups = select(params.cin_groups, 1u, source == SOURCE_OPM_INPUT);
-    for (var g = 0u; g < groups; g++) {
-        let x00 = pixel(source, y, x, g);
-        let x01 = pixel(source, y, x + 1, g);
-        let x02 = pixel(source, y, x + 2, g);
-        let x03 = pixel(source, y, x + 3, g);
-        let x10 = pixel(source, y + 1, x, g);
-        let x11 = pixel(source, y + 1, x + 1, g);
-        let x12 = pixel(source, y + 1, x + 2, g);
-        let x13 = pixel(source, y + 1, x + 3, g);
-        let x20 = pixel(source, y + 2, x, g);
-        let x21 = pixel(source, y + 2, x + 1, g);
-        let x22 = pixel(source, y + 2, x + 2, g);
-        let x23 = pixel(source, y + 2, x + 3, g);
-        let x30 = pixel(source, y + 3, x, g);
-        let x31 = pixel(source, y + 3, x + 1, g);
-        let x32 = pixel(source, y + 3, x + 2, g);
-        let x33 = pixel(source, y + 3, x + 3, g);
-
-        t = tap16(t, x00, x01, x10, x11, load_weight(wa), load_weight(wb));
-        t = tap16(t, x01, x02, x11, x12, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
-        t = tap16(t, x02, x03, x12, x13, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
-        t = tap16(t, x10, x11, x20, x21, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
-        t = tap16(t, x11, x12, x21, x22, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
-        t = tap16(t, x12, x13, x22, x23, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
-        t = tap16(t, x20, x21, x30, x31, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
-        t = tap16(t, x21, x22, x31, x32, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
-        t = tap16(t, x22, x23, x32, x33, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
-        wa += 8u;
-        wb += 8u;
-    }
     if source == SOURCE_OPM_INPUT {
-        t = stereo_group(t, y, x, wa, wb, tap_stride);
-    }
-    if source == SOURCE_OPM_INPUT && params.pos_per_axis > 0u {
-        t.a00 = add(t.a00, position_terms(row, col, og));
-        t.a01 = add(t.a01, position_terms(row, col + 1u, og));
-        t.a10 = add(t.a10, position_terms(row + 1u, col, og));
-        t.a11 = add(t.a11, position_terms(row + 1u, col + 1u, og));
+        // OPM block 0: the frame's first group (r g b d), at a constant g so that `pixel` folds
+        // to its one load; its second (s alone) in `stereo_group`; its position groups from the
+        // precomputed terms.
+        t = group16(t, SOURCE_OPM_INPUT, y, x, 0u, wa, wb, tap_stride);
+        t = stereo_group(t, y, x, wa + 8u, wb + 8u, tap_stride);
+        if params.pos_per_axis > 0u {
+            t = add_position_terms(t, row, col, og);
+        }
+    } else {
+        for (var g = 0u; g < params.cin_groups; g++) {
+            t = group16(t, SOURCE_TENSOR, y, x, g, wa, wb, tap_stride);
+            wa += 8u;
+            wb += 8u;
+        }
     }
     store16(row, col, og, t);
 }

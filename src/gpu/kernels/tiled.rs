@@ -74,7 +74,7 @@ pub fn wide(cout_groups: u32) -> bool {
 /// True when a DRM layer with `cout_groups` output groups runs the 16-channel entry points:
 /// an even number of output-channel pairs, the last one possibly padded (the 12-channel layers:
 /// one 16-channel invocation instead of two 8-channel ones that each load the input patch,
-/// measured 20–30 % faster on lavapipe, docs/PERFORMANCE.md).
+/// measured 6–35 % faster per layer on lavapipe, docs/PERFORMANCE.md).
 pub fn wide_drm(cout_groups: u32) -> bool {
     cout_groups.div_ceil(2) % 2 == 0
 }

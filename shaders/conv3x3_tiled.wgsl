@@ -1,24 +1,22 @@
-// Register-tiled 3×3 stride-1 convolution: 2×2 output pixels × 8 or 16 output channels per
+// Register-tiled 3×3 convolution: 2×2 output pixels × 16 output channels (two pairs of 8) per
 // invocation, with the weights spread over a subgroup and shared through subgroupBroadcast.
 //
 // Why this shape: on CPU adapters (lavapipe) every storage-buffer load is a per-lane loop, so a
 // load costs tens of FMAs. A 2×2 block reads a 4×4 input patch (16 loads for 36 pixel-taps, the
-// direct kernel does 36), and one vec4 weight load per lane gives the whole subgroup the 32
-// weights of a tap (4 input × 8 output channels) instead of 32 redundant uniform loads.
-// Needs a subgroup size of at least 8; every invocation runs the loop (no early return) so the
-// broadcasts see all lanes.
+// direct kernel does 36), one vec4 weight load per lane gives the whole subgroup the 32
+// weights of a tap (4 input × 8 output channels) instead of 32 redundant uniform loads, and
+// each loaded pixel feeds both pairs. Needs a subgroup size of at least 8; every invocation runs
+// the loop (no early return) so the broadcasts see all lanes.
 //
-// Entry points (the `16` ones compute two output-channel pairs, for cout a multiple of 16;
-// measured ~1.3–1.5× faster than one pair on lavapipe, docs/PERFORMANCE.md):
-//   conv3x3_tiled, conv3x3_tiled16                       generic layer: `input` → `output`
-//   conv3x3_tiled_opm_input, conv3x3_tiled16_opm_input   OPM block 0: reads the packed frame
-//       [r g b d | s M 0 0] and the position tables where they lie (N a multiple of 4, so
-//       each position group is one vec4 of one table); the 16-channel one convolves only the
-//       frame's two groups and adds the position channels' precomputed terms instead
-//       (`add_position_terms`)
-//   conv3x3_tiled_stride2                                stride 2 (the DRM's conv1, conv3)
-// The DRM's layers (12, 6 or 2 output channels) pad their last pair with zero weights; the
-// padded half is neither biased nor stored.
+// Entry points:
+//   conv3x3_tiled16              generic stride-1 layer: `input` → `output`
+//   conv3x3_tiled16_opm_input    OPM block 0: reads the packed frame [r g b d | s M 0 0], and
+//       adds the position channels' precomputed terms (`add_position_terms`) instead of
+//       convolving them
+//   conv3x3_tiled16_stride2      stride 2 (the DRM's conv1, conv3)
+// Layers whose cout is not a multiple of 16 (the DRM's: 12) pad their last pairs with zero
+// weights (`pack_weights` packs an even number of pairs); the padding is neither biased nor
+// stored.
 //
 // Tensors and band rows as in conv3x3.wgsl. Weights: [pair][tap][g][lane 0..7] vec4, where lane
 // l of output-channel pair `pair` is output channel 8·pair + l and the vec4 holds input channels
@@ -27,9 +25,9 @@
 // ConvParams: shaders/common.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
-// weights (binding 1), input (2), output (3) and the extra tensor (4: the row then column sine
-// tables as vec4, read only by conv3x3_tiled_opm_input) come from shaders/storage_f32.wgsl or
-// storage_u64.wgsl, read and written through their accessors.
+// weights (binding 1), input (2), output (3) and the extra tensor (4: the position buffer, whose
+// precomputed terms after the sine tables only conv3x3_tiled16_opm_input reads) come from
+// shaders/storage_f32.wgsl or storage_u64.wgsl, read and written through their accessors.
 
 // Which source the current entry point reads its input channels from.
 const SOURCE_TENSOR: u32 = 0u;
@@ -45,23 +43,11 @@ fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
     var v: vec4<f32>;
     if source == SOURCE_TENSOR {
         v = load_input((r * params.in_width + c) * params.cin_groups + g);
+    } else if g == 0u {
+        // The packed frame: group 0 = r g b d, group 1 = s (M masked out).
+        v = load_input((r * params.in_width + c) * 2u);
     } else {
-        // Group 0 = r g b d, group 1 = s (M masked out), groups 2.. = position rows, columns.
-        let p = (r * params.in_width + c) * 2u;
-        let n4 = params.pos_per_axis / 4u;
-        let k = g - 2u;
-        let table = select(
-            params.pos_cols_offset / 4u + c * n4 + (k - n4),
-            (r + params.in_row0) * n4 + k,
-            k < n4,
-        );
-        if g == 0u {
-            v = load_input(p);
-        } else if g == 1u {
-            v = vec4<f32>(load_input_x(p + 1u), 0.0, 0.0, 0.0);
-        } else {
-            v = load_extra(table);
-        }
+        v = vec4<f32>(load_input_x((r * params.in_width + c) * 2u + 1u), 0.0, 0.0, 0.0);
     }
     return select(vec4<f32>(0.0), v, inside);
 }
@@ -85,161 +71,76 @@ fn pair_bias(og: u32) -> Pair {
     return Pair(load_weight(params.bias_offset + og), select(vec4<f32>(0.0), hi, og + 1u < params.cout_groups));
 }
 
-fn run(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
-    let pair = wg.z;
-    let og = pair * 2u;
-    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
-    let col = (wg.x * 8u + local % 8u) * 2u;
-    let bias = pair_bias(og);
-    var a00 = bias;
-    var a01 = bias;
-    var a10 = bias;
-    var a11 = bias;
-    let y = i32(row) - 1;
-    let x = i32(col) - 1;
-    let groups = params.cin_groups;
-    // Taps of one (pair, g) are `groups · 8` vec4 apart.
-    let tap_stride = groups * 8u;
-    var w = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
-    for (var g = 0u; g < groups; g++) {
-        let x00 = pixel(source, y, x, g);
-        let x01 = pixel(source, y, x + 1, g);
-        let x02 = pixel(source, y, x + 2, g);
-        let x03 = pixel(source, y, x + 3, g);
-        let x10 = pixel(source, y + 1, x, g);
-        let x11 = pixel(source, y + 1, x + 1, g);
-        let x12 = pixel(source, y + 1, x + 2, g);
-        let x13 = pixel(source, y + 1, x + 3, g);
-        let x20 = pixel(source, y + 2, x, g);
-        let x21 = pixel(source, y + 2, x + 1, g);
-        let x22 = pixel(source, y + 2, x + 2, g);
-        let x23 = pixel(source, y + 2, x + 3, g);
-        let x30 = pixel(source, y + 3, x, g);
-        let x31 = pixel(source, y + 3, x + 1, g);
-        let x32 = pixel(source, y + 3, x + 2, g);
-        let x33 = pixel(source, y + 3, x + 3, g);
-
-        var t = spread(load_weight(w));
-        a00 = mac(a00, x00, t); a01 = mac(a01, x01, t); a10 = mac(a10, x10, t); a11 = mac(a11, x11, t);
-        t = spread(load_weight(w + tap_stride));
-        a00 = mac(a00, x01, t); a01 = mac(a01, x02, t); a10 = mac(a10, x11, t); a11 = mac(a11, x12, t);
-        t = spread(load_weight(w + 2u * tap_stride));
-        a00 = mac(a00, x02, t); a01 = mac(a01, x03, t); a10 = mac(a10, x12, t); a11 = mac(a11, x13, t);
-        t = spread(load_weight(w + 3u * tap_stride));
-        a00 = mac(a00, x10, t); a01 = mac(a01, x11, t); a10 = mac(a10, x20, t); a11 = mac(a11, x21, t);
-        t = spread(load_weight(w + 4u * tap_stride));
-        a00 = mac(a00, x11, t); a01 = mac(a01, x12, t); a10 = mac(a10, x21, t); a11 = mac(a11, x22, t);
-        t = spread(load_weight(w + 5u * tap_stride));
-        a00 = mac(a00, x12, t); a01 = mac(a01, x13, t); a10 = mac(a10, x22, t); a11 = mac(a11, x23, t);
-        t = spread(load_weight(w + 6u * tap_stride));
-        a00 = mac(a00, x20, t); a01 = mac(a01, x21, t); a10 = mac(a10, x30, t); a11 = mac(a11, x31, t);
-        t = spread(load_weight(w + 7u * tap_stride));
-        a00 = mac(a00, x21, t); a01 = mac(a01, x22, t); a10 = mac(a10, x31, t); a11 = mac(a11, x32, t);
-        t = spread(load_weight(w + 8u * tap_stride));
-        a00 = mac(a00, x22, t); a01 = mac(a01, x23, t); a10 = mac(a10, x32, t); a11 = mac(a11, x33, t);
-        w += 8u;
-    }
-    store(row, col, og, a00);
-    store(row, col + 1u, og, a01);
-    store(row + 1u, col, og, a10);
-    store(row + 1u, col + 1u, og, a11);
+// The 4×4 input patch of a stride-1 2×2 output tile (row y + r, column x + c as `xrc`), one
+// channel group.
+struct Patch4 {
+    x00: vec4<f32>,
+    x01: vec4<f32>,
+    x02: vec4<f32>,
+    x03: vec4<f32>,
+    x10: vec4<f32>,
+    x11: vec4<f32>,
+    x12: vec4<f32>,
+    x13: vec4<f32>,
+    x20: vec4<f32>,
+    x21: vec4<f32>,
+    x22: vec4<f32>,
+    x23: vec4<f32>,
+    x30: vec4<f32>,
+    x31: vec4<f32>,
+    x32: vec4<f32>,
+    x33: vec4<f32>,
 }
 
-// 64 invocations as an 8×8 block of 2×2-pixel tiles (subgroup builtins need a 1-D workgroup).
-@compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    run(SOURCE_TENSOR, wg, local, lane);
+fn patch4(source: u32, y: i32, x: i32, g: u32) -> Patch4 {
+    return Patch4(
+        pixel(source, y, x, g),
+        pixel(source, y, x + 1, g),
+        pixel(source, y, x + 2, g),
+        pixel(source, y, x + 3, g),
+        pixel(source, y + 1, x, g),
+        pixel(source, y + 1, x + 1, g),
+        pixel(source, y + 1, x + 2, g),
+        pixel(source, y + 1, x + 3, g),
+        pixel(source, y + 2, x, g),
+        pixel(source, y + 2, x + 1, g),
+        pixel(source, y + 2, x + 2, g),
+        pixel(source, y + 2, x + 3, g),
+        pixel(source, y + 3, x, g),
+        pixel(source, y + 3, x + 1, g),
+        pixel(source, y + 3, x + 2, g),
+        pixel(source, y + 3, x + 3, g),
+    );
 }
 
-@compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled_opm_input(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    run(SOURCE_OPM_INPUT, wg, local, lane);
+// The 5×5 input patch of a stride-2 2×2 output tile, one channel group: the stride-1 tile's
+// 4×4 (`q`) and its fifth column and row.
+struct Patch5 {
+    q: Patch4,
+    x04: vec4<f32>,
+    x14: vec4<f32>,
+    x24: vec4<f32>,
+    x34: vec4<f32>,
+    x40: vec4<f32>,
+    x41: vec4<f32>,
+    x42: vec4<f32>,
+    x43: vec4<f32>,
+    x44: vec4<f32>,
 }
 
-// As `run` for a stride-2 layer (the DRM's conv1 and conv3): the 2×2 output tile reads a 5×5
-// input patch (25 loads for 36 pixel-taps).
-fn run_stride2(wg: vec3<u32>, local: u32, lane: u32) {
-    let pair = wg.z;
-    let og = pair * 2u;
-    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
-    let col = (wg.x * 8u + local % 8u) * 2u;
-    let bias = pair_bias(og);
-    var a00 = bias;
-    var a01 = bias;
-    var a10 = bias;
-    var a11 = bias;
-    let y = 2 * i32(row) - 1;
-    let x = 2 * i32(col) - 1;
-    let groups = params.cin_groups;
-    let tap_stride = groups * 8u;
-    var w = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
-    for (var g = 0u; g < groups; g++) {
-        let x00 = pixel(SOURCE_TENSOR, y, x, g);
-        let x01 = pixel(SOURCE_TENSOR, y, x + 1, g);
-        let x02 = pixel(SOURCE_TENSOR, y, x + 2, g);
-        let x03 = pixel(SOURCE_TENSOR, y, x + 3, g);
-        let x04 = pixel(SOURCE_TENSOR, y, x + 4, g);
-        let x10 = pixel(SOURCE_TENSOR, y + 1, x, g);
-        let x11 = pixel(SOURCE_TENSOR, y + 1, x + 1, g);
-        let x12 = pixel(SOURCE_TENSOR, y + 1, x + 2, g);
-        let x13 = pixel(SOURCE_TENSOR, y + 1, x + 3, g);
-        let x14 = pixel(SOURCE_TENSOR, y + 1, x + 4, g);
-        let x20 = pixel(SOURCE_TENSOR, y + 2, x, g);
-        let x21 = pixel(SOURCE_TENSOR, y + 2, x + 1, g);
-        let x22 = pixel(SOURCE_TENSOR, y + 2, x + 2, g);
-        let x23 = pixel(SOURCE_TENSOR, y + 2, x + 3, g);
-        let x24 = pixel(SOURCE_TENSOR, y + 2, x + 4, g);
-        let x30 = pixel(SOURCE_TENSOR, y + 3, x, g);
-        let x31 = pixel(SOURCE_TENSOR, y + 3, x + 1, g);
-        let x32 = pixel(SOURCE_TENSOR, y + 3, x + 2, g);
-        let x33 = pixel(SOURCE_TENSOR, y + 3, x + 3, g);
-        let x34 = pixel(SOURCE_TENSOR, y + 3, x + 4, g);
-        let x40 = pixel(SOURCE_TENSOR, y + 4, x, g);
-        let x41 = pixel(SOURCE_TENSOR, y + 4, x + 1, g);
-        let x42 = pixel(SOURCE_TENSOR, y + 4, x + 2, g);
-        let x43 = pixel(SOURCE_TENSOR, y + 4, x + 3, g);
-        let x44 = pixel(SOURCE_TENSOR, y + 4, x + 4, g);
-        var t = spread(load_weight(w));
-        a00 = mac(a00, x00, t); a01 = mac(a01, x02, t); a10 = mac(a10, x20, t); a11 = mac(a11, x22, t);
-        t = spread(load_weight(w + tap_stride));
-        a00 = mac(a00, x01, t); a01 = mac(a01, x03, t); a10 = mac(a10, x21, t); a11 = mac(a11, x23, t);
-        t = spread(load_weight(w + 2u * tap_stride));
-        a00 = mac(a00, x02, t); a01 = mac(a01, x04, t); a10 = mac(a10, x22, t); a11 = mac(a11, x24, t);
-        t = spread(load_weight(w + 3u * tap_stride));
-        a00 = mac(a00, x10, t); a01 = mac(a01, x12, t); a10 = mac(a10, x30, t); a11 = mac(a11, x32, t);
-        t = spread(load_weight(w + 4u * tap_stride));
-        a00 = mac(a00, x11, t); a01 = mac(a01, x13, t); a10 = mac(a10, x31, t); a11 = mac(a11, x33, t);
-        t = spread(load_weight(w + 5u * tap_stride));
-        a00 = mac(a00, x12, t); a01 = mac(a01, x14, t); a10 = mac(a10, x32, t); a11 = mac(a11, x34, t);
-        t = spread(load_weight(w + 6u * tap_stride));
-        a00 = mac(a00, x20, t); a01 = mac(a01, x22, t); a10 = mac(a10, x40, t); a11 = mac(a11, x42, t);
-        t = spread(load_weight(w + 7u * tap_stride));
-        a00 = mac(a00, x21, t); a01 = mac(a01, x23, t); a10 = mac(a10, x41, t); a11 = mac(a11, x43, t);
-        t = spread(load_weight(w + 8u * tap_stride));
-        a00 = mac(a00, x22, t); a01 = mac(a01, x24, t); a10 = mac(a10, x42, t); a11 = mac(a11, x44, t);
-        w += 8u;
-    }
-    store(row, col, og, a00);
-    store(row, col + 1u, og, a01);
-    store(row + 1u, col, og, a10);
-    store(row + 1u, col + 1u, og, a11);
-}
-
-@compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled_stride2(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    run_stride2(wg, local, lane);
+fn patch5(y: i32, x: i32, g: u32) -> Patch5 {
+    return Patch5(
+        patch4(SOURCE_TENSOR, y, x, g),
+        pixel(SOURCE_TENSOR, y, x + 4, g),
+        pixel(SOURCE_TENSOR, y + 1, x + 4, g),
+        pixel(SOURCE_TENSOR, y + 2, x + 4, g),
+        pixel(SOURCE_TENSOR, y + 3, x + 4, g),
+        pixel(SOURCE_TENSOR, y + 4, x, g),
+        pixel(SOURCE_TENSOR, y + 4, x + 1, g),
+        pixel(SOURCE_TENSOR, y + 4, x + 2, g),
+        pixel(SOURCE_TENSOR, y + 4, x + 3, g),
+        pixel(SOURCE_TENSOR, y + 4, x + 4, g),
+    );
 }
 
 // Sixteen output channels of one pixel: two pairs.
@@ -486,35 +387,20 @@ fn add_position_terms(t: Tile16, row: u32, col: u32, og: u32) -> Tile16 {
 // One input group `g` of `run16`: the 2×2 tile's 4×4 input patch times the group's 9 taps
 // (this lane's weight vec4 of pair a at `wa`, of pair b at `wb`).
 fn group16(t: Tile16, source: u32, y: i32, x: i32, g: u32, wa: u32, wb: u32, tap_stride: u32) -> Tile16 {
-    let x00 = pixel(source, y, x, g);
-    let x01 = pixel(source, y, x + 1, g);
-    let x02 = pixel(source, y, x + 2, g);
-    let x03 = pixel(source, y, x + 3, g);
-    let x10 = pixel(source, y + 1, x, g);
-    let x11 = pixel(source, y + 1, x + 1, g);
-    let x12 = pixel(source, y + 1, x + 2, g);
-    let x13 = pixel(source, y + 1, x + 3, g);
-    let x20 = pixel(source, y + 2, x, g);
-    let x21 = pixel(source, y + 2, x + 1, g);
-    let x22 = pixel(source, y + 2, x + 2, g);
-    let x23 = pixel(source, y + 2, x + 3, g);
-    let x30 = pixel(source, y + 3, x, g);
-    let x31 = pixel(source, y + 3, x + 1, g);
-    let x32 = pixel(source, y + 3, x + 2, g);
-    let x33 = pixel(source, y + 3, x + 3, g);
-    var r = tap16(t, x00, x01, x10, x11, load_weight(wa), load_weight(wb));
-    r = tap16(r, x01, x02, x11, x12, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
-    r = tap16(r, x02, x03, x12, x13, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
-    r = tap16(r, x10, x11, x20, x21, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
-    r = tap16(r, x11, x12, x21, x22, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
-    r = tap16(r, x12, x13, x22, x23, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
-    r = tap16(r, x20, x21, x30, x31, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
-    r = tap16(r, x21, x22, x31, x32, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
-    return tap16(r, x22, x23, x32, x33, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
+    let p = patch4(source, y, x, g);
+    var r = tap16(t, p.x00, p.x01, p.x10, p.x11, load_weight(wa), load_weight(wb));
+    r = tap16(r, p.x01, p.x02, p.x11, p.x12, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
+    r = tap16(r, p.x02, p.x03, p.x12, p.x13, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
+    r = tap16(r, p.x10, p.x11, p.x20, p.x21, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
+    r = tap16(r, p.x11, p.x12, p.x21, p.x22, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
+    r = tap16(r, p.x12, p.x13, p.x22, p.x23, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
+    r = tap16(r, p.x20, p.x21, p.x30, p.x31, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
+    r = tap16(r, p.x21, p.x22, p.x31, p.x32, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
+    return tap16(r, p.x22, p.x23, p.x32, p.x33, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
 }
 
-// As `run`, with two output-channel pairs (16 channels) per invocation: every input load feeds
-// twice the FMAs, at the price of twice the accumulators.
+// A stride-1 layer: 2×2 px × two output-channel pairs (16 channels) per invocation, so every
+// input load feeds the FMAs of both (measured 1.3–1.5× faster than one pair per invocation).
 fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     let pair = wg.z * 2u;
     let og = pair * 2u;
@@ -546,8 +432,8 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
     store16(row, col, og, t);
 }
 
-// The 2×2 tile's 16 channels from output group `og` on; the second pair is padding (not
-// stored) in the DRM's 12-channel layers.
+// The 2×2 tile's 16 channels from output group `og` on; the second pair's upper half is
+// padding (not stored) in the DRM's 12-channel layers, the whole pair where cout ≤ 8.
 fn store16(row: u32, col: u32, og: u32, t: Tile16) {
     store(row, col, og, t.a00.a);
     store(row, col + 1u, og, t.a01.a);
@@ -562,7 +448,7 @@ fn store16(row: u32, col: u32, og: u32, t: Tile16) {
 }
 
 // As `run16` for a stride-2 layer (the DRM's conv1 and conv3): the 2×2 output tile reads a
-// 5×5 input patch per input group, as `run_stride2` does, for both pairs at once.
+// 5×5 input patch per input group (25 loads for 36 pixel-taps).
 fn run16_stride2(wg: vec3<u32>, local: u32, lane: u32) {
     let pair = wg.z * 2u;
     let og = pair * 2u;
@@ -576,40 +462,16 @@ fn run16_stride2(wg: vec3<u32>, local: u32, lane: u32) {
     var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
     var wb = wa + 9u * tap_stride;
     for (var g = 0u; g < params.cin_groups; g++) {
-        let x00 = pixel(SOURCE_TENSOR, y, x, g);
-        let x01 = pixel(SOURCE_TENSOR, y, x + 1, g);
-        let x02 = pixel(SOURCE_TENSOR, y, x + 2, g);
-        let x03 = pixel(SOURCE_TENSOR, y, x + 3, g);
-        let x04 = pixel(SOURCE_TENSOR, y, x + 4, g);
-        let x10 = pixel(SOURCE_TENSOR, y + 1, x, g);
-        let x11 = pixel(SOURCE_TENSOR, y + 1, x + 1, g);
-        let x12 = pixel(SOURCE_TENSOR, y + 1, x + 2, g);
-        let x13 = pixel(SOURCE_TENSOR, y + 1, x + 3, g);
-        let x14 = pixel(SOURCE_TENSOR, y + 1, x + 4, g);
-        let x20 = pixel(SOURCE_TENSOR, y + 2, x, g);
-        let x21 = pixel(SOURCE_TENSOR, y + 2, x + 1, g);
-        let x22 = pixel(SOURCE_TENSOR, y + 2, x + 2, g);
-        let x23 = pixel(SOURCE_TENSOR, y + 2, x + 3, g);
-        let x24 = pixel(SOURCE_TENSOR, y + 2, x + 4, g);
-        let x30 = pixel(SOURCE_TENSOR, y + 3, x, g);
-        let x31 = pixel(SOURCE_TENSOR, y + 3, x + 1, g);
-        let x32 = pixel(SOURCE_TENSOR, y + 3, x + 2, g);
-        let x33 = pixel(SOURCE_TENSOR, y + 3, x + 3, g);
-        let x34 = pixel(SOURCE_TENSOR, y + 3, x + 4, g);
-        let x40 = pixel(SOURCE_TENSOR, y + 4, x, g);
-        let x41 = pixel(SOURCE_TENSOR, y + 4, x + 1, g);
-        let x42 = pixel(SOURCE_TENSOR, y + 4, x + 2, g);
-        let x43 = pixel(SOURCE_TENSOR, y + 4, x + 3, g);
-        let x44 = pixel(SOURCE_TENSOR, y + 4, x + 4, g);
-        t = tap16(t, x00, x02, x20, x22, load_weight(wa), load_weight(wb));
-        t = tap16(t, x01, x03, x21, x23, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
-        t = tap16(t, x02, x04, x22, x24, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
-        t = tap16(t, x10, x12, x30, x32, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
-        t = tap16(t, x11, x13, x31, x33, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
-        t = tap16(t, x12, x14, x32, x34, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
-        t = tap16(t, x20, x22, x40, x42, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
-        t = tap16(t, x21, x23, x41, x43, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
-        t = tap16(t, x22, x24, x42, x44, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
+        let p = patch5(y, x, g);
+        t = tap16(t, p.q.x00, p.q.x02, p.q.x20, p.q.x22, load_weight(wa), load_weight(wb));
+        t = tap16(t, p.q.x01, p.q.x03, p.q.x21, p.q.x23, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
+        t = tap16(t, p.q.x02, p.x04, p.q.x22, p.x24, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
+        t = tap16(t, p.q.x10, p.q.x12, p.q.x30, p.q.x32, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
+        t = tap16(t, p.q.x11, p.q.x13, p.q.x31, p.q.x33, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
+        t = tap16(t, p.q.x12, p.x14, p.q.x32, p.x34, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
+        t = tap16(t, p.q.x20, p.q.x22, p.x40, p.x42, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
+        t = tap16(t, p.q.x21, p.q.x23, p.x41, p.x43, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
+        t = tap16(t, p.q.x22, p.x24, p.x42, p.x44, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
         wa += 8u;
         wb += 8u;
     }

@@ -111,13 +111,8 @@ pub enum Kernel {
     Deconv4x4,
     /// fuse.wgsl.
     Fuse,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled` (needs subgroups of at least 8 lanes).
-    Conv3x3Tiled,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled_opm_input`.
-    Conv3x3TiledOpmInput,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled_stride2`.
-    Conv3x3TiledStride2,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled16` (16 output channels per invocation).
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16` (16 output channels per invocation; needs subgroups
+    /// of at least 8 lanes).
     Conv3x3Tiled16,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
     Conv3x3Tiled16OpmInput,

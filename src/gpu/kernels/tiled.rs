@@ -1,5 +1,5 @@
-//! The register-tiled 3×3 convolution (conv3x3_tiled.wgsl): 2×2 pixels × 8 or 16 output
-//! channels per invocation, weights shared through subgroup broadcasts (ARCHITECTURE.md
+//! The register-tiled 3×3 convolution (conv3x3_tiled.wgsl): 2×2 pixels × 16 output channels
+//! (two pairs of 8) per invocation, weights shared through subgroup broadcasts (ARCHITECTURE.md
 //! "Kernels"). Runs the OPM layers that are not Winograd, and the DRM's 3×3 layers (stride 1
 //! and 2), in `Tiled` and `Winograd` plans.
 
@@ -15,21 +15,6 @@ pub const FAMILY: Family = Family {
     source_u64: Some(shader!(broadcast storage "u64" "conv3x3_tiled.wgsl")),
     needs_subgroups: true,
     entry_points: &[
-        EntryPoint {
-            kernel: Kernel::Conv3x3Tiled,
-            name: "conv3x3_tiled",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
-            kernel: Kernel::Conv3x3TiledOpmInput,
-            name: "conv3x3_tiled_opm_input",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
-            kernel: Kernel::Conv3x3TiledStride2,
-            name: "conv3x3_tiled_stride2",
-            layout: LayoutKind::Layer,
-        },
         EntryPoint {
             kernel: Kernel::Conv3x3Tiled16,
             name: "conv3x3_tiled16",
@@ -50,43 +35,26 @@ pub const FAMILY: Family = Family {
 
 /// True when the tiled kernel runs OPM layer `layer`: a 3×3 layer whose `cout` is a multiple
 /// of [`OUT_CHANNELS`] (its weights are then packed for it too). The DRM's 3×3 layers run it
-/// with their last output-channel pair padded (any `cout`).
+/// with their last output-channel pairs padded (any `cout`).
 pub fn eligible(layer: &LayerSpec) -> bool {
     matches!(layer.kind, LayerKind::Conv3x3 { .. }) && layer.cout % OUT_CHANNELS == 0
 }
 
-/// The entry point for a generic (not OPM-input) layer of `stride`, with 16 output channels per
-/// invocation when `wide`, else 8.
-pub fn kernel(stride: u32, wide: bool) -> Kernel {
-    match (stride, wide) {
-        (2, true) => Kernel::Conv3x3Tiled16Stride2,
-        (2, false) => Kernel::Conv3x3TiledStride2,
-        (_, true) => Kernel::Conv3x3Tiled16,
-        (_, false) => Kernel::Conv3x3Tiled,
+/// The entry point for a generic (not OPM-input) layer of `stride`.
+pub fn kernel(stride: u32) -> Kernel {
+    match stride {
+        2 => Kernel::Conv3x3Tiled16Stride2,
+        _ => Kernel::Conv3x3Tiled16,
     }
 }
 
-/// True when an OPM layer with `cout_groups` output groups runs the 16-channel entry points.
-pub fn wide(cout_groups: u32) -> bool {
-    cout_groups % 4 == 0
-}
-
-/// True when a DRM layer with `cout_groups` output groups runs the 16-channel entry points:
-/// an even number of output-channel pairs, the last one possibly padded (the 12-channel layers:
-/// one 16-channel invocation instead of two 8-channel ones that each load the input patch,
-/// measured 6–35 % faster per layer on lavapipe, docs/PERFORMANCE.md).
-pub fn wide_drm(cout_groups: u32) -> bool {
-    cout_groups.div_ceil(2) % 2 == 0
-}
-
-/// Workgroups of a tiled dispatch: 2×2 px × 8 channels (16 when `wide`) per invocation, 8×8
+/// Workgroups of a tiled dispatch: 2×2 px × 16 channels (two pairs) per invocation, 8×8
 /// invocations.
-pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32, wide: bool) -> [u32; 3] {
-    let pairs = cout_groups.div_ceil(2);
+pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
     [
         out_width.div_ceil(2).div_ceil(8) as u32,
         rows.div_ceil(2).div_ceil(8) as u32,
-        if wide { pairs.div_ceil(2) } else { pairs },
+        cout_groups.div_ceil(4),
     ]
 }
 
@@ -94,8 +62,9 @@ pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32, wide: bool) -
 pub const OUT_CHANNELS: usize = 8;
 
 /// Weights for conv3x3_tiled.wgsl: `[pair][tap][g][lane 0..7] → vec4(input channels 4g … 4g+3)`
-/// of output channel `8·pair + lane`, zero for channels beyond `cout` (the last pair of a layer
-/// whose `cout` is not a multiple of 8).
+/// of output channel `8·pair + lane`, for an even number of pairs (an invocation computes two),
+/// zero for channels beyond `cout` (the last pairs of a layer whose `cout` is not a multiple of
+/// 16).
 pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
     let spec = &layer.spec;
     assert!(
@@ -104,7 +73,7 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
     );
     let (cin, cout) = (spec.cin, spec.cout);
     let cin_groups = lanes.len() / 4;
-    let pairs = cout.div_ceil(OUT_CHANNELS);
+    let pairs = cout.div_ceil(2 * OUT_CHANNELS) * 2;
     let mut out = Vec::with_capacity(pairs * OUT_CHANNELS * 9 * cin_groups);
     for pair in 0..pairs {
         for k in 0..9 {
@@ -245,7 +214,21 @@ mod tests {
                 }
             }
         }
-        assert_eq!(workgroups(10, 3, 3, false), [1, 1, 2]);
+        // A layer with one pair's worth of channels (the DRM head's 2) still packs two pairs, the
+        // second all zeros, since an invocation reads both.
+        let head = drm_layers().last().unwrap().clone();
+        let head_lanes = identity_lanes(head.cin);
+        let head = FoldedLayer::from_fn(head, |i| i as f32 + 1.0);
+        let packed = pack_weights(&head, &head_lanes);
+        let head_groups = head_lanes.len() / 4;
+        assert_eq!(packed.len(), 2 * 9 * head_groups * OUT_CHANNELS);
+        assert!(packed[9 * head_groups * OUT_CHANNELS..]
+            .iter()
+            .all(|v| *v == [0.0; 4]));
+        // 12 channels: both pairs in one invocation; 8: one invocation, its second pair padding.
+        assert_eq!(workgroups(10, 3, 3), [1, 1, 1]);
+        assert_eq!(workgroups(10, 3, 2), [1, 1, 1]);
+        assert_eq!(workgroups(40, 17, 16), [3, 2, 4]);
     }
 
     /// The edge case of line `i` of `len` (conv3x3_tiled.wgsl `edge`).

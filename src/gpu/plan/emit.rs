@@ -293,17 +293,13 @@ impl<'a> Emitter<'a> {
             pos_cols_offset: (network.height * per_axis) as u32,
             skip: 0,
         };
-        // 16 output channels per invocation where they divide the layer.
-        let wide = tiled_weights.is_some() && tiled::wide(slot.cout_groups);
-        let inner = match (wide, tiled_weights.is_some()) {
-            (true, _) => Kernel::Conv3x3Tiled16,
-            (false, true) => Kernel::Conv3x3Tiled,
-            (false, false) => Kernel::Conv3x3,
+        let inner = match tiled_weights {
+            Some(_) => tiled::kernel(1),
+            None => Kernel::Conv3x3,
         };
         let (kernel, group) = match rows.layer {
-            0 if wide => (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput(rows.band)),
             0 if tiled_weights.is_some() => {
-                (Kernel::Conv3x3TiledOpmInput, GroupId::OpmInput(rows.band))
+                (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput(rows.band))
             }
             0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput(rows.band)),
             _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead(rows.band)),
@@ -312,7 +308,7 @@ impl<'a> Emitter<'a> {
         let out_rows = rows.output.len();
         let workgroups = match tiled_weights {
             _ if is_head => direct::head_workgroups(network.width, out_rows),
-            Some(_) => tiled::workgroups(network.width, out_rows, slot.cout_groups, wide),
+            Some(_) => tiled::workgroups(network.width, out_rows, slot.cout_groups),
             None => direct::workgroups(network.width, out_rows, slot.cout_groups),
         };
         let work = Work {
@@ -466,9 +462,8 @@ impl<'a> Emitter<'a> {
                     }
                     (_, Some(offset)) => {
                         params.weight_offset = offset;
-                        let wide = tiled::wide_drm(slot.cout_groups);
-                        let groups = tiled::workgroups(width, rows, slot.cout_groups, wide);
-                        (tiled::kernel(stride, wide), groups, 9)
+                        let groups = tiled::workgroups(width, rows, slot.cout_groups);
+                        (tiled::kernel(stride), groups, 9)
                     }
                     (_, None) => (kernel, direct::workgroups(width, rows, slot.cout_groups), 9),
                 };

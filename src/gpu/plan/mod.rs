@@ -62,8 +62,8 @@ pub enum ConvAlgorithm {
     Auto,
     /// conv3x3.wgsl: 4 pixels × 4 output channels per invocation; the reference variant.
     Direct,
-    /// conv3x3_tiled.wgsl: 2×2 pixels × 16 (or 8) output channels per invocation, weights
-    /// shared through subgroup broadcasts (the DRM's 3×3 layers too, 8 channels a pair); the
+    /// conv3x3_tiled.wgsl: 2×2 pixels × 16 output channels per invocation, weights shared
+    /// through subgroup broadcasts (the DRM's 3×3 layers too, their last pair padded); the
     /// DRM's transposed convolutions with deconv4x4_tiled.wgsl (four 2×2 output blocks × 8
     /// channels). Needs `Features::SUBGROUP` with subgroups of ≥ 8 lanes.
     Tiled,

@@ -4,9 +4,11 @@
 //! `rgba32float` storage texture (`stex_load`, `stex_store`); where the adapter has
 //! `Features::SHADER_INT64`, also a storage load and store of the same 16 bytes as two 64-bit
 //! words (the engine's accessors in shaders/storage_u64.wgsl), and of 32 bytes as four
-//! (`vec4<u64>`, two vec4 per access). On CPU adapters (lavapipe) these decide the kernels'
-//! shapes (docs/PERFORMANCE.md, "What a memory access costs"). It also prints the adapter's
-//! largest uniform and storage bindings.
+//! (`vec4<u64>`, two vec4 per access); and straight-line code: loads at indices known when the
+//! shader compiles (`ssbo_const`), and per-invocation loads as loops whose bodies hold 4 … 256
+//! of them (`ssbo_run4` … `ssbo_run256`), for what a long loop body costs per access. On CPU
+//! adapters (lavapipe) these decide the kernels' shapes (docs/PERFORMANCE.md, "What a memory
+//! access costs"). It also prints the adapter's largest uniform and storage bindings.
 //!
 //!     cargo run --release --example access_cost
 //!
@@ -130,6 +132,47 @@ fn store_u64(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 "#;
 
+/// Straight-line loads (no loop) at constant indices, and 256 loads at a per-invocation offset
+/// as loops of `n` straight-line loads (`ssbo_run{n}`): whether lavapipe turns a load whose index
+/// is known at compile time into one load per subgroup, and what a longer loop body costs. All
+/// read `buf` (binding 0) as `SRC` does.
+fn straight_line_source() -> String {
+    let mut constant = String::new();
+    for k in 0..256u32 {
+        let c = (k * 64 * 17 + k) & 262143;
+        constant.push_str(&format!("    acc += buf[{c}u];\n"));
+    }
+    let mut src = format!(
+        "@group(0) @binding(0) var<storage, read> buf: array<vec4<f32>>;\n\
+         @group(0) @binding(1) var<storage, read_write> out: array<vec4<f32>>;\n\
+         @compute @workgroup_size(64)\n\
+         fn ssbo_const(@builtin(global_invocation_id) id: vec3<u32>) {{\n\
+         \x20   var acc = vec4<f32>(f32(id.x));\n{constant}    out[id.x] = acc;\n}}\n"
+    );
+    for n in RUNS {
+        let mut body = String::new();
+        for k in 0..n {
+            body.push_str(&format!(
+                "        acc += buf[(i + {}u) & 262143u];\n",
+                k * 64
+            ));
+        }
+        src.push_str(&format!(
+            "@compute @workgroup_size(64)\n\
+             fn ssbo_run{n}(@builtin(global_invocation_id) id: vec3<u32>) {{\n\
+             \x20   var acc = vec4<f32>(0.0);\n\
+             \x20   for (var r = 0u; r < {}u; r++) {{\n\
+             \x20       let i = id.x * 17u + r * {}u;\n{body}    }}\n    out[id.x] = acc;\n}}\n",
+            256 / n,
+            n * 64
+        ));
+    }
+    src
+}
+
+/// Loop bodies of `straight_line_source`'s `ssbo_run{n}` entry points.
+const RUNS: [u32; 6] = [4, 16, 32, 64, 128, 256];
+
 fn main() {
     let threads: f64 = std::env::var("LP_NUM_THREADS")
         .ok()
@@ -228,6 +271,17 @@ fn main() {
     ]
     .map(|entry| (&module, entry, false))
     .to_vec();
+    let straight = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("probe.straight"),
+        source: wgpu::ShaderSource::Wgsl(straight_line_source().into()),
+    });
+    let run_names = RUNS.map(|n| format!("ssbo_run{n}"));
+    entries.push((&straight, "ssbo_const", false));
+    entries.extend(
+        run_names
+            .iter()
+            .map(|name| (&straight, name.as_str(), false)),
+    );
     let words = device
         .features()
         .contains(wgpu::Features::SHADER_INT64)
@@ -268,7 +322,8 @@ fn main() {
             "store_u64" => &[3],
             "ssbo_u64x4_div" => &[3, 5],
             "store_u64x4" => &[6],
-            "ssbo_div" | "ssbo_uni" => &[0, 1],
+            "ssbo_div" | "ssbo_uni" | "ssbo_const" => &[0, 1],
+            run if run.starts_with("ssbo_run") => &[0, 1],
             "tex_div" => &[1, 2],
             "ubo_div" => &[1, 3],
             "shared_div" => &[0, 1],

@@ -19,8 +19,10 @@
 //! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
 //! arithmetic pattern. `--words u64` puts shaders/storage_u64.wgsl before the file instead of
 //! storage_f32.wgsl (needs `Features::SHADER_INT64`; files older than those preludes declare
-//! their own bindings and get neither). Set `MESA_SHADER_CACHE_DIR` to a scratch directory on
-//! lavapipe so that probe shaders stay out of the engine's cache.
+//! their own bindings and get neither). Binding 5 is the weights again as the texels of a
+//! read-only storage texture, as the engine binds it (shaders/weight_texels.wgsl, prepended to
+//! files that do not declare binding 5 themselves). Set `MESA_SHADER_CACHE_DIR` to a scratch
+//! directory on lavapipe so that probe shaders stay out of the engine's cache.
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -72,9 +74,10 @@ fn bind(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
     }
 }
 
-/// `path` with what the engine would put before it: shaders/common.wgsl and the storage
-/// prelude for `words` (src/gpu/kernels/storage.rs), none for older copies, which declare
-/// their bindings themselves.
+/// `path` with what the engine would put before it: shaders/common.wgsl, the storage prelude
+/// for `words` (src/gpu/kernels/storage.rs) and shaders/weight_texels.wgsl, no preludes for
+/// older copies, which declare their bindings themselves (and the copies from before the
+/// weight texels, which get the storage prelude alone).
 fn probe_source(path: &str, words: &str) -> Result<String, String> {
     let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
     let common = include_str!("../shaders/common.wgsl");
@@ -84,7 +87,11 @@ fn probe_source(path: &str, words: &str) -> Result<String, String> {
         "u64" => include_str!("../shaders/storage_u64.wgsl"),
         other => return Err(format!("--words {other:?}: want f32 or u64")),
     };
-    Ok(format!("{common}\n{prelude}\n{shader}"))
+    let texels = match prelude.is_empty() || shader.contains("@binding(5)") {
+        true => "",
+        false => include_str!("../shaders/weight_texels.wgsl"),
+    };
+    Ok(format!("{common}\n{prelude}\n{texels}\n{shader}"))
 }
 
 fn sorted(mut values: Vec<f64>) -> Vec<f64> {
@@ -189,6 +196,32 @@ fn main() -> Result<(), String> {
         &data[..(XI_COUNT * GROUPS * GROUPS * 16) as usize],
     );
     let input = storage("winograd_probe.input", &data);
+    // The weights again as texels (binding 5), laid out as the engine's weight texture.
+    let texel_rows = weights.size().div_ceil(16 * 4096) as u32;
+    let texels = device
+        .create_texture_with_data(
+            &queue,
+            &wgpu::TextureDescriptor {
+                label: Some("winograd_probe.weight_texels"),
+                size: wgpu::Extent3d {
+                    width: 4096,
+                    height: texel_rows,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Float,
+                usage: wgpu::TextureUsages::STORAGE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            bytemuck::cast_slice(&data[..(texel_rows * 4096 * 4) as usize]),
+        )
+        .create_view(&wgpu::TextureViewDescriptor {
+            label: Some("winograd_probe.weight_texels"),
+            ..Default::default()
+        });
     let output = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("winograd_probe.output"),
         size: u64::from(XI_COUNT * tiles_padded * GROUPS) * 16,
@@ -221,6 +254,16 @@ fn main() -> Result<(), String> {
             entry(1, wgpu::BufferBindingType::Storage { read_only: true }),
             entry(2, wgpu::BufferBindingType::Storage { read_only: true }),
             entry(3, wgpu::BufferBindingType::Storage { read_only: false }),
+            wgpu::BindGroupLayoutEntry {
+                binding: 5,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::ReadOnly,
+                    format: wgpu::TextureFormat::Rgba32Float,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+                count: None,
+            },
         ],
     });
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -231,6 +274,10 @@ fn main() -> Result<(), String> {
             bind(1, &weights),
             bind(2, &input),
             bind(3, &output),
+            wgpu::BindGroupEntry {
+                binding: 5,
+                resource: wgpu::BindingResource::TextureView(&texels),
+            },
         ],
     });
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

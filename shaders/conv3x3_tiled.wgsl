@@ -27,7 +27,9 @@
 @group(0) @binding(0) var<uniform> params: ConvParams;
 // weights (binding 1), input (2), output (3) and the extra tensor (4: the position buffer, whose
 // precomputed terms after the sine tables only conv3x3_tiled16_opm_input reads) come from
-// shaders/storage_f32.wgsl or storage_u64.wgsl, read and written through their accessors.
+// shaders/storage_f32.wgsl or storage_u64.wgsl, read and written through their accessors. The
+// taps' weights are read as texels of the weight texture (binding 5, shaders/weight_texels.wgsl),
+// the biases and block 0's position weights from binding 1.
 
 // Which source the current entry point reads its input channels from.
 const SOURCE_TENSOR: u32 = 0u;
@@ -388,15 +390,15 @@ fn add_position_terms(t: Tile16, row: u32, col: u32, og: u32) -> Tile16 {
 // (this lane's weight vec4 of pair a at `wa`, of pair b at `wb`).
 fn group16(t: Tile16, source: u32, y: i32, x: i32, g: u32, wa: u32, wb: u32, tap_stride: u32) -> Tile16 {
     let p = patch4(source, y, x, g);
-    var r = tap16(t, p.x00, p.x01, p.x10, p.x11, load_weight(wa), load_weight(wb));
-    r = tap16(r, p.x01, p.x02, p.x11, p.x12, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
-    r = tap16(r, p.x02, p.x03, p.x12, p.x13, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
-    r = tap16(r, p.x10, p.x11, p.x20, p.x21, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
-    r = tap16(r, p.x11, p.x12, p.x21, p.x22, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
-    r = tap16(r, p.x12, p.x13, p.x22, p.x23, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
-    r = tap16(r, p.x20, p.x21, p.x30, p.x31, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
-    r = tap16(r, p.x21, p.x22, p.x31, p.x32, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
-    return tap16(r, p.x22, p.x23, p.x32, p.x33, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
+    var r = tap16(t, p.x00, p.x01, p.x10, p.x11, load_weight_texel(wa), load_weight_texel(wb));
+    r = tap16(r, p.x01, p.x02, p.x11, p.x12, load_weight_texel(wa + tap_stride), load_weight_texel(wb + tap_stride));
+    r = tap16(r, p.x02, p.x03, p.x12, p.x13, load_weight_texel(wa + 2u * tap_stride), load_weight_texel(wb + 2u * tap_stride));
+    r = tap16(r, p.x10, p.x11, p.x20, p.x21, load_weight_texel(wa + 3u * tap_stride), load_weight_texel(wb + 3u * tap_stride));
+    r = tap16(r, p.x11, p.x12, p.x21, p.x22, load_weight_texel(wa + 4u * tap_stride), load_weight_texel(wb + 4u * tap_stride));
+    r = tap16(r, p.x12, p.x13, p.x22, p.x23, load_weight_texel(wa + 5u * tap_stride), load_weight_texel(wb + 5u * tap_stride));
+    r = tap16(r, p.x20, p.x21, p.x30, p.x31, load_weight_texel(wa + 6u * tap_stride), load_weight_texel(wb + 6u * tap_stride));
+    r = tap16(r, p.x21, p.x22, p.x31, p.x32, load_weight_texel(wa + 7u * tap_stride), load_weight_texel(wb + 7u * tap_stride));
+    return tap16(r, p.x22, p.x23, p.x32, p.x33, load_weight_texel(wa + 8u * tap_stride), load_weight_texel(wb + 8u * tap_stride));
 }
 
 // A stride-1 layer: 2×2 px × two output-channel pairs (16 channels) per invocation, so every
@@ -463,15 +465,15 @@ fn run16_stride2(wg: vec3<u32>, local: u32, lane: u32) {
     var wb = wa + 9u * tap_stride;
     for (var g = 0u; g < params.cin_groups; g++) {
         let p = patch5(y, x, g);
-        t = tap16(t, p.q.x00, p.q.x02, p.q.x20, p.q.x22, load_weight(wa), load_weight(wb));
-        t = tap16(t, p.q.x01, p.q.x03, p.q.x21, p.q.x23, load_weight(wa + tap_stride), load_weight(wb + tap_stride));
-        t = tap16(t, p.q.x02, p.x04, p.q.x22, p.x24, load_weight(wa + 2u * tap_stride), load_weight(wb + 2u * tap_stride));
-        t = tap16(t, p.q.x10, p.q.x12, p.q.x30, p.q.x32, load_weight(wa + 3u * tap_stride), load_weight(wb + 3u * tap_stride));
-        t = tap16(t, p.q.x11, p.q.x13, p.q.x31, p.q.x33, load_weight(wa + 4u * tap_stride), load_weight(wb + 4u * tap_stride));
-        t = tap16(t, p.q.x12, p.x14, p.q.x32, p.x34, load_weight(wa + 5u * tap_stride), load_weight(wb + 5u * tap_stride));
-        t = tap16(t, p.q.x20, p.q.x22, p.x40, p.x42, load_weight(wa + 6u * tap_stride), load_weight(wb + 6u * tap_stride));
-        t = tap16(t, p.q.x21, p.q.x23, p.x41, p.x43, load_weight(wa + 7u * tap_stride), load_weight(wb + 7u * tap_stride));
-        t = tap16(t, p.q.x22, p.x24, p.x42, p.x44, load_weight(wa + 8u * tap_stride), load_weight(wb + 8u * tap_stride));
+        t = tap16(t, p.q.x00, p.q.x02, p.q.x20, p.q.x22, load_weight_texel(wa), load_weight_texel(wb));
+        t = tap16(t, p.q.x01, p.q.x03, p.q.x21, p.q.x23, load_weight_texel(wa + tap_stride), load_weight_texel(wb + tap_stride));
+        t = tap16(t, p.q.x02, p.x04, p.q.x22, p.x24, load_weight_texel(wa + 2u * tap_stride), load_weight_texel(wb + 2u * tap_stride));
+        t = tap16(t, p.q.x10, p.q.x12, p.q.x30, p.q.x32, load_weight_texel(wa + 3u * tap_stride), load_weight_texel(wb + 3u * tap_stride));
+        t = tap16(t, p.q.x11, p.q.x13, p.q.x31, p.q.x33, load_weight_texel(wa + 4u * tap_stride), load_weight_texel(wb + 4u * tap_stride));
+        t = tap16(t, p.q.x12, p.x14, p.q.x32, p.x34, load_weight_texel(wa + 5u * tap_stride), load_weight_texel(wb + 5u * tap_stride));
+        t = tap16(t, p.q.x20, p.q.x22, p.x40, p.x42, load_weight_texel(wa + 6u * tap_stride), load_weight_texel(wb + 6u * tap_stride));
+        t = tap16(t, p.q.x21, p.q.x23, p.x41, p.x43, load_weight_texel(wa + 7u * tap_stride), load_weight_texel(wb + 7u * tap_stride));
+        t = tap16(t, p.q.x22, p.x24, p.x42, p.x44, load_weight_texel(wa + 8u * tap_stride), load_weight_texel(wb + 8u * tap_stride));
         wa += 8u;
         wb += 8u;
     }

@@ -13,9 +13,9 @@
 //
 // Why three passes: on CPU adapters every storage access is a per-lane loop, so what matters is
 // FMAs per load. The GEMM has no 3×3 halo: an invocation holds 4 tiles × 32 output channels and
-// per input group reads one vec4 of V per tile and 4 vec4 of weights; the 128 weights of a
-// (ξ, group, 32-channel block) are spread over 8 lanes and handed to every lane by
-// subgroupBroadcast (as in conv3x3_tiled.wgsl). Needs subgroups of at least 8 lanes; the GEMM
+// per input group reads one vec4 of V per tile and 4 vec4 of weights (as texels of the weight
+// texture); the 128 weights of a (ξ, group, 32-channel block) are spread over 8 lanes and handed
+// to every lane by subgroupBroadcast (as in conv3x3_tiled.wgsl). Needs subgroups of at least 8 lanes; the GEMM
 // has no early return so the broadcasts see every lane (a subgroup whose tiles are all padding
 // skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
 //
@@ -64,7 +64,8 @@ const XI_COUNT: u32 = 64u;
 @group(0) @binding(0) var<uniform> params: WinogradParams;
 // weights (binding 1), input (2) and output (3) come from shaders/storage_f32.wgsl or
 // storage_u64.wgsl, read and written through load_weight, load_input and store_output (binding
-// 4, extra, is not used here).
+// 4, extra, is not used here); the GEMMs read their weights as texels (binding 5,
+// shaders/weight_texels.wgsl: load_weight_texel), the output transform its bias from binding 1.
 
 // Channel group `g` of input pixel (row, col); zero outside the tensor and outside the rows the
 // input band holds, so a tile reaching past the band reads zeros rather than stale data (one
@@ -411,7 +412,7 @@ fn winograd_gemm32(
     let steps = live_groups(t0, groups);
     for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
-        a = gemm_group(a, x, load_weight(w), load_weight(w + 1u), load_weight(w + 2u), load_weight(w + 3u));
+        a = gemm_group(a, x, load_weight_texel(w), load_weight_texel(w + 1u), load_weight_texel(w + 2u), load_weight_texel(w + 3u));
         w += 32u;
         v += 1u;
     }
@@ -447,14 +448,14 @@ fn winograd_gemm64(
     let steps = live_groups(t0, groups);
     for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
-        a = gemm_group(a, x, load_weight(w), load_weight(w + 1u), load_weight(w + 2u), load_weight(w + 3u));
+        a = gemm_group(a, x, load_weight_texel(w), load_weight_texel(w + 1u), load_weight_texel(w + 2u), load_weight_texel(w + 3u));
         b = gemm_group(
             b,
             x,
-            load_weight(w + next),
-            load_weight(w + next + 1u),
-            load_weight(w + next + 2u),
-            load_weight(w + next + 3u),
+            load_weight_texel(w + next),
+            load_weight_texel(w + next + 1u),
+            load_weight_texel(w + next + 2u),
+            load_weight_texel(w + next + 3u),
         );
         w += 32u;
         v += 1u;

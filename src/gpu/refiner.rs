@@ -112,7 +112,7 @@ impl Refiner {
         let (kernels, weights) = scoped(device, "creating pipelines", || {
             Ok((
                 Kernels::new(device, storage_words),
-                DeviceWeights::upload(&resources, weights),
+                DeviceWeights::upload(&resources, queue, weights)?,
             ))
         })?;
         Ok(Self {
@@ -130,8 +130,9 @@ impl Refiner {
     /// Replaces the weights; the next frame builds a new plan.
     pub fn set_weights(&mut self, weights: &Weights) -> Result<()> {
         let res = &self.resources;
+        let queue = &self.queue;
         self.weights = scoped(res.device(), "uploading weights", || {
-            Ok(DeviceWeights::upload(res, weights))
+            DeviceWeights::upload(res, queue, weights)
         })?;
         self.plan = None;
         Ok(())

@@ -64,6 +64,23 @@ impl Resources {
         self.device.create_texture(desc)
     }
 
+    /// Creates a texture holding `data` (every mip level and layer, as
+    /// `wgpu::util::DeviceExt::create_texture_with_data` lays them out), written through `queue`.
+    pub fn texture_init(
+        &self,
+        queue: &wgpu::Queue,
+        desc: &wgpu::TextureDescriptor<'_>,
+        data: &[u8],
+    ) -> wgpu::Texture {
+        self.count();
+        self.device.create_texture_with_data(
+            queue,
+            desc,
+            wgpu::util::TextureDataOrder::LayerMajor,
+            data,
+        )
+    }
+
     /// Creates a bind group.
     pub fn bind_group(&self, desc: &wgpu::BindGroupDescriptor<'_>) -> wgpu::BindGroup {
         self.count();

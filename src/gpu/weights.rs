@@ -1,12 +1,28 @@
-//! The network's weights on the device: one storage buffer of packed vec4, with per-layer offsets.
+//! The network's weights on the device: one storage buffer of packed vec4, with per-layer
+//! offsets, and the same vec4 as the texels of a read-only storage texture.
 
 use super::kernels::direct::{pack_bias, pack_weights};
 use super::kernels::pack::{drm_input_lanes, groups, identity_lanes, opm_input_lanes};
 use super::kernels::{deconv_tiled, tiled, winograd};
 use super::resources::Resources;
+use crate::error::{Error, Result};
 use crate::model::LayerKind;
 use crate::model::ModelConfig;
 use crate::weights::{FoldedLayer, Weights};
+
+/// Texels per row of the weight texture: weight vec4 `i` is texel (i % this, i / this)
+/// (`WEIGHT_TEXELS_PER_ROW` in shaders/weight_texels.wgsl, checked by the kernel tests). 4096
+/// fits every adapter (WebGPU guarantees 2D textures of 8192).
+pub const WEIGHT_TEXELS_PER_ROW: usize = 4096;
+const _: () = assert!(
+    WEIGHT_TEXELS_PER_ROW <= 8192,
+    "WebGPU's guaranteed 2D texture size"
+);
+
+/// Rows of the weight texture for `vec4s` packed weights: at least one, the last zero-padded.
+pub fn texel_rows(vec4s: usize) -> usize {
+    vec4s.div_ceil(WEIGHT_TEXELS_PER_ROW).max(1)
+}
 
 /// Where one layer's data sits in the weights buffer, in vec4 units.
 #[derive(Clone, Copy, Debug)]
@@ -33,6 +49,10 @@ pub struct LayerSlot {
 pub struct DeviceWeights {
     /// All layers, packed back to back.
     pub buffer: wgpu::Buffer,
+    /// The same vec4 as the texels of a read-only Rgba32Float storage texture
+    /// ([`WEIGHT_TEXELS_PER_ROW`] per row), for the kernels that read weights through
+    /// shaders/weight_texels.wgsl.
+    pub texels: wgpu::TextureView,
     /// OPM blocks 0–5, then the head.
     pub opm: Vec<LayerSlot>,
     /// DRM conv1–conv6, then the head.
@@ -45,8 +65,9 @@ pub struct DeviceWeights {
 }
 
 impl DeviceWeights {
-    /// Packs and uploads a checkpoint.
-    pub fn upload(res: &Resources, weights: &Weights) -> Self {
+    /// Packs and uploads a checkpoint; fails only where the weight texture would be taller
+    /// than the device allows.
+    pub fn upload(res: &Resources, queue: &wgpu::Queue, weights: &Weights) -> Result<Self> {
         let mut data: Vec<[f32; 4]> = Vec::new();
         // `winograd_candidate`: the layer reads an ordinary tensor (not the packed frame), so
         // conv3x3_winograd.wgsl can run it.
@@ -123,14 +144,69 @@ impl DeviceWeights {
             bytemuck::cast_slice(&data),
             wgpu::BufferUsages::STORAGE,
         );
+        let texels = upload_texels(res, queue, &data)?;
         let position_weights =
             (n > 0 && n % 4 == 0).then(|| tiled::PositionWeights::of(&weights.opm()[0], n));
-        Self {
+        Ok(Self {
             buffer,
+            texels,
             opm,
             drm,
             position_weights,
             config: weights.config().clone(),
-        }
+        })
+    }
+}
+
+/// The weight texture: `data` row by row, the last row zero-padded.
+fn upload_texels(
+    res: &Resources,
+    queue: &wgpu::Queue,
+    data: &[[f32; 4]],
+) -> Result<wgpu::TextureView> {
+    let rows = texel_rows(data.len());
+    let limit = res.device().limits().max_texture_dimension_2d as usize;
+    if rows > limit {
+        return Err(Error::DeviceLimit(format!(
+            "the packed weights need a texture of {rows} rows of {WEIGHT_TEXELS_PER_ROW} texels, \
+             the device allows {limit}"
+        )));
+    }
+    let mut texels = data.to_vec();
+    texels.resize(rows * WEIGHT_TEXELS_PER_ROW, [0.0; 4]);
+    let texture = res.texture_init(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some("dgor.weights.texels"),
+            size: wgpu::Extent3d {
+                width: WEIGHT_TEXELS_PER_ROW as u32,
+                height: rows as u32,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::STORAGE_BINDING,
+            view_formats: &[],
+        },
+        bytemuck::cast_slice(&texels),
+    );
+    Ok(texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("dgor.weights.texels"),
+        ..Default::default()
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texel_rows_hold_every_vec4() {
+        assert_eq!(texel_rows(0), 1);
+        assert_eq!(texel_rows(1), 1);
+        assert_eq!(texel_rows(WEIGHT_TEXELS_PER_ROW), 1);
+        assert_eq!(texel_rows(WEIGHT_TEXELS_PER_ROW + 1), 2);
     }
 }

@@ -11,8 +11,9 @@
 /// `shader!(broadcast "file")` puts shaders/broadcast.wgsl (subgroup-shared weights) between
 /// them, for the families that need subgroups anyway; `shader!(storage "f32" "file")` puts
 /// shaders/storage_f32.wgsl there (or storage_u64.wgsl for `"u64"`): the family's storage
-/// bindings 1–4 and their accessors ([`storage::StorageWords`]); `shader!(broadcast storage
-/// "f32" "file")` both, the storage prelude first.
+/// bindings 1–4 and their accessors ([`storage::StorageWords`]), followed by
+/// shaders/weight_texels.wgsl (the weights again as texture texels, binding 5);
+/// `shader!(broadcast storage "f32" "file")` both, the storage preludes first.
 macro_rules! shader {
     ($file:literal) => {
         concat!(
@@ -38,6 +39,8 @@ macro_rules! shader {
             "\n",
             include_str!(concat!("../../../shaders/storage_", $words, ".wgsl")),
             "\n",
+            include_str!("../../../shaders/weight_texels.wgsl"),
+            "\n",
             include_str!("../../../shaders/broadcast.wgsl"),
             "\n",
             include_str!(concat!("../../../shaders/", $file))
@@ -49,6 +52,8 @@ macro_rules! shader {
             include_str!("../../../shaders/common.wgsl"),
             "\n",
             include_str!(concat!("../../../shaders/storage_", $words, ".wgsl")),
+            "\n",
+            include_str!("../../../shaders/weight_texels.wgsl"),
             "\n",
             include_str!(concat!("../../../shaders/", $file))
         )
@@ -253,11 +258,14 @@ enum Slot {
     Texture,
     /// A write-only R32Float storage texture.
     StoreR32,
+    /// A read-only Rgba32Float storage texture (the weight texels).
+    ReadTexels,
 }
 
 /// Bind-group layouts, one per binding shape; binding 0 is always the dynamic-offset uniform.
 pub struct Layouts {
-    /// conv3x3 and deconv4x4: params, weights, input, output, extra (position or skip).
+    /// conv3x3 and deconv4x4: params, weights, input, output, extra (position or skip), the
+    /// weights as texels (5).
     pub layer: wgpu::BindGroupLayout,
     /// reduce from buffers: params, partials, stats, disparity (3), depth (4).
     pub reduce_buffers: wgpu::BindGroupLayout,
@@ -280,7 +288,13 @@ pub struct Layouts {
 impl Layouts {
     fn new(device: &wgpu::Device) -> Self {
         use Slot::*;
-        let layer = [(1, Read), (2, Read), (3, ReadWrite), (4, Read)];
+        let layer = [
+            (1, Read),
+            (2, Read),
+            (3, ReadWrite),
+            (4, Read),
+            (5, ReadTexels),
+        ];
         let fuse = [
             (1, Read),
             (2, Read),
@@ -367,6 +381,11 @@ fn layout(device: &wgpu::Device, label: &str, slots: &[(u32, Slot)]) -> wgpu::Bi
                 Slot::StoreR32 => wgpu::BindingType::StorageTexture {
                     access: wgpu::StorageTextureAccess::WriteOnly,
                     format: wgpu::TextureFormat::R32Float,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+                Slot::ReadTexels => wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::ReadOnly,
+                    format: wgpu::TextureFormat::Rgba32Float,
                     view_dimension: wgpu::TextureViewDimension::D2,
                 },
                 buffer => wgpu::BindingType::Buffer {

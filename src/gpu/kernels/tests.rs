@@ -198,6 +198,10 @@ fn constants_shared_with_the_host_agree() {
         ("GEMM_TILES", super::winograd::GEMM_TILES),
         ("TILE", super::winograd::TILE),
         ("XI_COUNT", super::winograd::XI_COUNT),
+        (
+            "WEIGHT_TEXELS_PER_ROW",
+            crate::gpu::weights::WEIGHT_TEXELS_PER_ROW,
+        ),
     ] {
         let shader = constant(&module, winograd.file, name);
         assert_eq!(shader, host as f64, "{name} in {}", winograd.file);

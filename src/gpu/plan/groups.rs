@@ -141,7 +141,8 @@ impl GroupBuilder<'_> {
         })
     }
 
-    /// A layer kernel's group: weights, input, output, extra (conv3x3.wgsl's binding order).
+    /// A layer kernel's group: weights, input, output, extra (conv3x3.wgsl's binding order),
+    /// then the weights as texels.
     fn layer(
         &self,
         label: &str,
@@ -150,7 +151,14 @@ impl GroupBuilder<'_> {
         [input, output, extra]: [wgpu::BindingResource<'_>; 3],
     ) -> wgpu::BindGroup {
         let layout = &kernels.layouts.layer;
-        let resources = vec![weights.buffer.as_entire_binding(), input, output, extra];
+        let texels = wgpu::BindingResource::TextureView(&weights.texels);
+        let resources = vec![
+            weights.buffer.as_entire_binding(),
+            input,
+            output,
+            extra,
+            texels,
+        ];
         self.resources(label, layout, resources)
     }
 }

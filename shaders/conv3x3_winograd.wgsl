@@ -15,9 +15,9 @@
 // FMAs per load. The GEMM has no 3×3 halo: an invocation holds 4 tiles × 32 output channels and
 // per input group reads one vec4 of V per tile and 4 vec4 of weights (as texels of the weight
 // texture); the 128 weights of a (ξ, group, 32-channel block) are spread over 8 lanes and handed
-// to every lane by subgroupBroadcast (as in conv3x3_tiled.wgsl). Needs subgroups of at least 8 lanes; the GEMM
-// has no early return so the broadcasts see every lane (a subgroup whose tiles are all padding
-// skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
+// to every lane by subgroupBroadcast (as in conv3x3_tiled.wgsl). Needs subgroups of at least 8
+// lanes; the GEMM has no early return so the broadcasts see every lane (a subgroup whose tiles
+// are all padding skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
 // vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,

@@ -11,13 +11,10 @@ use crate::model::ModelConfig;
 use crate::weights::{FoldedLayer, Weights};
 
 /// Texels per row of the weight texture: weight vec4 `i` is texel (i % this, i / this)
-/// (`WEIGHT_TEXELS_PER_ROW` in shaders/weight_texels.wgsl, checked by the kernel tests). 4096
-/// fits every adapter (WebGPU guarantees 2D textures of 8192).
+/// (`WEIGHT_TEXELS_PER_ROW` in shaders/weight_texels.wgsl, checked by the kernel tests). Within
+/// WebGPU's default 2D texture limit of 8192; a device created with lower limits is refused at
+/// upload.
 pub const WEIGHT_TEXELS_PER_ROW: usize = 4096;
-const _: () = assert!(
-    WEIGHT_TEXELS_PER_ROW <= 8192,
-    "WebGPU's guaranteed 2D texture size"
-);
 
 /// Rows of the weight texture for `vec4s` packed weights: at least one, the last zero-padded.
 pub fn texel_rows(vec4s: usize) -> usize {
@@ -144,7 +141,7 @@ impl DeviceWeights {
             bytemuck::cast_slice(&data),
             wgpu::BufferUsages::STORAGE,
         );
-        let texels = upload_texels(res, queue, &data)?;
+        let texels = upload_texels(res, queue, data)?;
         let position_weights =
             (n > 0 && n % 4 == 0).then(|| tiled::PositionWeights::of(&weights.opm()[0], n));
         Ok(Self {
@@ -158,21 +155,20 @@ impl DeviceWeights {
     }
 }
 
-/// The weight texture: `data` row by row, the last row zero-padded.
+/// The weight texture: `texels` (the packed weights) row by row, the last row zero-padded.
 fn upload_texels(
     res: &Resources,
     queue: &wgpu::Queue,
-    data: &[[f32; 4]],
+    mut texels: Vec<[f32; 4]>,
 ) -> Result<wgpu::TextureView> {
-    let rows = texel_rows(data.len());
+    let rows = texel_rows(texels.len());
     let limit = res.device().limits().max_texture_dimension_2d as usize;
-    if rows > limit {
+    if rows.max(WEIGHT_TEXELS_PER_ROW) > limit {
         return Err(Error::DeviceLimit(format!(
             "the packed weights need a texture of {rows} rows of {WEIGHT_TEXELS_PER_ROW} texels, \
-             the device allows {limit}"
+             the device allows {limit} per side"
         )));
     }
-    let mut texels = data.to_vec();
     texels.resize(rows * WEIGHT_TEXELS_PER_ROW, [0.0; 4]);
     let texture = res.texture_init(
         queue,

@@ -33,8 +33,9 @@ pub struct LayerSlot {
     /// Output channel groups.
     pub cout_groups: u32,
     /// First weight in the tiled kernels' layout: conv3x3_tiled.wgsl's for the OPM's 3×3 layers
-    /// with `cout` a multiple of 8 and every DRM 3×3 layer (last pair padded),
-    /// deconv4x4_tiled.wgsl's for the transposed layers.
+    /// with `cout` a multiple of 8 and every DRM 3×3 layer (last pair padded) but the head,
+    /// `conv3x3_tiled_head`'s for the DRM head, deconv4x4_tiled.wgsl's for the transposed
+    /// layers.
     pub tiled_weight_offset: Option<u32>,
     /// First transformed weight for conv3x3_winograd.wgsl, for the OPM's stride-1 3×3 layers
     /// after block 0 with `cout` a multiple of 32 (blocks 1–4); `None` means the layer never
@@ -80,6 +81,12 @@ impl DeviceWeights {
             data.extend(pack_bias(layer));
             let tiled = match layer.spec.kind {
                 LayerKind::Deconv4x4 => Some(deconv_tiled::pack_weights(layer, &lanes)),
+                // A stride-1 layer of one output group runs as a head (plan/emit.rs): tiled
+                // with 2 outputs or fewer, direct otherwise.
+                LayerKind::Conv3x3 { stride: 1 } if drm && layer.spec.cout <= 4 => {
+                    tiled::head_eligible(&layer.spec)
+                        .then(|| tiled::pack_head_weights(layer, &lanes))
+                }
                 _ if drm || tiled::eligible(&layer.spec) => {
                     Some(tiled::pack_weights(layer, &lanes))
                 }

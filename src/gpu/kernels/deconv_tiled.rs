@@ -15,12 +15,28 @@ pub const FAMILY: Family = Family {
     source: shader!(broadcast storage "f32" "deconv4x4_tiled.wgsl"),
     source_u64: Some(shader!(broadcast storage "u64" "deconv4x4_tiled.wgsl")),
     needs_subgroups: true,
-    entry_points: &[EntryPoint {
-        kernel: Kernel::Deconv4x4Tiled,
-        name: "deconv4x4_tiled",
-        layout: LayoutKind::Layer,
-    }],
+    entry_points: &[
+        EntryPoint {
+            kernel: Kernel::Deconv4x4Tiled,
+            name: "deconv4x4_tiled",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
+            kernel: Kernel::Deconv4x4Tiled12,
+            name: "deconv4x4_tiled12",
+            layout: LayoutKind::Layer,
+        },
+    ],
 };
+
+/// The entry point for a layer of `cout_groups`: all 12 channels in one invocation for 3
+/// groups, a pair (8 channels) per invocation otherwise.
+pub fn kernel(cout_groups: u32) -> Kernel {
+    match cout_groups {
+        3 => Kernel::Deconv4x4Tiled12,
+        _ => Kernel::Deconv4x4Tiled,
+    }
+}
 
 /// 2×2 output blocks side by side in one invocation (deconv4x4_tiled.wgsl).
 pub const BLOCKS: usize = 4;
@@ -31,14 +47,18 @@ pub fn pairs(cout_groups: u32) -> u32 {
 }
 
 /// Workgroups of a dispatch computing output rows `out_row0 .. out_row0 + rows`: the 2-row
-/// blocks that hold them (the first starts at an even row), [`BLOCKS`] blocks × 8 channels per
-/// invocation, 8×8 invocations.
+/// blocks that hold them (the first starts at an even row), [`BLOCKS`] blocks × the channels
+/// of [`kernel`]`(cout_groups)` per invocation, 8×8 invocations.
 pub fn workgroups(out_width: usize, out_row0: usize, rows: usize, cout_groups: u32) -> [u32; 3] {
     let block_rows = (out_row0 + rows).div_ceil(2) - out_row0 / 2;
+    let channel_blocks = match kernel(cout_groups) {
+        Kernel::Deconv4x4Tiled12 => 1,
+        _ => pairs(cout_groups),
+    };
     [
         out_width.div_ceil(2 * BLOCKS).div_ceil(8) as u32,
         block_rows.div_ceil(8) as u32,
-        pairs(cout_groups),
+        channel_blocks,
     ]
 }
 
@@ -111,8 +131,13 @@ mod tests {
     #[test]
     fn workgroups_cover_blocks_that_hold_the_rows() {
         // rows 0..8: blocks 0..4; rows 3..8: blocks 1..4 (row 2 computed, not stored)
-        assert_eq!(workgroups(64, 0, 8, 3), [1, 1, 2]);
+        assert_eq!(workgroups(64, 0, 8, 2), [1, 1, 1]);
         assert_eq!(workgroups(65, 3, 5, 2), [2, 1, 1]);
+        // 3 groups (conv5's 12 channels): one invocation for all; 4 groups: one per pair.
+        assert_eq!(kernel(3), Kernel::Deconv4x4Tiled12);
+        assert_eq!(workgroups(64, 0, 8, 3), [1, 1, 1]);
+        assert_eq!(kernel(4), Kernel::Deconv4x4Tiled);
+        assert_eq!(workgroups(64, 0, 8, 4), [1, 1, 2]);
         // 17 rows from row 1: blocks 0..9 (rows 0..18), two workgroup rows
         assert_eq!(workgroups(8, 1, 17, 3)[1], 2);
         assert_eq!(workgroups(8, 1, 15, 3)[1], 1);

@@ -123,8 +123,14 @@ pub enum Kernel {
     Conv3x3Tiled16OpmInput,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_stride2` (the DRM's 12-channel stride-2 layers).
     Conv3x3Tiled16Stride2,
-    /// deconv4x4_tiled.wgsl (needs subgroups of at least 8 lanes).
+    /// conv3x3_tiled.wgsl `conv3x3_tiled_head` (stride 1, 2 output channels: the DRM head).
+    Conv3x3TiledHead,
+    /// deconv4x4_tiled.wgsl `deconv4x4_tiled` (8 output channels per invocation; needs
+    /// subgroups of at least 8 lanes).
     Deconv4x4Tiled,
+    /// deconv4x4_tiled.wgsl `deconv4x4_tiled12` (a layer of 3 output channel groups, all 12
+    /// channels per invocation: the DRM's conv5).
+    Deconv4x4Tiled12,
     /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
     WinogradInput,
     /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).

@@ -206,6 +206,10 @@ fn constants_shared_with_the_host_agree() {
         let shader = constant(&module, winograd.file, name);
         assert_eq!(shader, host as f64, "{name} in {}", winograd.file);
     }
+    let tiled = super::tiled::FAMILY;
+    let module = parse(tiled.file, tiled.source);
+    let shader = constant(&module, tiled.file, "HEAD_WEIGHTS_PER_GROUP");
+    assert_eq!(shader, super::tiled::HEAD_WEIGHTS_PER_GROUP as f64);
     let reduce = super::reduce::FAMILY;
     let module = parse(reduce.file, reduce.source);
     for (name, host) in [

@@ -30,6 +30,11 @@ pub const FAMILY: Family = Family {
             name: "conv3x3_tiled16_stride2",
             layout: LayoutKind::Layer,
         },
+        EntryPoint {
+            kernel: Kernel::Conv3x3TiledHead,
+            name: "conv3x3_tiled_head",
+            layout: LayoutKind::Layer,
+        },
     ],
 };
 
@@ -90,6 +95,48 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
                 }
             }
         }
+    }
+    out
+}
+
+/// Output channels of `conv3x3_tiled_head`: a stride-1 3×3 layer with at most this many runs
+/// it (the DRM head, K and B).
+pub const HEAD_CHANNELS: usize = 2;
+
+/// Weight vec4 per input group in `conv3x3_tiled_head`'s layout: 9 taps × [`HEAD_CHANNELS`],
+/// padded to 3 per lane of 8 (`HEAD_WEIGHTS_PER_GROUP` in conv3x3_tiled.wgsl).
+pub const HEAD_WEIGHTS_PER_GROUP: usize = 24;
+
+/// True when `conv3x3_tiled_head` can run `layer`: stride 1, at most [`HEAD_CHANNELS`] outputs.
+pub fn head_eligible(layer: &LayerSpec) -> bool {
+    matches!(layer.kind, LayerKind::Conv3x3 { stride: 1 }) && layer.cout <= HEAD_CHANNELS
+}
+
+/// Weights for `conv3x3_tiled_head`: `[g][tap·2 + o] → vec4(input channels 4g … 4g+3)` of
+/// output channel `o`, [`HEAD_WEIGHTS_PER_GROUP`] vec4 per group (the last 6, and any output
+/// channel beyond `cout`, zero).
+pub fn pack_head_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
+    let spec = &layer.spec;
+    assert!(
+        head_eligible(spec),
+        "head packing needs a stride-1 3×3 layer of ≤ 2 outputs"
+    );
+    let (cin, cout) = (spec.cin, spec.cout);
+    let cin_groups = lanes.len() / 4;
+    let mut out = Vec::with_capacity(cin_groups * HEAD_WEIGHTS_PER_GROUP);
+    for g in 0..cin_groups {
+        for k in 0..9 {
+            for o in 0..HEAD_CHANNELS {
+                let mut v = [0.0f32; 4];
+                for (i, slot) in v.iter_mut().enumerate() {
+                    if let (Some(c), true) = (lanes[g * 4 + i], o < cout) {
+                        *slot = layer.weight[(o * cin + c) * 9 + k];
+                    }
+                }
+                out.push(v);
+            }
+        }
+        out.resize((g + 1) * HEAD_WEIGHTS_PER_GROUP, [0.0; 4]);
     }
     out
 }
@@ -214,21 +261,43 @@ mod tests {
                 }
             }
         }
-        // A layer with one pair's worth of channels (the DRM head's 2) still packs two pairs, the
-        // second all zeros, since an invocation reads both.
-        let head = drm_layers().last().unwrap().clone();
-        let head_lanes = identity_lanes(head.cin);
-        let head = FoldedLayer::from_fn(head, |i| i as f32 + 1.0);
-        let packed = pack_weights(&head, &head_lanes);
-        let head_groups = head_lanes.len() / 4;
-        assert_eq!(packed.len(), 2 * 9 * head_groups * OUT_CHANNELS);
-        assert!(packed[9 * head_groups * OUT_CHANNELS..]
-            .iter()
-            .all(|v| *v == [0.0; 4]));
         // 12 channels: both pairs in one invocation; 8: one invocation, its second pair padding.
         assert_eq!(workgroups(10, 3, 3), [1, 1, 1]);
         assert_eq!(workgroups(10, 3, 2), [1, 1, 1]);
         assert_eq!(workgroups(40, 17, 16), [3, 2, 4]);
+    }
+
+    /// The DRM head (6 → 2): per input group its 9 taps × 2 output channels where
+    /// `conv3x3_tiled_head` reads them, padded with zeros to 24 vec4, the padded input channels
+    /// zero.
+    #[test]
+    fn the_head_packs_its_two_channels_per_group() {
+        let spec = drm_layers().last().unwrap().clone();
+        assert!(head_eligible(&spec));
+        assert!(
+            !head_eligible(&drm_layers()[1]),
+            "a 12-channel layer is no head"
+        );
+        let (cin, cout) = (spec.cin, spec.cout);
+        let lanes = identity_lanes(cin);
+        let layer = FoldedLayer::from_fn(spec, |i| i as f32 + 1.0);
+        let packed = pack_head_weights(&layer, &lanes);
+        let groups = lanes.len() / 4;
+        assert_eq!(packed.len(), groups * HEAD_WEIGHTS_PER_GROUP);
+        for g in 0..groups {
+            let block = &packed[g * HEAD_WEIGHTS_PER_GROUP..(g + 1) * HEAD_WEIGHTS_PER_GROUP];
+            for (j, v) in block.iter().enumerate() {
+                let (k, o) = (j / HEAD_CHANNELS, j % HEAD_CHANNELS);
+                for (i, &got) in v.iter().enumerate() {
+                    let c = g * 4 + i;
+                    let want = match k < 9 && o < cout && c < cin {
+                        true => layer.weight[(o * cin + c) * 9 + k],
+                        false => 0.0,
+                    };
+                    assert_eq!(got, want, "group {g} vec4 {j} component {i}");
+                }
+            }
+        }
     }
 
     /// The edge case of line `i` of `len` (conv3x3_tiled.wgsl `edge`).

@@ -445,7 +445,16 @@ impl<'a> Emitter<'a> {
                 let (width, rows) = (output.0, c.rows.len());
                 let narrow = kernel == Kernel::Conv3x3 && stride == 1 && slot.cout_groups == 1;
                 let (kernel, workgroups, taps) = match (kernel, self.drm_tiled_weights(layer)) {
-                    // The head (2 channels): 4×4 px per invocation, direct weights, every plan.
+                    // The head (2 channels): 4×4 px per invocation, with its weights spread
+                    // over the subgroup where the plan has subgroups, direct otherwise.
+                    (_, Some(offset)) if narrow => {
+                        params.weight_offset = offset;
+                        (
+                            Kernel::Conv3x3TiledHead,
+                            direct::head_workgroups(width, rows),
+                            9,
+                        )
+                    }
                     _ if narrow => (
                         Kernel::Conv3x3Narrow,
                         direct::head_workgroups(width, rows),
@@ -455,7 +464,7 @@ impl<'a> Emitter<'a> {
                         params.weight_offset = offset;
                         let groups =
                             deconv_tiled::workgroups(width, c.rows.start, rows, slot.cout_groups);
-                        (Kernel::Deconv4x4Tiled, groups, 4)
+                        (deconv_tiled::kernel(slot.cout_groups), groups, 4)
                     }
                     (Kernel::Deconv4x4, None) => {
                         (kernel, deconv::workgroups(width, rows, slot.cout_groups), 4)

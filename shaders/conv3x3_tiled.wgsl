@@ -14,6 +14,7 @@
 //       adds the position channels' precomputed terms (`add_position_terms`) instead of
 //       convolving them
 //   conv3x3_tiled16_stride2      stride 2 (the DRM's conv1, conv3)
+//   conv3x3_tiled_head           the DRM head: 4×4 px × its 2 output channels (at the end)
 // Layers whose cout is not a multiple of 16 (the DRM's: 12) pad their last pairs with zero
 // weights (`pack_weights` packs an even number of pairs); the padding is neither biased nor
 // stored.

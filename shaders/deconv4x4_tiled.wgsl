@@ -5,18 +5,20 @@
 // 2·iy − 1 + ky, so each output phase (py, px) has its own 2×2 of the 16 taps, reading input
 // rows p − 1 + a with (a, ky) ∈ {(1, 1), (0, 3)} for py = 0 and {(2, 0), (1, 2)} for py = 1 (the
 // same for columns). An invocation computes four such 2×2 output blocks side by side (8 × 2
-// output pixels) × 8 output channels: per input group it loads the 3×6 input patch (18 loads)
-// and one weight vec4 per tap (16 loads, spread over the subgroup), against deconv4x4.wgsl's 5
-// loads per 16 FMAs. Every invocation runs the whole loop (no early return) so the broadcasts
+// output pixels) × 8 output channels (`deconv4x4_tiled`), or × 12 for a layer of 3 channel
+// groups (`deconv4x4_tiled12`): per input group it loads the 3×6 input patch (18 loads) and one
+// weight texel per tap and pair (16 loads, spread over the subgroup), against deconv4x4.wgsl's
+// 5 loads per 16 FMAs. Every invocation runs the whole loop (no early return) so the broadcasts
 // see all lanes.
 //
 // Tensors and row windows as in deconv4x4.wgsl. A dispatch covers output rows out_row0 ..
 // out_row0 + out_rows, which may start or end inside a 2-row block; rows outside are computed
 // and not stored. Weights: [pair][tap ky·4 + kx][g][lane 0..7] vec4, lane l of pair `pair`
 // being output channel 8·pair + l (zero beyond cout) and the vec4 input channels 4g … 4g+3
-// (src/gpu/kernels/deconv.rs `pack_tiled_weights`); the bias is the direct layout's.
+// (src/gpu/kernels/deconv_tiled.rs `pack_weights`), read as texels of the weight texture
+// (binding 5, shaders/weight_texels.wgsl); the bias is the direct layout's, from binding 1.
 
-// ConvParams: shaders/common.wgsl. Tap, spread, Pair, mac: shaders/broadcast.wgsl.
+// ConvParams: shaders/common.wgsl. Pair, lo4, hi4: shaders/broadcast.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 // weights (binding 1), input (2), output (3) and the extra tensor (4: the skip input, added
@@ -85,16 +87,6 @@ struct Blocks {
     b1: Pair,
     b2: Pair,
     b3: Pair,
-}
-
-// Input channel weights `w` (one component of this lane's vec4) of output channels 0–3 (`lo4`)
-// and 4–7 (`hi4`) of the pair, broadcast from the lanes that hold them.
-fn lo4(w: f32) -> vec4<f32> {
-    return vec4<f32>(subgroupBroadcast(w, 0u), subgroupBroadcast(w, 1u), subgroupBroadcast(w, 2u), subgroupBroadcast(w, 3u));
-}
-
-fn hi4(w: f32) -> vec4<f32> {
-    return vec4<f32>(subgroupBroadcast(w, 4u), subgroupBroadcast(w, 5u), subgroupBroadcast(w, 6u), subgroupBroadcast(w, 7u));
 }
 
 // One tap on the four blocks' pixels x0 … x3 of one phase: this lane's weight vec4 spread over

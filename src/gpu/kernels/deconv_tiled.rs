@@ -1,7 +1,7 @@
 //! The register-tiled 4×4 stride-2 transposed convolution (deconv4x4_tiled.wgsl): four 2×2
-//! output blocks × 8 output channels per invocation, weights shared through subgroup
-//! broadcasts. Runs the DRM's conv5 and conv6 in `Tiled` and `Winograd` plans; `Direct` plans
-//! keep deconv4x4.wgsl.
+//! output blocks × 8 output channels per invocation (× 12 for a layer of 3 channel groups),
+//! weights shared through subgroup broadcasts. Runs the DRM's conv5 and conv6 in `Tiled` and
+//! `Winograd` plans; `Direct` plans keep deconv4x4.wgsl.
 
 use super::pack::LaneMap;
 use super::tiled::OUT_CHANNELS;

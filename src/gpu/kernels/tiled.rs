@@ -1,7 +1,8 @@
 //! The register-tiled 3×3 convolution (conv3x3_tiled.wgsl): 2×2 pixels × 16 output channels
 //! (two pairs of 8) per invocation, weights shared through subgroup broadcasts (ARCHITECTURE.md
 //! "Kernels"). Runs the OPM layers that are not Winograd, and the DRM's 3×3 layers (stride 1
-//! and 2), in `Tiled` and `Winograd` plans.
+//! and 2), in `Tiled` and `Winograd` plans; the DRM head on its own entry point, 4×4 pixels ×
+//! its 2 channels.
 
 use super::pack::LaneMap;
 use super::{EntryPoint, Family, Kernel, LayoutKind};

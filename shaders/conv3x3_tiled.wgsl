@@ -160,10 +160,7 @@ struct Tap1 {
 }
 
 fn spread1(w: f32) -> Tap1 {
-    return Tap1(
-        vec4<f32>(subgroupBroadcast(w, 0u), subgroupBroadcast(w, 1u), subgroupBroadcast(w, 2u), subgroupBroadcast(w, 3u)),
-        vec4<f32>(subgroupBroadcast(w, 4u), subgroupBroadcast(w, 5u), subgroupBroadcast(w, 6u), subgroupBroadcast(w, 7u)),
-    );
+    return Tap1(lo4(w), hi4(w));
 }
 
 fn mac1(q: Quad, x: f32, ta: Tap1, tb: Tap1) -> Quad {
@@ -186,82 +183,82 @@ struct Tile16 {
 // `mac`'s order, so the sums are the same bits.
 fn tap16(t: Tile16, x00: vec4<f32>, x01: vec4<f32>, x10: vec4<f32>, x11: vec4<f32>, wa: vec4<f32>, wb: vec4<f32>) -> Tile16 {
     var r = t;
-    let walox = vec4<f32>(subgroupBroadcast(wa.x, 0u), subgroupBroadcast(wa.x, 1u), subgroupBroadcast(wa.x, 2u), subgroupBroadcast(wa.x, 3u));
+    let walox = lo4(wa.x);
     r.a00.a.lo = fma(walox, vec4<f32>(x00.x), r.a00.a.lo);
     r.a01.a.lo = fma(walox, vec4<f32>(x01.x), r.a01.a.lo);
     r.a10.a.lo = fma(walox, vec4<f32>(x10.x), r.a10.a.lo);
     r.a11.a.lo = fma(walox, vec4<f32>(x11.x), r.a11.a.lo);
-    let waloy = vec4<f32>(subgroupBroadcast(wa.y, 0u), subgroupBroadcast(wa.y, 1u), subgroupBroadcast(wa.y, 2u), subgroupBroadcast(wa.y, 3u));
+    let waloy = lo4(wa.y);
     r.a00.a.lo = fma(waloy, vec4<f32>(x00.y), r.a00.a.lo);
     r.a01.a.lo = fma(waloy, vec4<f32>(x01.y), r.a01.a.lo);
     r.a10.a.lo = fma(waloy, vec4<f32>(x10.y), r.a10.a.lo);
     r.a11.a.lo = fma(waloy, vec4<f32>(x11.y), r.a11.a.lo);
-    let waloz = vec4<f32>(subgroupBroadcast(wa.z, 0u), subgroupBroadcast(wa.z, 1u), subgroupBroadcast(wa.z, 2u), subgroupBroadcast(wa.z, 3u));
+    let waloz = lo4(wa.z);
     r.a00.a.lo = fma(waloz, vec4<f32>(x00.z), r.a00.a.lo);
     r.a01.a.lo = fma(waloz, vec4<f32>(x01.z), r.a01.a.lo);
     r.a10.a.lo = fma(waloz, vec4<f32>(x10.z), r.a10.a.lo);
     r.a11.a.lo = fma(waloz, vec4<f32>(x11.z), r.a11.a.lo);
-    let walow = vec4<f32>(subgroupBroadcast(wa.w, 0u), subgroupBroadcast(wa.w, 1u), subgroupBroadcast(wa.w, 2u), subgroupBroadcast(wa.w, 3u));
+    let walow = lo4(wa.w);
     r.a00.a.lo = fma(walow, vec4<f32>(x00.w), r.a00.a.lo);
     r.a01.a.lo = fma(walow, vec4<f32>(x01.w), r.a01.a.lo);
     r.a10.a.lo = fma(walow, vec4<f32>(x10.w), r.a10.a.lo);
     r.a11.a.lo = fma(walow, vec4<f32>(x11.w), r.a11.a.lo);
-    let wahix = vec4<f32>(subgroupBroadcast(wa.x, 4u), subgroupBroadcast(wa.x, 5u), subgroupBroadcast(wa.x, 6u), subgroupBroadcast(wa.x, 7u));
+    let wahix = hi4(wa.x);
     r.a00.a.hi = fma(wahix, vec4<f32>(x00.x), r.a00.a.hi);
     r.a01.a.hi = fma(wahix, vec4<f32>(x01.x), r.a01.a.hi);
     r.a10.a.hi = fma(wahix, vec4<f32>(x10.x), r.a10.a.hi);
     r.a11.a.hi = fma(wahix, vec4<f32>(x11.x), r.a11.a.hi);
-    let wahiy = vec4<f32>(subgroupBroadcast(wa.y, 4u), subgroupBroadcast(wa.y, 5u), subgroupBroadcast(wa.y, 6u), subgroupBroadcast(wa.y, 7u));
+    let wahiy = hi4(wa.y);
     r.a00.a.hi = fma(wahiy, vec4<f32>(x00.y), r.a00.a.hi);
     r.a01.a.hi = fma(wahiy, vec4<f32>(x01.y), r.a01.a.hi);
     r.a10.a.hi = fma(wahiy, vec4<f32>(x10.y), r.a10.a.hi);
     r.a11.a.hi = fma(wahiy, vec4<f32>(x11.y), r.a11.a.hi);
-    let wahiz = vec4<f32>(subgroupBroadcast(wa.z, 4u), subgroupBroadcast(wa.z, 5u), subgroupBroadcast(wa.z, 6u), subgroupBroadcast(wa.z, 7u));
+    let wahiz = hi4(wa.z);
     r.a00.a.hi = fma(wahiz, vec4<f32>(x00.z), r.a00.a.hi);
     r.a01.a.hi = fma(wahiz, vec4<f32>(x01.z), r.a01.a.hi);
     r.a10.a.hi = fma(wahiz, vec4<f32>(x10.z), r.a10.a.hi);
     r.a11.a.hi = fma(wahiz, vec4<f32>(x11.z), r.a11.a.hi);
-    let wahiw = vec4<f32>(subgroupBroadcast(wa.w, 4u), subgroupBroadcast(wa.w, 5u), subgroupBroadcast(wa.w, 6u), subgroupBroadcast(wa.w, 7u));
+    let wahiw = hi4(wa.w);
     r.a00.a.hi = fma(wahiw, vec4<f32>(x00.w), r.a00.a.hi);
     r.a01.a.hi = fma(wahiw, vec4<f32>(x01.w), r.a01.a.hi);
     r.a10.a.hi = fma(wahiw, vec4<f32>(x10.w), r.a10.a.hi);
     r.a11.a.hi = fma(wahiw, vec4<f32>(x11.w), r.a11.a.hi);
-    let wblox = vec4<f32>(subgroupBroadcast(wb.x, 0u), subgroupBroadcast(wb.x, 1u), subgroupBroadcast(wb.x, 2u), subgroupBroadcast(wb.x, 3u));
+    let wblox = lo4(wb.x);
     r.a00.b.lo = fma(wblox, vec4<f32>(x00.x), r.a00.b.lo);
     r.a01.b.lo = fma(wblox, vec4<f32>(x01.x), r.a01.b.lo);
     r.a10.b.lo = fma(wblox, vec4<f32>(x10.x), r.a10.b.lo);
     r.a11.b.lo = fma(wblox, vec4<f32>(x11.x), r.a11.b.lo);
-    let wbloy = vec4<f32>(subgroupBroadcast(wb.y, 0u), subgroupBroadcast(wb.y, 1u), subgroupBroadcast(wb.y, 2u), subgroupBroadcast(wb.y, 3u));
+    let wbloy = lo4(wb.y);
     r.a00.b.lo = fma(wbloy, vec4<f32>(x00.y), r.a00.b.lo);
     r.a01.b.lo = fma(wbloy, vec4<f32>(x01.y), r.a01.b.lo);
     r.a10.b.lo = fma(wbloy, vec4<f32>(x10.y), r.a10.b.lo);
     r.a11.b.lo = fma(wbloy, vec4<f32>(x11.y), r.a11.b.lo);
-    let wbloz = vec4<f32>(subgroupBroadcast(wb.z, 0u), subgroupBroadcast(wb.z, 1u), subgroupBroadcast(wb.z, 2u), subgroupBroadcast(wb.z, 3u));
+    let wbloz = lo4(wb.z);
     r.a00.b.lo = fma(wbloz, vec4<f32>(x00.z), r.a00.b.lo);
     r.a01.b.lo = fma(wbloz, vec4<f32>(x01.z), r.a01.b.lo);
     r.a10.b.lo = fma(wbloz, vec4<f32>(x10.z), r.a10.b.lo);
     r.a11.b.lo = fma(wbloz, vec4<f32>(x11.z), r.a11.b.lo);
-    let wblow = vec4<f32>(subgroupBroadcast(wb.w, 0u), subgroupBroadcast(wb.w, 1u), subgroupBroadcast(wb.w, 2u), subgroupBroadcast(wb.w, 3u));
+    let wblow = lo4(wb.w);
     r.a00.b.lo = fma(wblow, vec4<f32>(x00.w), r.a00.b.lo);
     r.a01.b.lo = fma(wblow, vec4<f32>(x01.w), r.a01.b.lo);
     r.a10.b.lo = fma(wblow, vec4<f32>(x10.w), r.a10.b.lo);
     r.a11.b.lo = fma(wblow, vec4<f32>(x11.w), r.a11.b.lo);
-    let wbhix = vec4<f32>(subgroupBroadcast(wb.x, 4u), subgroupBroadcast(wb.x, 5u), subgroupBroadcast(wb.x, 6u), subgroupBroadcast(wb.x, 7u));
+    let wbhix = hi4(wb.x);
     r.a00.b.hi = fma(wbhix, vec4<f32>(x00.x), r.a00.b.hi);
     r.a01.b.hi = fma(wbhix, vec4<f32>(x01.x), r.a01.b.hi);
     r.a10.b.hi = fma(wbhix, vec4<f32>(x10.x), r.a10.b.hi);
     r.a11.b.hi = fma(wbhix, vec4<f32>(x11.x), r.a11.b.hi);
-    let wbhiy = vec4<f32>(subgroupBroadcast(wb.y, 4u), subgroupBroadcast(wb.y, 5u), subgroupBroadcast(wb.y, 6u), subgroupBroadcast(wb.y, 7u));
+    let wbhiy = hi4(wb.y);
     r.a00.b.hi = fma(wbhiy, vec4<f32>(x00.y), r.a00.b.hi);
     r.a01.b.hi = fma(wbhiy, vec4<f32>(x01.y), r.a01.b.hi);
     r.a10.b.hi = fma(wbhiy, vec4<f32>(x10.y), r.a10.b.hi);
     r.a11.b.hi = fma(wbhiy, vec4<f32>(x11.y), r.a11.b.hi);
-    let wbhiz = vec4<f32>(subgroupBroadcast(wb.z, 4u), subgroupBroadcast(wb.z, 5u), subgroupBroadcast(wb.z, 6u), subgroupBroadcast(wb.z, 7u));
+    let wbhiz = hi4(wb.z);
     r.a00.b.hi = fma(wbhiz, vec4<f32>(x00.z), r.a00.b.hi);
     r.a01.b.hi = fma(wbhiz, vec4<f32>(x01.z), r.a01.b.hi);
     r.a10.b.hi = fma(wbhiz, vec4<f32>(x10.z), r.a10.b.hi);
     r.a11.b.hi = fma(wbhiz, vec4<f32>(x11.z), r.a11.b.hi);
-    let wbhiw = vec4<f32>(subgroupBroadcast(wb.w, 4u), subgroupBroadcast(wb.w, 5u), subgroupBroadcast(wb.w, 6u), subgroupBroadcast(wb.w, 7u));
+    let wbhiw = hi4(wb.w);
     r.a00.b.hi = fma(wbhiw, vec4<f32>(x00.w), r.a00.b.hi);
     r.a01.b.hi = fma(wbhiw, vec4<f32>(x01.w), r.a01.b.hi);
     r.a10.b.hi = fma(wbhiw, vec4<f32>(x10.w), r.a10.b.hi);

@@ -6,9 +6,10 @@
 // four input channels, so one load per lane gives the subgroup 4 input × 8 output channels.
 
 // Input channel weights `w` (one component of this lane's vec4) of output channels 0–3 (`lo4`)
-// and 4–7 (`hi4`) of the pair, broadcast from the lanes that hold them. Broadcasting one
-// component at a time, each straight into the FMAs of every pixel it feeds, keeps few broadcast
-// weights live (docs/PERFORMANCE.md, thirteenth session).
+// and 4–7 (`hi4`) of the pair, broadcast from the lanes that hold them, one component at a
+// time, each straight into the FMAs of every pixel it feeds. (This form alone measured no
+// faster than broadcasting a lane's vec4 whole; with it, the transposed convolutions gained from
+// texel weights: docs/PERFORMANCE.md, thirteenth session.)
 fn lo4(w: f32) -> vec4<f32> {
     return vec4<f32>(subgroupBroadcast(w, 0u), subgroupBroadcast(w, 1u), subgroupBroadcast(w, 2u), subgroupBroadcast(w, 3u));
 }

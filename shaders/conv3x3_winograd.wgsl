@@ -20,8 +20,8 @@
 // are all padding skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
-// vec4). V: `[(ξ·tiles_padded + t)·cin_groups + g]`, M: `[(ξ·tiles_padded + t)·cout_groups + og]`,
-// ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
+// vec4). V: `[((ξ / 4)·tiles_padded + t)·cin_groups + g][ξ % 4]`, M the same with cout_groups
+// and og (`XI_UNIT`, `m_index`), ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
 // t % tiles_x; its output origin is (out_row0 + 6·(t / tiles_x), 6·(t % tiles_x)).
 // Weights (vec4): `[block][ξ][g][lane 0..7][k 0..3]`: lane l holds input channel 4g + l/2 and
 // output channels 32·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3.
@@ -60,6 +60,11 @@ const GEMM_TILES: u32 = 256u;
 // and `XI_COUNT`, checked by its test).
 const TILE: u32 = 6u;
 const XI_COUNT: u32 = 64u;
+// ξ per unit of V and M: a unit holds 4 neighbouring ξ of a (tile, group) side by side, so a
+// transform touches 16 places of V or M per tile and group instead of 64 (measured faster on
+// lavapipe: docs/PERFORMANCE.md, "The Winograd transforms' accesses four ξ at a time"). The input
+// transform writes and the output transform reads a unit as two 32-byte pairs.
+const XI_UNIT: u32 = 4u;
 
 @group(0) @binding(0) var<uniform> params: WinogradParams;
 // weights (binding 1), input (2) and output (3) come from shaders/storage_f32.wgsl or
@@ -119,8 +124,14 @@ fn input_line(d0: vec4<f32>, d1: vec4<f32>, d2: vec4<f32>, d3: vec4<f32>, d4: ve
     );
 }
 
-// Neighbouring invocations take neighbouring channel groups of one tile, so their loads and
-// stores are contiguous.
+// Stores the 4 ξ of one unit of V (`XI_UNIT`) at pair `j`: a, b, c, d for ξ = 4u … 4u + 3.
+fn store_v_unit(j: u32, a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, d: vec4<f32>) {
+    store_output_pair(j, a, b);
+    store_output_pair(j + 1u, c, d);
+}
+
+// Neighbouring invocations take neighbouring channel groups of one tile, so their loads are
+// contiguous, and their stores 32 bytes at a time.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     let g = id.x % params.cin_groups;
@@ -211,80 +222,33 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 7, x + 6, g),
         pixel(y + 7, x + 7, g),
     );
-    let stride = params.cin_groups * params.tiles_padded;
-    let base = t * params.cin_groups + g;
+    // V by units of 4 ξ (`XI_UNIT`): unit 2·a + p holds row a's columns 4p … 4p + 3, as two pairs.
+    let stride = 2u * params.cin_groups * params.tiles_padded;
+    let base = 2u * (t * params.cin_groups + g);
     let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);
-    store_output(base + 0u * stride, c0.v0);
-    store_output(base + 8u * stride, c0.v1);
-    store_output(base + 16u * stride, c0.v2);
-    store_output(base + 24u * stride, c0.v3);
-    store_output(base + 32u * stride, c0.v4);
-    store_output(base + 40u * stride, c0.v5);
-    store_output(base + 48u * stride, c0.v6);
-    store_output(base + 56u * stride, c0.v7);
     let c1 = input_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1);
-    store_output(base + 1u * stride, c1.v0);
-    store_output(base + 9u * stride, c1.v1);
-    store_output(base + 17u * stride, c1.v2);
-    store_output(base + 25u * stride, c1.v3);
-    store_output(base + 33u * stride, c1.v4);
-    store_output(base + 41u * stride, c1.v5);
-    store_output(base + 49u * stride, c1.v6);
-    store_output(base + 57u * stride, c1.v7);
     let c2 = input_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2);
-    store_output(base + 2u * stride, c2.v0);
-    store_output(base + 10u * stride, c2.v1);
-    store_output(base + 18u * stride, c2.v2);
-    store_output(base + 26u * stride, c2.v3);
-    store_output(base + 34u * stride, c2.v4);
-    store_output(base + 42u * stride, c2.v5);
-    store_output(base + 50u * stride, c2.v6);
-    store_output(base + 58u * stride, c2.v7);
     let c3 = input_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3);
-    store_output(base + 3u * stride, c3.v0);
-    store_output(base + 11u * stride, c3.v1);
-    store_output(base + 19u * stride, c3.v2);
-    store_output(base + 27u * stride, c3.v3);
-    store_output(base + 35u * stride, c3.v4);
-    store_output(base + 43u * stride, c3.v5);
-    store_output(base + 51u * stride, c3.v6);
-    store_output(base + 59u * stride, c3.v7);
+    store_v_unit(base + 0u * stride, c0.v0, c1.v0, c2.v0, c3.v0);
+    store_v_unit(base + 2u * stride, c0.v1, c1.v1, c2.v1, c3.v1);
+    store_v_unit(base + 4u * stride, c0.v2, c1.v2, c2.v2, c3.v2);
+    store_v_unit(base + 6u * stride, c0.v3, c1.v3, c2.v3, c3.v3);
+    store_v_unit(base + 8u * stride, c0.v4, c1.v4, c2.v4, c3.v4);
+    store_v_unit(base + 10u * stride, c0.v5, c1.v5, c2.v5, c3.v5);
+    store_v_unit(base + 12u * stride, c0.v6, c1.v6, c2.v6, c3.v6);
+    store_v_unit(base + 14u * stride, c0.v7, c1.v7, c2.v7, c3.v7);
     let c4 = input_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4);
-    store_output(base + 4u * stride, c4.v0);
-    store_output(base + 12u * stride, c4.v1);
-    store_output(base + 20u * stride, c4.v2);
-    store_output(base + 28u * stride, c4.v3);
-    store_output(base + 36u * stride, c4.v4);
-    store_output(base + 44u * stride, c4.v5);
-    store_output(base + 52u * stride, c4.v6);
-    store_output(base + 60u * stride, c4.v7);
     let c5 = input_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5);
-    store_output(base + 5u * stride, c5.v0);
-    store_output(base + 13u * stride, c5.v1);
-    store_output(base + 21u * stride, c5.v2);
-    store_output(base + 29u * stride, c5.v3);
-    store_output(base + 37u * stride, c5.v4);
-    store_output(base + 45u * stride, c5.v5);
-    store_output(base + 53u * stride, c5.v6);
-    store_output(base + 61u * stride, c5.v7);
     let c6 = input_line(r0.v6, r1.v6, r2.v6, r3.v6, r4.v6, r5.v6, r6.v6, r7.v6);
-    store_output(base + 6u * stride, c6.v0);
-    store_output(base + 14u * stride, c6.v1);
-    store_output(base + 22u * stride, c6.v2);
-    store_output(base + 30u * stride, c6.v3);
-    store_output(base + 38u * stride, c6.v4);
-    store_output(base + 46u * stride, c6.v5);
-    store_output(base + 54u * stride, c6.v6);
-    store_output(base + 62u * stride, c6.v7);
     let c7 = input_line(r0.v7, r1.v7, r2.v7, r3.v7, r4.v7, r5.v7, r6.v7, r7.v7);
-    store_output(base + 7u * stride, c7.v0);
-    store_output(base + 15u * stride, c7.v1);
-    store_output(base + 23u * stride, c7.v2);
-    store_output(base + 31u * stride, c7.v3);
-    store_output(base + 39u * stride, c7.v4);
-    store_output(base + 47u * stride, c7.v5);
-    store_output(base + 55u * stride, c7.v6);
-    store_output(base + 63u * stride, c7.v7);
+    store_v_unit(base + 1u * stride, c4.v0, c5.v0, c6.v0, c7.v0);
+    store_v_unit(base + 3u * stride, c4.v1, c5.v1, c6.v1, c7.v1);
+    store_v_unit(base + 5u * stride, c4.v2, c5.v2, c6.v2, c7.v2);
+    store_v_unit(base + 7u * stride, c4.v3, c5.v3, c6.v3, c7.v3);
+    store_v_unit(base + 9u * stride, c4.v4, c5.v4, c6.v4, c7.v4);
+    store_v_unit(base + 11u * stride, c4.v5, c5.v5, c6.v5, c7.v5);
+    store_v_unit(base + 13u * stride, c4.v6, c5.v6, c6.v6, c7.v6);
+    store_v_unit(base + 15u * stride, c4.v7, c5.v7, c6.v7, c7.v7);
 }
 
 // Four vec4: the 4 tiles of a GEMM invocation (one value each), or their V.
@@ -316,13 +280,19 @@ fn block4(acc: Four, x: Four, wx: vec4<f32>, wy: vec4<f32>, wz: vec4<f32>, ww: v
     );
 }
 
+// The vec4 index in V (or M) of group g of tile t at ξ, for `groups` groups: units of 4 ξ
+// (`XI_UNIT`), each [tile][group][ξ % 4].
+fn m_index(xi: u32, t: u32, g: u32, groups: u32) -> u32 {
+    return (((xi / XI_UNIT) * params.tiles_padded + t) * groups + g) * XI_UNIT + xi % XI_UNIT;
+}
+
 // Stores 16 output channels (`block16`-th group of 16) of tile t at ξ.
 fn store_block(xi: u32, block16: u32, t: u32, a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, d: vec4<f32>) {
-    let base = (xi * params.tiles_padded + t) * params.cout_groups + block16 * 4u;
+    let base = m_index(xi, t, block16 * 4u, params.cout_groups);
     store_output(base, a);
-    store_output(base + 1u, b);
-    store_output(base + 2u, c);
-    store_output(base + 3u, d);
+    store_output(base + XI_UNIT, b);
+    store_output(base + 2u * XI_UNIT, c);
+    store_output(base + 3u * XI_UNIT, d);
 }
 
 // The accumulators of 4 tiles × 32 output channels, one Four (the tiles t, t + 64, t + 128,
@@ -407,14 +377,14 @@ fn winograd_gemm32(
     let groups = params.cin_groups;
     var a = zero_acc32();
     var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (lane & 7u) * 4u;
-    var v = (xi * params.tiles_padded + t0) * groups;
-    let step = 64u * groups;
+    var v = m_index(xi, t0, 0u, groups);
+    let step = 64u * groups * XI_UNIT;
     let steps = live_groups(t0, groups);
     for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
         a = gemm_group(a, x, load_weight_texel(w), load_weight_texel(w + 1u), load_weight_texel(w + 2u), load_weight_texel(w + 3u));
         w += 32u;
-        v += 1u;
+        v += XI_UNIT;
     }
     if steps > 0u {
         store_acc32(xi, block, t0, a);
@@ -443,8 +413,8 @@ fn winograd_gemm64(
     var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (lane & 7u) * 4u;
     // From one 32-channel weight block to the next.
     let next = XI_COUNT * groups * 32u;
-    var v = (xi * params.tiles_padded + t0) * groups;
-    let step = 64u * groups;
+    var v = m_index(xi, t0, 0u, groups);
+    let step = 64u * groups * XI_UNIT;
     let steps = live_groups(t0, groups);
     for (var g = 0u; g < steps; g++) {
         let x = load_tiles(v, step);
@@ -458,7 +428,7 @@ fn winograd_gemm64(
             load_weight_texel(w + next + 3u),
         );
         w += 32u;
-        v += 1u;
+        v += XI_UNIT;
     }
     if steps > 0u {
         store_acc32(xi, block, t0, a);
@@ -491,6 +461,16 @@ fn store_pixel(row: u32, col: u32, og: u32, v: vec4<f32>) {
     }
 }
 
+// The 8 values of one row of a transformed tile in M: the two units (`XI_UNIT`) at pair `j` and
+// `j + stride`, two pairs each.
+fn load_m_row(j: u32, stride: u32) -> Eight {
+    let p = load_input_pair(j);
+    let q = load_input_pair(j + 1u);
+    let r = load_input_pair(j + stride);
+    let s = load_input_pair(j + stride + 1u);
+    return Eight(p.a, p.b, q.a, q.b, r.a, r.b, s.a, s.b);
+}
+
 @compute @workgroup_size(64, 1, 1)
 fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     // Neighbouring invocations take neighbouring channel groups of one tile.
@@ -499,90 +479,27 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     if t >= params.tile_count {
         return;
     }
-    let stride = params.cout_groups * params.tiles_padded;
-    let base = t * params.cout_groups + og;
+    // M by units of 4 ξ (`XI_UNIT`), as V: row a of the transformed tile is units 2·a and 2·a + 1.
+    let stride = 2u * params.cout_groups * params.tiles_padded;
+    let base = 2u * (t * params.cout_groups + og);
     let bias = load_weight(params.bias_offset + og);
 
-    let r0 = output_line(
-        load_input(base + 0u * stride),
-        load_input(base + 1u * stride),
-        load_input(base + 2u * stride),
-        load_input(base + 3u * stride),
-        load_input(base + 4u * stride),
-        load_input(base + 5u * stride),
-        load_input(base + 6u * stride),
-        load_input(base + 7u * stride),
-    );
-    let r1 = output_line(
-        load_input(base + 8u * stride),
-        load_input(base + 9u * stride),
-        load_input(base + 10u * stride),
-        load_input(base + 11u * stride),
-        load_input(base + 12u * stride),
-        load_input(base + 13u * stride),
-        load_input(base + 14u * stride),
-        load_input(base + 15u * stride),
-    );
-    let r2 = output_line(
-        load_input(base + 16u * stride),
-        load_input(base + 17u * stride),
-        load_input(base + 18u * stride),
-        load_input(base + 19u * stride),
-        load_input(base + 20u * stride),
-        load_input(base + 21u * stride),
-        load_input(base + 22u * stride),
-        load_input(base + 23u * stride),
-    );
-    let r3 = output_line(
-        load_input(base + 24u * stride),
-        load_input(base + 25u * stride),
-        load_input(base + 26u * stride),
-        load_input(base + 27u * stride),
-        load_input(base + 28u * stride),
-        load_input(base + 29u * stride),
-        load_input(base + 30u * stride),
-        load_input(base + 31u * stride),
-    );
-    let r4 = output_line(
-        load_input(base + 32u * stride),
-        load_input(base + 33u * stride),
-        load_input(base + 34u * stride),
-        load_input(base + 35u * stride),
-        load_input(base + 36u * stride),
-        load_input(base + 37u * stride),
-        load_input(base + 38u * stride),
-        load_input(base + 39u * stride),
-    );
-    let r5 = output_line(
-        load_input(base + 40u * stride),
-        load_input(base + 41u * stride),
-        load_input(base + 42u * stride),
-        load_input(base + 43u * stride),
-        load_input(base + 44u * stride),
-        load_input(base + 45u * stride),
-        load_input(base + 46u * stride),
-        load_input(base + 47u * stride),
-    );
-    let r6 = output_line(
-        load_input(base + 48u * stride),
-        load_input(base + 49u * stride),
-        load_input(base + 50u * stride),
-        load_input(base + 51u * stride),
-        load_input(base + 52u * stride),
-        load_input(base + 53u * stride),
-        load_input(base + 54u * stride),
-        load_input(base + 55u * stride),
-    );
-    let r7 = output_line(
-        load_input(base + 56u * stride),
-        load_input(base + 57u * stride),
-        load_input(base + 58u * stride),
-        load_input(base + 59u * stride),
-        load_input(base + 60u * stride),
-        load_input(base + 61u * stride),
-        load_input(base + 62u * stride),
-        load_input(base + 63u * stride),
-    );
+    let m0 = load_m_row(base + 0u * stride, stride);
+    let r0 = output_line(m0.v0, m0.v1, m0.v2, m0.v3, m0.v4, m0.v5, m0.v6, m0.v7);
+    let m1 = load_m_row(base + 2u * stride, stride);
+    let r1 = output_line(m1.v0, m1.v1, m1.v2, m1.v3, m1.v4, m1.v5, m1.v6, m1.v7);
+    let m2 = load_m_row(base + 4u * stride, stride);
+    let r2 = output_line(m2.v0, m2.v1, m2.v2, m2.v3, m2.v4, m2.v5, m2.v6, m2.v7);
+    let m3 = load_m_row(base + 6u * stride, stride);
+    let r3 = output_line(m3.v0, m3.v1, m3.v2, m3.v3, m3.v4, m3.v5, m3.v6, m3.v7);
+    let m4 = load_m_row(base + 8u * stride, stride);
+    let r4 = output_line(m4.v0, m4.v1, m4.v2, m4.v3, m4.v4, m4.v5, m4.v6, m4.v7);
+    let m5 = load_m_row(base + 10u * stride, stride);
+    let r5 = output_line(m5.v0, m5.v1, m5.v2, m5.v3, m5.v4, m5.v5, m5.v6, m5.v7);
+    let m6 = load_m_row(base + 12u * stride, stride);
+    let r6 = output_line(m6.v0, m6.v1, m6.v2, m6.v3, m6.v4, m6.v5, m6.v6, m6.v7);
+    let m7 = load_m_row(base + 14u * stride, stride);
+    let r7 = output_line(m7.v0, m7.v1, m7.v2, m7.v3, m7.v4, m7.v5, m7.v6, m7.v7);
     let row = params.out_row0 + (t / params.tiles_x) * TILE;
     let col = (t % params.tiles_x) * TILE;
     let c0 = output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);

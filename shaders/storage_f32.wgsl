@@ -38,3 +38,20 @@ fn load_extra(i: u32) -> vec4<f32> {
 fn store_output(i: u32, v: vec4<f32>) {
     output[i] = v;
 }
+
+// Two vec4 side by side in a buffer: the unit of the paired accessors below.
+struct VecPair {
+    a: vec4<f32>,
+    b: vec4<f32>,
+}
+
+// Input vec4 2j and 2j + 1 (shaders/storage_u64.wgsl reads them as one 32-byte access).
+fn load_input_pair(j: u32) -> VecPair {
+    return VecPair(input[2u * j], input[2u * j + 1u]);
+}
+
+// Writes output vec4 2j (`a`) and 2j + 1 (`b`).
+fn store_output_pair(j: u32, a: vec4<f32>, b: vec4<f32>) {
+    output[2u * j] = a;
+    output[2u * j + 1u] = b;
+}

@@ -1,9 +1,11 @@
 // Winograd F(6×6, 3×3) for the OPM's stride-1 3×3 layers, in three passes per chunk of tiles:
 //
 //   winograd_input    V[ξ][t][g] = (Bᵀ d B)[ξ]   d = the 8×8 input patch of 6×6 output tile t
+//   (winograd_input_paired: the same from a tensor in pixel pairs)
 //   winograd_gemm32   M[ξ][t][og] = Σ_g U[ξ][og][g] · V[ξ][t][g]   (64 independent GEMMs;
 //   winograd_gemm64   the same, 64 output channels per invocation, where cout allows)
 //   winograd_output   y = Aᵀ M A + bias, LeakyReLU, stored into the output band
+//   (winograd_output_paired: stored in pixel pairs, for a Winograd layer next)
 //
 // A 6×6 output tile costs 64 multiplies per (input, output) channel pair instead of 324, so the
 // GEMM does a fifth of the direct kernel's arithmetic (F(4×4, 3×3), before: a quarter, with
@@ -20,7 +22,8 @@
 // are all padding skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
-// vec4). V: `[((ξ / 4)·tiles_padded + t)·cin_groups + g][ξ % 4]`, M the same with cout_groups
+// vec4), or, for `winograd_input_paired` and `winograd_output_paired` (between two Winograd
+// layers), in pixel pairs: `[(row − row0)·width/2 + col/2][group][col % 2]`. V: `[((ξ / 4)·tiles_padded + t)·cin_groups + g][ξ % 4]`, M the same with cout_groups
 // and og (`XI_UNIT`, `m_index`), ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
 // t % tiles_x; its output origin is (out_row0 + 6·(t / tiles_x), 6·(t % tiles_x)).
 // Weights (vec4): `[block][ξ][g][lane 0..7][k 0..3]`: lane l holds input channel 4g + l/2 and
@@ -130,18 +133,20 @@ fn store_v_unit(j: u32, a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, d: vec4<f32>) 
     store_output_pair(j + 1u, c, d);
 }
 
-// Neighbouring invocations take neighbouring channel groups of one tile, so their loads are
-// contiguous, and their stores 32 bytes at a time.
-@compute @workgroup_size(64, 1, 1)
-fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
-    let g = id.x % params.cin_groups;
-    let t = id.x / params.cin_groups;
-    if t >= params.tile_count {
-        return;
-    }
-    let y = i32(params.out_row0 + (t / params.tiles_x) * TILE) - 1;
-    let x = i32((t % params.tiles_x) * TILE) - 1;
+// A tile's 8×8 patch after Bᵀ along each of its rows (`input_line`), one channel group.
+struct Rows8 {
+    r0: Eight,
+    r1: Eight,
+    r2: Eight,
+    r3: Eight,
+    r4: Eight,
+    r5: Eight,
+    r6: Eight,
+    r7: Eight,
+}
 
+// The rows of the patch whose top left sample is (y, x), from a tensor of single pixels.
+fn patch_rows(y: i32, x: i32, g: u32) -> Rows8 {
     let r0 = input_line(
         pixel(y + 0, x + 0, g),
         pixel(y + 0, x + 1, g),
@@ -222,13 +227,84 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
         pixel(y + 7, x + 6, g),
         pixel(y + 7, x + 7, g),
     );
-    // V by units of 4 ξ (`XI_UNIT`): unit 2·a + p holds row a's columns 4p … 4p + 3, as two pairs.
+    return Rows8(r0, r1, r2, r3, r4, r5, r6, r7);
+}
+
+// Pixel pair `p` (columns 2p and 2p + 1) of row `row` of a tensor in pixel pairs, group g; zero
+// outside the tensor and the rows the input band holds (the canvas width is even).
+fn pixel_pair(row: i32, p: i32, g: u32) -> VecPair {
+    let inside = row >= i32(params.in_row0) && row < i32(params.in_row_end) && p >= 0
+        && row < i32(params.in_height) && p < i32(params.in_width / 2u);
+    let r = select(0u, u32(row) - params.in_row0, inside);
+    let c = select(0u, u32(p), inside);
+    let v = load_input_pair((r * (params.in_width / 2u) + c) * params.cin_groups + g);
+    return VecPair(select(vec4<f32>(0.0), v.a, inside), select(vec4<f32>(0.0), v.b, inside));
+}
+
+// As `patch_rows`, from a tensor in pixel pairs: a tile's patch starts at an odd column (6·tx − 1),
+// so its 8 columns are the second half of pair p0, pairs p0 + 1 … p0 + 3 and the first half of
+// p0 + 4: 5 loads per row instead of 8.
+fn patch_rows_paired(y: i32, p0: i32, g: u32) -> Rows8 {
+    let q00 = pixel_pair(y + 0, p0 + 0, g);
+    let q01 = pixel_pair(y + 0, p0 + 1, g);
+    let q02 = pixel_pair(y + 0, p0 + 2, g);
+    let q03 = pixel_pair(y + 0, p0 + 3, g);
+    let q04 = pixel_pair(y + 0, p0 + 4, g);
+    let r0 = input_line(q00.b, q01.a, q01.b, q02.a, q02.b, q03.a, q03.b, q04.a);
+    let q10 = pixel_pair(y + 1, p0 + 0, g);
+    let q11 = pixel_pair(y + 1, p0 + 1, g);
+    let q12 = pixel_pair(y + 1, p0 + 2, g);
+    let q13 = pixel_pair(y + 1, p0 + 3, g);
+    let q14 = pixel_pair(y + 1, p0 + 4, g);
+    let r1 = input_line(q10.b, q11.a, q11.b, q12.a, q12.b, q13.a, q13.b, q14.a);
+    let q20 = pixel_pair(y + 2, p0 + 0, g);
+    let q21 = pixel_pair(y + 2, p0 + 1, g);
+    let q22 = pixel_pair(y + 2, p0 + 2, g);
+    let q23 = pixel_pair(y + 2, p0 + 3, g);
+    let q24 = pixel_pair(y + 2, p0 + 4, g);
+    let r2 = input_line(q20.b, q21.a, q21.b, q22.a, q22.b, q23.a, q23.b, q24.a);
+    let q30 = pixel_pair(y + 3, p0 + 0, g);
+    let q31 = pixel_pair(y + 3, p0 + 1, g);
+    let q32 = pixel_pair(y + 3, p0 + 2, g);
+    let q33 = pixel_pair(y + 3, p0 + 3, g);
+    let q34 = pixel_pair(y + 3, p0 + 4, g);
+    let r3 = input_line(q30.b, q31.a, q31.b, q32.a, q32.b, q33.a, q33.b, q34.a);
+    let q40 = pixel_pair(y + 4, p0 + 0, g);
+    let q41 = pixel_pair(y + 4, p0 + 1, g);
+    let q42 = pixel_pair(y + 4, p0 + 2, g);
+    let q43 = pixel_pair(y + 4, p0 + 3, g);
+    let q44 = pixel_pair(y + 4, p0 + 4, g);
+    let r4 = input_line(q40.b, q41.a, q41.b, q42.a, q42.b, q43.a, q43.b, q44.a);
+    let q50 = pixel_pair(y + 5, p0 + 0, g);
+    let q51 = pixel_pair(y + 5, p0 + 1, g);
+    let q52 = pixel_pair(y + 5, p0 + 2, g);
+    let q53 = pixel_pair(y + 5, p0 + 3, g);
+    let q54 = pixel_pair(y + 5, p0 + 4, g);
+    let r5 = input_line(q50.b, q51.a, q51.b, q52.a, q52.b, q53.a, q53.b, q54.a);
+    let q60 = pixel_pair(y + 6, p0 + 0, g);
+    let q61 = pixel_pair(y + 6, p0 + 1, g);
+    let q62 = pixel_pair(y + 6, p0 + 2, g);
+    let q63 = pixel_pair(y + 6, p0 + 3, g);
+    let q64 = pixel_pair(y + 6, p0 + 4, g);
+    let r6 = input_line(q60.b, q61.a, q61.b, q62.a, q62.b, q63.a, q63.b, q64.a);
+    let q70 = pixel_pair(y + 7, p0 + 0, g);
+    let q71 = pixel_pair(y + 7, p0 + 1, g);
+    let q72 = pixel_pair(y + 7, p0 + 2, g);
+    let q73 = pixel_pair(y + 7, p0 + 3, g);
+    let q74 = pixel_pair(y + 7, p0 + 4, g);
+    let r7 = input_line(q70.b, q71.a, q71.b, q72.a, q72.b, q73.a, q73.b, q74.a);
+    return Rows8(r0, r1, r2, r3, r4, r5, r6, r7);
+}
+
+// Bᵀ along the columns of `r`, and V of tile t, group g stored by units of 4 ξ (`XI_UNIT`):
+// unit 2·a + p holds row a's columns 4p … 4p + 3, as two pairs.
+fn store_v(t: u32, g: u32, r: Rows8) {
     let stride = 2u * params.cin_groups * params.tiles_padded;
     let base = 2u * (t * params.cin_groups + g);
-    let c0 = input_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);
-    let c1 = input_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1);
-    let c2 = input_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2);
-    let c3 = input_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3);
+    let c0 = input_line(r.r0.v0, r.r1.v0, r.r2.v0, r.r3.v0, r.r4.v0, r.r5.v0, r.r6.v0, r.r7.v0);
+    let c1 = input_line(r.r0.v1, r.r1.v1, r.r2.v1, r.r3.v1, r.r4.v1, r.r5.v1, r.r6.v1, r.r7.v1);
+    let c2 = input_line(r.r0.v2, r.r1.v2, r.r2.v2, r.r3.v2, r.r4.v2, r.r5.v2, r.r6.v2, r.r7.v2);
+    let c3 = input_line(r.r0.v3, r.r1.v3, r.r2.v3, r.r3.v3, r.r4.v3, r.r5.v3, r.r6.v3, r.r7.v3);
     store_v_unit(base + 0u * stride, c0.v0, c1.v0, c2.v0, c3.v0);
     store_v_unit(base + 2u * stride, c0.v1, c1.v1, c2.v1, c3.v1);
     store_v_unit(base + 4u * stride, c0.v2, c1.v2, c2.v2, c3.v2);
@@ -237,10 +313,10 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     store_v_unit(base + 10u * stride, c0.v5, c1.v5, c2.v5, c3.v5);
     store_v_unit(base + 12u * stride, c0.v6, c1.v6, c2.v6, c3.v6);
     store_v_unit(base + 14u * stride, c0.v7, c1.v7, c2.v7, c3.v7);
-    let c4 = input_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4);
-    let c5 = input_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5);
-    let c6 = input_line(r0.v6, r1.v6, r2.v6, r3.v6, r4.v6, r5.v6, r6.v6, r7.v6);
-    let c7 = input_line(r0.v7, r1.v7, r2.v7, r3.v7, r4.v7, r5.v7, r6.v7, r7.v7);
+    let c4 = input_line(r.r0.v4, r.r1.v4, r.r2.v4, r.r3.v4, r.r4.v4, r.r5.v4, r.r6.v4, r.r7.v4);
+    let c5 = input_line(r.r0.v5, r.r1.v5, r.r2.v5, r.r3.v5, r.r4.v5, r.r5.v5, r.r6.v5, r.r7.v5);
+    let c6 = input_line(r.r0.v6, r.r1.v6, r.r2.v6, r.r3.v6, r.r4.v6, r.r5.v6, r.r6.v6, r.r7.v6);
+    let c7 = input_line(r.r0.v7, r.r1.v7, r.r2.v7, r.r3.v7, r.r4.v7, r.r5.v7, r.r6.v7, r.r7.v7);
     store_v_unit(base + 1u * stride, c4.v0, c5.v0, c6.v0, c7.v0);
     store_v_unit(base + 3u * stride, c4.v1, c5.v1, c6.v1, c7.v1);
     store_v_unit(base + 5u * stride, c4.v2, c5.v2, c6.v2, c7.v2);
@@ -249,6 +325,34 @@ fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     store_v_unit(base + 11u * stride, c4.v5, c5.v5, c6.v5, c7.v5);
     store_v_unit(base + 13u * stride, c4.v6, c5.v6, c6.v6, c7.v6);
     store_v_unit(base + 15u * stride, c4.v7, c5.v7, c6.v7, c7.v7);
+}
+
+// Neighbouring invocations take neighbouring channel groups of one tile, so their loads are
+// contiguous, and their stores 32 bytes at a time. The input is a tensor of single pixels (OPM
+// block 0's output).
+@compute @workgroup_size(64, 1, 1)
+fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
+    let g = id.x % params.cin_groups;
+    let t = id.x / params.cin_groups;
+    if t >= params.tile_count {
+        return;
+    }
+    let y = i32(params.out_row0 + (t / params.tiles_x) * TILE) - 1;
+    let x = i32((t % params.tiles_x) * TILE) - 1;
+    store_v(t, g, patch_rows(y, x, g));
+}
+
+// As `winograd_input`, reading a tensor in pixel pairs (what `winograd_output_paired` writes).
+@compute @workgroup_size(64, 1, 1)
+fn winograd_input_paired(@builtin(global_invocation_id) id: vec3<u32>) {
+    let g = id.x % params.cin_groups;
+    let t = id.x / params.cin_groups;
+    if t >= params.tile_count {
+        return;
+    }
+    let y = i32(params.out_row0 + (t / params.tiles_x) * TILE) - 1;
+    let p0 = i32(3u * (t % params.tiles_x)) - 1;
+    store_v(t, g, patch_rows_paired(y, p0, g));
 }
 
 // Four vec4: the 4 tiles of a GEMM invocation (one value each), or their V.
@@ -471,19 +575,21 @@ fn load_m_row(j: u32, stride: u32) -> Eight {
     return Eight(p.a, p.b, q.a, q.b, r.a, r.b, s.a, s.b);
 }
 
-@compute @workgroup_size(64, 1, 1)
-fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
-    // Neighbouring invocations take neighbouring channel groups of one tile.
-    let og = id.x % params.cout_groups;
-    let t = id.x / params.cout_groups;
-    if t >= params.tile_count {
-        return;
-    }
+// The output tile of tile t, group og before its bias: Aᵀ along the rows of M, then along the
+// columns; column c of the tile is `c<c>`, its rows v0 … v5.
+struct Tile6 {
+    c0: Six,
+    c1: Six,
+    c2: Six,
+    c3: Six,
+    c4: Six,
+    c5: Six,
+}
+
+fn output_tile(t: u32, og: u32) -> Tile6 {
     // M by units of 4 ξ (`XI_UNIT`), as V: row a of the transformed tile is units 2·a and 2·a + 1.
     let stride = 2u * params.cout_groups * params.tiles_padded;
     let base = 2u * (t * params.cout_groups + og);
-    let bias = load_weight(params.bias_offset + og);
-
     let m0 = load_m_row(base + 0u * stride, stride);
     let r0 = output_line(m0.v0, m0.v1, m0.v2, m0.v3, m0.v4, m0.v5, m0.v6, m0.v7);
     let m1 = load_m_row(base + 2u * stride, stride);
@@ -500,48 +606,105 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     let r6 = output_line(m6.v0, m6.v1, m6.v2, m6.v3, m6.v4, m6.v5, m6.v6, m6.v7);
     let m7 = load_m_row(base + 14u * stride, stride);
     let r7 = output_line(m7.v0, m7.v1, m7.v2, m7.v3, m7.v4, m7.v5, m7.v6, m7.v7);
+    return Tile6(
+        output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0),
+        output_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1),
+        output_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2),
+        output_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3),
+        output_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4),
+        output_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5),
+    );
+}
+
+// Stores pixels (row, col) and (row, col + 1), col even, into the output band in pixel pairs
+// (`[(row − out_buf_row0)·out_width/2 + col/2][group][col % 2]`; the canvas width is even).
+fn store_pixel_pair(row: u32, col: u32, og: u32, v: vec4<f32>, w: vec4<f32>) {
+    if row < params.out_row0 + params.out_rows && col < params.out_width {
+        let j = ((row - params.out_buf_row0) * (params.out_width / 2u) + col / 2u) * params.cout_groups + og;
+        store_output_pair(j, activate(v, params.leaky), activate(w, params.leaky));
+    }
+}
+
+// Neighbouring invocations take neighbouring channel groups of one tile. The output is a tensor
+// of single pixels (for OPM block 5, which is not Winograd).
+@compute @workgroup_size(64, 1, 1)
+fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
+    let og = id.x % params.cout_groups;
+    let t = id.x / params.cout_groups;
+    if t >= params.tile_count {
+        return;
+    }
+    let bias = load_weight(params.bias_offset + og);
+    let o = output_tile(t, og);
     let row = params.out_row0 + (t / params.tiles_x) * TILE;
     let col = (t % params.tiles_x) * TILE;
-    let c0 = output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0);
-    store_pixel(row + 0u, col + 0u, og, c0.v0 + bias);
-    store_pixel(row + 1u, col + 0u, og, c0.v1 + bias);
-    store_pixel(row + 2u, col + 0u, og, c0.v2 + bias);
-    store_pixel(row + 3u, col + 0u, og, c0.v3 + bias);
-    store_pixel(row + 4u, col + 0u, og, c0.v4 + bias);
-    store_pixel(row + 5u, col + 0u, og, c0.v5 + bias);
-    let c1 = output_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1);
-    store_pixel(row + 0u, col + 1u, og, c1.v0 + bias);
-    store_pixel(row + 1u, col + 1u, og, c1.v1 + bias);
-    store_pixel(row + 2u, col + 1u, og, c1.v2 + bias);
-    store_pixel(row + 3u, col + 1u, og, c1.v3 + bias);
-    store_pixel(row + 4u, col + 1u, og, c1.v4 + bias);
-    store_pixel(row + 5u, col + 1u, og, c1.v5 + bias);
-    let c2 = output_line(r0.v2, r1.v2, r2.v2, r3.v2, r4.v2, r5.v2, r6.v2, r7.v2);
-    store_pixel(row + 0u, col + 2u, og, c2.v0 + bias);
-    store_pixel(row + 1u, col + 2u, og, c2.v1 + bias);
-    store_pixel(row + 2u, col + 2u, og, c2.v2 + bias);
-    store_pixel(row + 3u, col + 2u, og, c2.v3 + bias);
-    store_pixel(row + 4u, col + 2u, og, c2.v4 + bias);
-    store_pixel(row + 5u, col + 2u, og, c2.v5 + bias);
-    let c3 = output_line(r0.v3, r1.v3, r2.v3, r3.v3, r4.v3, r5.v3, r6.v3, r7.v3);
-    store_pixel(row + 0u, col + 3u, og, c3.v0 + bias);
-    store_pixel(row + 1u, col + 3u, og, c3.v1 + bias);
-    store_pixel(row + 2u, col + 3u, og, c3.v2 + bias);
-    store_pixel(row + 3u, col + 3u, og, c3.v3 + bias);
-    store_pixel(row + 4u, col + 3u, og, c3.v4 + bias);
-    store_pixel(row + 5u, col + 3u, og, c3.v5 + bias);
-    let c4 = output_line(r0.v4, r1.v4, r2.v4, r3.v4, r4.v4, r5.v4, r6.v4, r7.v4);
-    store_pixel(row + 0u, col + 4u, og, c4.v0 + bias);
-    store_pixel(row + 1u, col + 4u, og, c4.v1 + bias);
-    store_pixel(row + 2u, col + 4u, og, c4.v2 + bias);
-    store_pixel(row + 3u, col + 4u, og, c4.v3 + bias);
-    store_pixel(row + 4u, col + 4u, og, c4.v4 + bias);
-    store_pixel(row + 5u, col + 4u, og, c4.v5 + bias);
-    let c5 = output_line(r0.v5, r1.v5, r2.v5, r3.v5, r4.v5, r5.v5, r6.v5, r7.v5);
-    store_pixel(row + 0u, col + 5u, og, c5.v0 + bias);
-    store_pixel(row + 1u, col + 5u, og, c5.v1 + bias);
-    store_pixel(row + 2u, col + 5u, og, c5.v2 + bias);
-    store_pixel(row + 3u, col + 5u, og, c5.v3 + bias);
-    store_pixel(row + 4u, col + 5u, og, c5.v4 + bias);
-    store_pixel(row + 5u, col + 5u, og, c5.v5 + bias);
+    store_pixel(row + 0u, col + 0u, og, o.c0.v0 + bias);
+    store_pixel(row + 1u, col + 0u, og, o.c0.v1 + bias);
+    store_pixel(row + 2u, col + 0u, og, o.c0.v2 + bias);
+    store_pixel(row + 3u, col + 0u, og, o.c0.v3 + bias);
+    store_pixel(row + 4u, col + 0u, og, o.c0.v4 + bias);
+    store_pixel(row + 5u, col + 0u, og, o.c0.v5 + bias);
+    store_pixel(row + 0u, col + 1u, og, o.c1.v0 + bias);
+    store_pixel(row + 1u, col + 1u, og, o.c1.v1 + bias);
+    store_pixel(row + 2u, col + 1u, og, o.c1.v2 + bias);
+    store_pixel(row + 3u, col + 1u, og, o.c1.v3 + bias);
+    store_pixel(row + 4u, col + 1u, og, o.c1.v4 + bias);
+    store_pixel(row + 5u, col + 1u, og, o.c1.v5 + bias);
+    store_pixel(row + 0u, col + 2u, og, o.c2.v0 + bias);
+    store_pixel(row + 1u, col + 2u, og, o.c2.v1 + bias);
+    store_pixel(row + 2u, col + 2u, og, o.c2.v2 + bias);
+    store_pixel(row + 3u, col + 2u, og, o.c2.v3 + bias);
+    store_pixel(row + 4u, col + 2u, og, o.c2.v4 + bias);
+    store_pixel(row + 5u, col + 2u, og, o.c2.v5 + bias);
+    store_pixel(row + 0u, col + 3u, og, o.c3.v0 + bias);
+    store_pixel(row + 1u, col + 3u, og, o.c3.v1 + bias);
+    store_pixel(row + 2u, col + 3u, og, o.c3.v2 + bias);
+    store_pixel(row + 3u, col + 3u, og, o.c3.v3 + bias);
+    store_pixel(row + 4u, col + 3u, og, o.c3.v4 + bias);
+    store_pixel(row + 5u, col + 3u, og, o.c3.v5 + bias);
+    store_pixel(row + 0u, col + 4u, og, o.c4.v0 + bias);
+    store_pixel(row + 1u, col + 4u, og, o.c4.v1 + bias);
+    store_pixel(row + 2u, col + 4u, og, o.c4.v2 + bias);
+    store_pixel(row + 3u, col + 4u, og, o.c4.v3 + bias);
+    store_pixel(row + 4u, col + 4u, og, o.c4.v4 + bias);
+    store_pixel(row + 5u, col + 4u, og, o.c4.v5 + bias);
+    store_pixel(row + 0u, col + 5u, og, o.c5.v0 + bias);
+    store_pixel(row + 1u, col + 5u, og, o.c5.v1 + bias);
+    store_pixel(row + 2u, col + 5u, og, o.c5.v2 + bias);
+    store_pixel(row + 3u, col + 5u, og, o.c5.v3 + bias);
+    store_pixel(row + 4u, col + 5u, og, o.c5.v4 + bias);
+    store_pixel(row + 5u, col + 5u, og, o.c5.v5 + bias);
+}
+
+// As `winograd_output`, writing the output band in pixel pairs for a Winograd layer next
+// (`winograd_input_paired`): 18 stores of 32 bytes instead of 36 of 16.
+@compute @workgroup_size(64, 1, 1)
+fn winograd_output_paired(@builtin(global_invocation_id) id: vec3<u32>) {
+    let og = id.x % params.cout_groups;
+    let t = id.x / params.cout_groups;
+    if t >= params.tile_count {
+        return;
+    }
+    let bias = load_weight(params.bias_offset + og);
+    let o = output_tile(t, og);
+    let row = params.out_row0 + (t / params.tiles_x) * TILE;
+    let col = (t % params.tiles_x) * TILE;
+    store_pixel_pair(row + 0u, col + 0u, og, o.c0.v0 + bias, o.c1.v0 + bias);
+    store_pixel_pair(row + 1u, col + 0u, og, o.c0.v1 + bias, o.c1.v1 + bias);
+    store_pixel_pair(row + 2u, col + 0u, og, o.c0.v2 + bias, o.c1.v2 + bias);
+    store_pixel_pair(row + 3u, col + 0u, og, o.c0.v3 + bias, o.c1.v3 + bias);
+    store_pixel_pair(row + 4u, col + 0u, og, o.c0.v4 + bias, o.c1.v4 + bias);
+    store_pixel_pair(row + 5u, col + 0u, og, o.c0.v5 + bias, o.c1.v5 + bias);
+    store_pixel_pair(row + 0u, col + 2u, og, o.c2.v0 + bias, o.c3.v0 + bias);
+    store_pixel_pair(row + 1u, col + 2u, og, o.c2.v1 + bias, o.c3.v1 + bias);
+    store_pixel_pair(row + 2u, col + 2u, og, o.c2.v2 + bias, o.c3.v2 + bias);
+    store_pixel_pair(row + 3u, col + 2u, og, o.c2.v3 + bias, o.c3.v3 + bias);
+    store_pixel_pair(row + 4u, col + 2u, og, o.c2.v4 + bias, o.c3.v4 + bias);
+    store_pixel_pair(row + 5u, col + 2u, og, o.c2.v5 + bias, o.c3.v5 + bias);
+    store_pixel_pair(row + 0u, col + 4u, og, o.c4.v0 + bias, o.c5.v0 + bias);
+    store_pixel_pair(row + 1u, col + 4u, og, o.c4.v1 + bias, o.c5.v1 + bias);
+    store_pixel_pair(row + 2u, col + 4u, og, o.c4.v2 + bias, o.c5.v2 + bias);
+    store_pixel_pair(row + 3u, col + 4u, og, o.c4.v3 + bias, o.c5.v3 + bias);
+    store_pixel_pair(row + 4u, col + 4u, og, o.c4.v4 + bias, o.c5.v4 + bias);
+    store_pixel_pair(row + 5u, col + 4u, og, o.c4.v5 + bias, o.c5.v5 + bias);
 }

@@ -444,9 +444,11 @@ pub fn run(
 pub(crate) fn kernel_label(kernel: Kernel) -> String {
     match kernel {
         Kernel::WinogradInput
+        | Kernel::WinogradInputPaired
         | Kernel::WinogradGemm32
         | Kernel::WinogradGemm64
-        | Kernel::WinogradOutput => "Winograd F(6×6,3×3)".to_string(),
+        | Kernel::WinogradOutput
+        | Kernel::WinogradOutputPaired => "Winograd F(6×6,3×3)".to_string(),
         other => format!("{other:?}"),
     }
 }

@@ -133,6 +133,9 @@ pub enum Kernel {
     Deconv4x4Tiled12,
     /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
     WinogradInput,
+    /// conv3x3_winograd.wgsl `winograd_input_paired` (the same, reading a tensor in pixel
+    /// pairs: the output of a Winograd layer).
+    WinogradInputPaired,
     /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
     WinogradGemm32,
     /// conv3x3_winograd.wgsl `winograd_gemm64` (64 output channels per invocation; layers with
@@ -140,6 +143,9 @@ pub enum Kernel {
     WinogradGemm64,
     /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
     WinogradOutput,
+    /// conv3x3_winograd.wgsl `winograd_output_paired` (the same, writing the tensor in pixel
+    /// pairs for a Winograd layer next).
+    WinogradOutputPaired,
     /// resample.wgsl `downsample_frame` (half-resolution mode).
     DownsampleFrame,
     /// resample.wgsl `fuse_upsampled` (half-resolution mode).

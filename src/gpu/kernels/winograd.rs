@@ -22,6 +22,11 @@ pub const FAMILY: Family = Family {
             layout: LayoutKind::Layer,
         },
         EntryPoint {
+            kernel: Kernel::WinogradInputPaired,
+            name: "winograd_input_paired",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
             kernel: Kernel::WinogradGemm32,
             name: "winograd_gemm32",
             layout: LayoutKind::Layer,
@@ -34,6 +39,11 @@ pub const FAMILY: Family = Family {
         EntryPoint {
             kernel: Kernel::WinogradOutput,
             name: "winograd_output",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
+            kernel: Kernel::WinogradOutputPaired,
+            name: "winograd_output_paired",
             layout: LayoutKind::Layer,
         },
     ],

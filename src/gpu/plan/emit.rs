@@ -334,6 +334,19 @@ impl<'a> Emitter<'a> {
             Band::B => Band::A,
         };
         let step = Step::Opm(rows.layer);
+        // Between two Winograd layers the tensor is in pixel pairs (conv3x3_winograd.wgsl
+        // `store_pixel_pair`), which only the Winograd transforms read and write.
+        let paired_input = rows.layer > 0 && self.winograd_weights(rows.layer - 1).is_some();
+        let paired_output = rows.layer + 1 < self.weights.opm.len()
+            && self.winograd_weights(rows.layer + 1).is_some();
+        let input_kernel = match paired_input {
+            true => Kernel::WinogradInputPaired,
+            false => Kernel::WinogradInput,
+        };
+        let output_kernel = match paired_output {
+            true => Kernel::WinogradOutputPaired,
+            false => Kernel::WinogradOutput,
+        };
         for chunk in self.layout.winograd_chunks(rows.layer, rows.output.clone()) {
             let tile_count = tiles_x * chunk.len().div_ceil(WINOGRAD_TILE);
             let padded = tile_count.next_multiple_of(winograd::GEMM_TILES);
@@ -368,7 +381,7 @@ impl<'a> Emitter<'a> {
             let passes = [
                 (
                     "input transform",
-                    Kernel::WinogradInput,
+                    input_kernel,
                     GroupId::WinogradInput(source),
                     input,
                     0,
@@ -383,7 +396,7 @@ impl<'a> Emitter<'a> {
                 ),
                 (
                     "output transform",
-                    Kernel::WinogradOutput,
+                    output_kernel,
                     GroupId::WinogradOutput(target),
                     output,
                     0,

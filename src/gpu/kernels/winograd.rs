@@ -78,6 +78,22 @@ pub fn gemm_kernel(cout_groups: u32) -> Kernel {
     }
 }
 
+/// The input and output transforms of a Winograd layer whose previous and next layers do or do
+/// not run as Winograd: between two Winograd layers the activation is in pixel pairs, which
+/// only `winograd_output_paired` writes and `winograd_input_paired` reads (ARCHITECTURE.md
+/// "Winograd").
+pub fn transform_kernels(previous_winograd: bool, next_winograd: bool) -> (Kernel, Kernel) {
+    let input = match previous_winograd {
+        true => Kernel::WinogradInputPaired,
+        false => Kernel::WinogradInput,
+    };
+    let output = match next_winograd {
+        true => Kernel::WinogradOutputPaired,
+        false => Kernel::WinogradOutput,
+    };
+    (input, output)
+}
+
 /// The workgroups of one chunk of `tile_count` tiles: (input transform, GEMM — the
 /// [`gemm_kernel`] of `cout_groups` —, output transform).
 pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32; 3]; 3] {
@@ -259,6 +275,29 @@ mod tests {
 
     /// The network's Winograd layers: blocks 1–3 (cout 128, 128, 64) take the 64-channel GEMM,
     /// block 4 (cout 32) the 32-channel one, and each grid covers every output channel once.
+    #[test]
+    fn only_a_winograd_neighbour_gets_pixel_pairs() {
+        use Kernel::*;
+        // OPM blocks 0 … 5: 1–4 run as Winograd.
+        let winograd = [false, true, true, true, true, false];
+        let kernels: Vec<_> = (1..=4)
+            .map(|l| transform_kernels(winograd[l - 1], winograd[l + 1]))
+            .collect();
+        assert_eq!(
+            kernels,
+            [
+                (WinogradInput, WinogradOutputPaired),
+                (WinogradInputPaired, WinogradOutputPaired),
+                (WinogradInputPaired, WinogradOutputPaired),
+                (WinogradInputPaired, WinogradOutput),
+            ]
+        );
+        assert_eq!(
+            transform_kernels(false, false),
+            (WinogradInput, WinogradOutput)
+        );
+    }
+
     #[test]
     fn gemm_kernel_and_grid_follow_cout() {
         for (cout, kernel, blocks) in [

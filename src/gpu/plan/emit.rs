@@ -334,19 +334,12 @@ impl<'a> Emitter<'a> {
             Band::B => Band::A,
         };
         let step = Step::Opm(rows.layer);
-        // Between two Winograd layers the tensor is in pixel pairs (conv3x3_winograd.wgsl
-        // `store_pixel_pair`), which only the Winograd transforms read and write.
-        let paired_input = rows.layer > 0 && self.winograd_weights(rows.layer - 1).is_some();
-        let paired_output = rows.layer + 1 < self.weights.opm.len()
-            && self.winograd_weights(rows.layer + 1).is_some();
-        let input_kernel = match paired_input {
-            true => Kernel::WinogradInputPaired,
-            false => Kernel::WinogradInput,
-        };
-        let output_kernel = match paired_output {
-            true => Kernel::WinogradOutputPaired,
-            false => Kernel::WinogradOutput,
-        };
+        // Between two Winograd layers the tensor is in pixel pairs.
+        let (input_kernel, output_kernel) = winograd::transform_kernels(
+            rows.layer > 0 && self.winograd_weights(rows.layer - 1).is_some(),
+            rows.layer + 1 < self.weights.opm.len()
+                && self.winograd_weights(rows.layer + 1).is_some(),
+        );
         for chunk in self.layout.winograd_chunks(rows.layer, rows.output.clone()) {
             let tile_count = tiles_x * chunk.len().div_ceil(WINOGRAD_TILE);
             let padded = tile_count.next_multiple_of(winograd::GEMM_TILES);

@@ -145,89 +145,18 @@ struct Rows8 {
     r7: Eight,
 }
 
-// The rows of the patch whose top left sample is (y, x), from a tensor of single pixels.
-fn patch_rows(y: i32, x: i32, g: u32) -> Rows8 {
-    let r0 = input_line(
-        pixel(y + 0, x + 0, g),
-        pixel(y + 0, x + 1, g),
-        pixel(y + 0, x + 2, g),
-        pixel(y + 0, x + 3, g),
-        pixel(y + 0, x + 4, g),
-        pixel(y + 0, x + 5, g),
-        pixel(y + 0, x + 6, g),
-        pixel(y + 0, x + 7, g),
+// Row y after Bᵀ of a patch whose first column is x, from a tensor of single pixels.
+fn patch_row(y: i32, x: i32, g: u32) -> Eight {
+    return input_line(
+        pixel(y, x, g),
+        pixel(y, x + 1, g),
+        pixel(y, x + 2, g),
+        pixel(y, x + 3, g),
+        pixel(y, x + 4, g),
+        pixel(y, x + 5, g),
+        pixel(y, x + 6, g),
+        pixel(y, x + 7, g),
     );
-    let r1 = input_line(
-        pixel(y + 1, x + 0, g),
-        pixel(y + 1, x + 1, g),
-        pixel(y + 1, x + 2, g),
-        pixel(y + 1, x + 3, g),
-        pixel(y + 1, x + 4, g),
-        pixel(y + 1, x + 5, g),
-        pixel(y + 1, x + 6, g),
-        pixel(y + 1, x + 7, g),
-    );
-    let r2 = input_line(
-        pixel(y + 2, x + 0, g),
-        pixel(y + 2, x + 1, g),
-        pixel(y + 2, x + 2, g),
-        pixel(y + 2, x + 3, g),
-        pixel(y + 2, x + 4, g),
-        pixel(y + 2, x + 5, g),
-        pixel(y + 2, x + 6, g),
-        pixel(y + 2, x + 7, g),
-    );
-    let r3 = input_line(
-        pixel(y + 3, x + 0, g),
-        pixel(y + 3, x + 1, g),
-        pixel(y + 3, x + 2, g),
-        pixel(y + 3, x + 3, g),
-        pixel(y + 3, x + 4, g),
-        pixel(y + 3, x + 5, g),
-        pixel(y + 3, x + 6, g),
-        pixel(y + 3, x + 7, g),
-    );
-    let r4 = input_line(
-        pixel(y + 4, x + 0, g),
-        pixel(y + 4, x + 1, g),
-        pixel(y + 4, x + 2, g),
-        pixel(y + 4, x + 3, g),
-        pixel(y + 4, x + 4, g),
-        pixel(y + 4, x + 5, g),
-        pixel(y + 4, x + 6, g),
-        pixel(y + 4, x + 7, g),
-    );
-    let r5 = input_line(
-        pixel(y + 5, x + 0, g),
-        pixel(y + 5, x + 1, g),
-        pixel(y + 5, x + 2, g),
-        pixel(y + 5, x + 3, g),
-        pixel(y + 5, x + 4, g),
-        pixel(y + 5, x + 5, g),
-        pixel(y + 5, x + 6, g),
-        pixel(y + 5, x + 7, g),
-    );
-    let r6 = input_line(
-        pixel(y + 6, x + 0, g),
-        pixel(y + 6, x + 1, g),
-        pixel(y + 6, x + 2, g),
-        pixel(y + 6, x + 3, g),
-        pixel(y + 6, x + 4, g),
-        pixel(y + 6, x + 5, g),
-        pixel(y + 6, x + 6, g),
-        pixel(y + 6, x + 7, g),
-    );
-    let r7 = input_line(
-        pixel(y + 7, x + 0, g),
-        pixel(y + 7, x + 1, g),
-        pixel(y + 7, x + 2, g),
-        pixel(y + 7, x + 3, g),
-        pixel(y + 7, x + 4, g),
-        pixel(y + 7, x + 5, g),
-        pixel(y + 7, x + 6, g),
-        pixel(y + 7, x + 7, g),
-    );
-    return Rows8(r0, r1, r2, r3, r4, r5, r6, r7);
 }
 
 // Pixel pair `p` (columns 2p and 2p + 1) of row `row` of a tensor in pixel pairs, group g; zero
@@ -241,59 +170,59 @@ fn pixel_pair(row: i32, p: i32, g: u32) -> VecPair {
     return VecPair(select(vec4<f32>(0.0), v.a, inside), select(vec4<f32>(0.0), v.b, inside));
 }
 
-// As `patch_rows`, from a tensor in pixel pairs: a tile's patch starts at an odd column (6·tx − 1),
-// so its 8 columns are the second half of pair p0, pairs p0 + 1 … p0 + 3 and the first half of
-// p0 + 4: 5 loads per row instead of 8.
+// As `patch_row`, from a tensor in pixel pairs: a tile's patch starts at an odd column
+// (6·tx − 1), so its 8 columns are the second half of pair p0, pairs p0 + 1 … p0 + 3 and the
+// first half of p0 + 4: 5 loads per row instead of 8.
+fn paired_row(y: i32, p0: i32, g: u32) -> Eight {
+    let q0 = pixel_pair(y, p0, g);
+    let q1 = pixel_pair(y, p0 + 1, g);
+    let q2 = pixel_pair(y, p0 + 2, g);
+    let q3 = pixel_pair(y, p0 + 3, g);
+    let q4 = pixel_pair(y, p0 + 4, g);
+    return input_line(q0.b, q1.a, q1.b, q2.a, q2.b, q3.a, q3.b, q4.a);
+}
+
+// The rows of the patch whose top left sample is (y, x), from single pixels (`patch_row`). The
+// paired builder below is its own function, not a flag: an entry point may statically use only
+// one view of a binding (storage_u64.wgsl's `input` or `input_pairs`).
+fn patch_rows(y: i32, x: i32, g: u32) -> Rows8 {
+    return Rows8(
+        patch_row(y, x, g),
+        patch_row(y + 1, x, g),
+        patch_row(y + 2, x, g),
+        patch_row(y + 3, x, g),
+        patch_row(y + 4, x, g),
+        patch_row(y + 5, x, g),
+        patch_row(y + 6, x, g),
+        patch_row(y + 7, x, g),
+    );
+}
+
+// As `patch_rows`, from pixel pairs, pair p0 holding the patch's first column (`paired_row`).
 fn patch_rows_paired(y: i32, p0: i32, g: u32) -> Rows8 {
-    let q00 = pixel_pair(y + 0, p0 + 0, g);
-    let q01 = pixel_pair(y + 0, p0 + 1, g);
-    let q02 = pixel_pair(y + 0, p0 + 2, g);
-    let q03 = pixel_pair(y + 0, p0 + 3, g);
-    let q04 = pixel_pair(y + 0, p0 + 4, g);
-    let r0 = input_line(q00.b, q01.a, q01.b, q02.a, q02.b, q03.a, q03.b, q04.a);
-    let q10 = pixel_pair(y + 1, p0 + 0, g);
-    let q11 = pixel_pair(y + 1, p0 + 1, g);
-    let q12 = pixel_pair(y + 1, p0 + 2, g);
-    let q13 = pixel_pair(y + 1, p0 + 3, g);
-    let q14 = pixel_pair(y + 1, p0 + 4, g);
-    let r1 = input_line(q10.b, q11.a, q11.b, q12.a, q12.b, q13.a, q13.b, q14.a);
-    let q20 = pixel_pair(y + 2, p0 + 0, g);
-    let q21 = pixel_pair(y + 2, p0 + 1, g);
-    let q22 = pixel_pair(y + 2, p0 + 2, g);
-    let q23 = pixel_pair(y + 2, p0 + 3, g);
-    let q24 = pixel_pair(y + 2, p0 + 4, g);
-    let r2 = input_line(q20.b, q21.a, q21.b, q22.a, q22.b, q23.a, q23.b, q24.a);
-    let q30 = pixel_pair(y + 3, p0 + 0, g);
-    let q31 = pixel_pair(y + 3, p0 + 1, g);
-    let q32 = pixel_pair(y + 3, p0 + 2, g);
-    let q33 = pixel_pair(y + 3, p0 + 3, g);
-    let q34 = pixel_pair(y + 3, p0 + 4, g);
-    let r3 = input_line(q30.b, q31.a, q31.b, q32.a, q32.b, q33.a, q33.b, q34.a);
-    let q40 = pixel_pair(y + 4, p0 + 0, g);
-    let q41 = pixel_pair(y + 4, p0 + 1, g);
-    let q42 = pixel_pair(y + 4, p0 + 2, g);
-    let q43 = pixel_pair(y + 4, p0 + 3, g);
-    let q44 = pixel_pair(y + 4, p0 + 4, g);
-    let r4 = input_line(q40.b, q41.a, q41.b, q42.a, q42.b, q43.a, q43.b, q44.a);
-    let q50 = pixel_pair(y + 5, p0 + 0, g);
-    let q51 = pixel_pair(y + 5, p0 + 1, g);
-    let q52 = pixel_pair(y + 5, p0 + 2, g);
-    let q53 = pixel_pair(y + 5, p0 + 3, g);
-    let q54 = pixel_pair(y + 5, p0 + 4, g);
-    let r5 = input_line(q50.b, q51.a, q51.b, q52.a, q52.b, q53.a, q53.b, q54.a);
-    let q60 = pixel_pair(y + 6, p0 + 0, g);
-    let q61 = pixel_pair(y + 6, p0 + 1, g);
-    let q62 = pixel_pair(y + 6, p0 + 2, g);
-    let q63 = pixel_pair(y + 6, p0 + 3, g);
-    let q64 = pixel_pair(y + 6, p0 + 4, g);
-    let r6 = input_line(q60.b, q61.a, q61.b, q62.a, q62.b, q63.a, q63.b, q64.a);
-    let q70 = pixel_pair(y + 7, p0 + 0, g);
-    let q71 = pixel_pair(y + 7, p0 + 1, g);
-    let q72 = pixel_pair(y + 7, p0 + 2, g);
-    let q73 = pixel_pair(y + 7, p0 + 3, g);
-    let q74 = pixel_pair(y + 7, p0 + 4, g);
-    let r7 = input_line(q70.b, q71.a, q71.b, q72.a, q72.b, q73.a, q73.b, q74.a);
-    return Rows8(r0, r1, r2, r3, r4, r5, r6, r7);
+    return Rows8(
+        paired_row(y, p0, g),
+        paired_row(y + 1, p0, g),
+        paired_row(y + 2, p0, g),
+        paired_row(y + 3, p0, g),
+        paired_row(y + 4, p0, g),
+        paired_row(y + 5, p0, g),
+        paired_row(y + 6, p0, g),
+        paired_row(y + 7, p0, g),
+    );
+}
+
+// Stores columns 4p … 4p + 3 of a transformed patch (`a` … `d`, each after Bᵀ): their row r is
+// unit 2·r + p of V, at pair `j` + 2·r·`stride` where `j` holds unit p.
+fn store_v_columns(j: u32, stride: u32, a: Eight, b: Eight, c: Eight, d: Eight) {
+    store_v_unit(j, a.v0, b.v0, c.v0, d.v0);
+    store_v_unit(j + 2u * stride, a.v1, b.v1, c.v1, d.v1);
+    store_v_unit(j + 4u * stride, a.v2, b.v2, c.v2, d.v2);
+    store_v_unit(j + 6u * stride, a.v3, b.v3, c.v3, d.v3);
+    store_v_unit(j + 8u * stride, a.v4, b.v4, c.v4, d.v4);
+    store_v_unit(j + 10u * stride, a.v5, b.v5, c.v5, d.v5);
+    store_v_unit(j + 12u * stride, a.v6, b.v6, c.v6, d.v6);
+    store_v_unit(j + 14u * stride, a.v7, b.v7, c.v7, d.v7);
 }
 
 // Bᵀ along the columns of `r`, and V of tile t, group g stored by units of 4 ξ (`XI_UNIT`):
@@ -301,30 +230,22 @@ fn patch_rows_paired(y: i32, p0: i32, g: u32) -> Rows8 {
 fn store_v(t: u32, g: u32, r: Rows8) {
     let stride = 2u * params.cin_groups * params.tiles_padded;
     let base = 2u * (t * params.cin_groups + g);
-    let c0 = input_line(r.r0.v0, r.r1.v0, r.r2.v0, r.r3.v0, r.r4.v0, r.r5.v0, r.r6.v0, r.r7.v0);
-    let c1 = input_line(r.r0.v1, r.r1.v1, r.r2.v1, r.r3.v1, r.r4.v1, r.r5.v1, r.r6.v1, r.r7.v1);
-    let c2 = input_line(r.r0.v2, r.r1.v2, r.r2.v2, r.r3.v2, r.r4.v2, r.r5.v2, r.r6.v2, r.r7.v2);
-    let c3 = input_line(r.r0.v3, r.r1.v3, r.r2.v3, r.r3.v3, r.r4.v3, r.r5.v3, r.r6.v3, r.r7.v3);
-    store_v_unit(base + 0u * stride, c0.v0, c1.v0, c2.v0, c3.v0);
-    store_v_unit(base + 2u * stride, c0.v1, c1.v1, c2.v1, c3.v1);
-    store_v_unit(base + 4u * stride, c0.v2, c1.v2, c2.v2, c3.v2);
-    store_v_unit(base + 6u * stride, c0.v3, c1.v3, c2.v3, c3.v3);
-    store_v_unit(base + 8u * stride, c0.v4, c1.v4, c2.v4, c3.v4);
-    store_v_unit(base + 10u * stride, c0.v5, c1.v5, c2.v5, c3.v5);
-    store_v_unit(base + 12u * stride, c0.v6, c1.v6, c2.v6, c3.v6);
-    store_v_unit(base + 14u * stride, c0.v7, c1.v7, c2.v7, c3.v7);
-    let c4 = input_line(r.r0.v4, r.r1.v4, r.r2.v4, r.r3.v4, r.r4.v4, r.r5.v4, r.r6.v4, r.r7.v4);
-    let c5 = input_line(r.r0.v5, r.r1.v5, r.r2.v5, r.r3.v5, r.r4.v5, r.r5.v5, r.r6.v5, r.r7.v5);
-    let c6 = input_line(r.r0.v6, r.r1.v6, r.r2.v6, r.r3.v6, r.r4.v6, r.r5.v6, r.r6.v6, r.r7.v6);
-    let c7 = input_line(r.r0.v7, r.r1.v7, r.r2.v7, r.r3.v7, r.r4.v7, r.r5.v7, r.r6.v7, r.r7.v7);
-    store_v_unit(base + 1u * stride, c4.v0, c5.v0, c6.v0, c7.v0);
-    store_v_unit(base + 3u * stride, c4.v1, c5.v1, c6.v1, c7.v1);
-    store_v_unit(base + 5u * stride, c4.v2, c5.v2, c6.v2, c7.v2);
-    store_v_unit(base + 7u * stride, c4.v3, c5.v3, c6.v3, c7.v3);
-    store_v_unit(base + 9u * stride, c4.v4, c5.v4, c6.v4, c7.v4);
-    store_v_unit(base + 11u * stride, c4.v5, c5.v5, c6.v5, c7.v5);
-    store_v_unit(base + 13u * stride, c4.v6, c5.v6, c6.v6, c7.v6);
-    store_v_unit(base + 15u * stride, c4.v7, c5.v7, c6.v7, c7.v7);
+    store_v_columns(
+        base,
+        stride,
+        input_line(r.r0.v0, r.r1.v0, r.r2.v0, r.r3.v0, r.r4.v0, r.r5.v0, r.r6.v0, r.r7.v0),
+        input_line(r.r0.v1, r.r1.v1, r.r2.v1, r.r3.v1, r.r4.v1, r.r5.v1, r.r6.v1, r.r7.v1),
+        input_line(r.r0.v2, r.r1.v2, r.r2.v2, r.r3.v2, r.r4.v2, r.r5.v2, r.r6.v2, r.r7.v2),
+        input_line(r.r0.v3, r.r1.v3, r.r2.v3, r.r3.v3, r.r4.v3, r.r5.v3, r.r6.v3, r.r7.v3),
+    );
+    store_v_columns(
+        base + stride,
+        stride,
+        input_line(r.r0.v4, r.r1.v4, r.r2.v4, r.r3.v4, r.r4.v4, r.r5.v4, r.r6.v4, r.r7.v4),
+        input_line(r.r0.v5, r.r1.v5, r.r2.v5, r.r3.v5, r.r4.v5, r.r5.v5, r.r6.v5, r.r7.v5),
+        input_line(r.r0.v6, r.r1.v6, r.r2.v6, r.r3.v6, r.r4.v6, r.r5.v6, r.r6.v6, r.r7.v6),
+        input_line(r.r0.v7, r.r1.v7, r.r2.v7, r.r3.v7, r.r4.v7, r.r5.v7, r.r6.v7, r.r7.v7),
+    );
 }
 
 // Neighbouring invocations take neighbouring channel groups of one tile, so their loads are
@@ -586,26 +507,24 @@ struct Tile6 {
     c5: Six,
 }
 
+// Row a of M after Aᵀ along it, for the units at pair `j` and `j + stride` (`load_m_row`).
+fn transformed_row(j: u32, stride: u32) -> Six {
+    let m = load_m_row(j, stride);
+    return output_line(m.v0, m.v1, m.v2, m.v3, m.v4, m.v5, m.v6, m.v7);
+}
+
 fn output_tile(t: u32, og: u32) -> Tile6 {
     // M by units of 4 ξ (`XI_UNIT`), as V: row a of the transformed tile is units 2·a and 2·a + 1.
     let stride = 2u * params.cout_groups * params.tiles_padded;
     let base = 2u * (t * params.cout_groups + og);
-    let m0 = load_m_row(base + 0u * stride, stride);
-    let r0 = output_line(m0.v0, m0.v1, m0.v2, m0.v3, m0.v4, m0.v5, m0.v6, m0.v7);
-    let m1 = load_m_row(base + 2u * stride, stride);
-    let r1 = output_line(m1.v0, m1.v1, m1.v2, m1.v3, m1.v4, m1.v5, m1.v6, m1.v7);
-    let m2 = load_m_row(base + 4u * stride, stride);
-    let r2 = output_line(m2.v0, m2.v1, m2.v2, m2.v3, m2.v4, m2.v5, m2.v6, m2.v7);
-    let m3 = load_m_row(base + 6u * stride, stride);
-    let r3 = output_line(m3.v0, m3.v1, m3.v2, m3.v3, m3.v4, m3.v5, m3.v6, m3.v7);
-    let m4 = load_m_row(base + 8u * stride, stride);
-    let r4 = output_line(m4.v0, m4.v1, m4.v2, m4.v3, m4.v4, m4.v5, m4.v6, m4.v7);
-    let m5 = load_m_row(base + 10u * stride, stride);
-    let r5 = output_line(m5.v0, m5.v1, m5.v2, m5.v3, m5.v4, m5.v5, m5.v6, m5.v7);
-    let m6 = load_m_row(base + 12u * stride, stride);
-    let r6 = output_line(m6.v0, m6.v1, m6.v2, m6.v3, m6.v4, m6.v5, m6.v6, m6.v7);
-    let m7 = load_m_row(base + 14u * stride, stride);
-    let r7 = output_line(m7.v0, m7.v1, m7.v2, m7.v3, m7.v4, m7.v5, m7.v6, m7.v7);
+    let r0 = transformed_row(base + 0u * stride, stride);
+    let r1 = transformed_row(base + 2u * stride, stride);
+    let r2 = transformed_row(base + 4u * stride, stride);
+    let r3 = transformed_row(base + 6u * stride, stride);
+    let r4 = transformed_row(base + 8u * stride, stride);
+    let r5 = transformed_row(base + 10u * stride, stride);
+    let r6 = transformed_row(base + 12u * stride, stride);
+    let r7 = transformed_row(base + 14u * stride, stride);
     return Tile6(
         output_line(r0.v0, r1.v0, r2.v0, r3.v0, r4.v0, r5.v0, r6.v0, r7.v0),
         output_line(r0.v1, r1.v1, r2.v1, r3.v1, r4.v1, r5.v1, r6.v1, r7.v1),
@@ -625,8 +544,31 @@ fn store_pixel_pair(row: u32, col: u32, og: u32, v: vec4<f32>, w: vec4<f32>) {
     }
 }
 
+// Column `col` of an output tile whose top row is `row` (rows `c.v0` … `c.v5`) plus `bias`,
+// stored as single pixels.
+fn store_column(row: u32, col: u32, og: u32, c: Six, bias: vec4<f32>) {
+    store_pixel(row, col, og, c.v0 + bias);
+    store_pixel(row + 1u, col, og, c.v1 + bias);
+    store_pixel(row + 2u, col, og, c.v2 + bias);
+    store_pixel(row + 3u, col, og, c.v3 + bias);
+    store_pixel(row + 4u, col, og, c.v4 + bias);
+    store_pixel(row + 5u, col, og, c.v5 + bias);
+}
+
+// Columns `col` (`c`, col even) and `col + 1` (`d`) of an output tile plus `bias`, stored as
+// pixel pairs.
+fn store_column_pair(row: u32, col: u32, og: u32, c: Six, d: Six, bias: vec4<f32>) {
+    store_pixel_pair(row, col, og, c.v0 + bias, d.v0 + bias);
+    store_pixel_pair(row + 1u, col, og, c.v1 + bias, d.v1 + bias);
+    store_pixel_pair(row + 2u, col, og, c.v2 + bias, d.v2 + bias);
+    store_pixel_pair(row + 3u, col, og, c.v3 + bias, d.v3 + bias);
+    store_pixel_pair(row + 4u, col, og, c.v4 + bias, d.v4 + bias);
+    store_pixel_pair(row + 5u, col, og, c.v5 + bias, d.v5 + bias);
+}
+
 // Neighbouring invocations take neighbouring channel groups of one tile. The output is a tensor
-// of single pixels (for OPM block 5, which is not Winograd).
+// of single pixels (for OPM block 5, which is not Winograd). The paired entry point below
+// repeats the head because an entry point may statically use only one view of a binding.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     let og = id.x % params.cout_groups;
@@ -638,42 +580,12 @@ fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
     let o = output_tile(t, og);
     let row = params.out_row0 + (t / params.tiles_x) * TILE;
     let col = (t % params.tiles_x) * TILE;
-    store_pixel(row + 0u, col + 0u, og, o.c0.v0 + bias);
-    store_pixel(row + 1u, col + 0u, og, o.c0.v1 + bias);
-    store_pixel(row + 2u, col + 0u, og, o.c0.v2 + bias);
-    store_pixel(row + 3u, col + 0u, og, o.c0.v3 + bias);
-    store_pixel(row + 4u, col + 0u, og, o.c0.v4 + bias);
-    store_pixel(row + 5u, col + 0u, og, o.c0.v5 + bias);
-    store_pixel(row + 0u, col + 1u, og, o.c1.v0 + bias);
-    store_pixel(row + 1u, col + 1u, og, o.c1.v1 + bias);
-    store_pixel(row + 2u, col + 1u, og, o.c1.v2 + bias);
-    store_pixel(row + 3u, col + 1u, og, o.c1.v3 + bias);
-    store_pixel(row + 4u, col + 1u, og, o.c1.v4 + bias);
-    store_pixel(row + 5u, col + 1u, og, o.c1.v5 + bias);
-    store_pixel(row + 0u, col + 2u, og, o.c2.v0 + bias);
-    store_pixel(row + 1u, col + 2u, og, o.c2.v1 + bias);
-    store_pixel(row + 2u, col + 2u, og, o.c2.v2 + bias);
-    store_pixel(row + 3u, col + 2u, og, o.c2.v3 + bias);
-    store_pixel(row + 4u, col + 2u, og, o.c2.v4 + bias);
-    store_pixel(row + 5u, col + 2u, og, o.c2.v5 + bias);
-    store_pixel(row + 0u, col + 3u, og, o.c3.v0 + bias);
-    store_pixel(row + 1u, col + 3u, og, o.c3.v1 + bias);
-    store_pixel(row + 2u, col + 3u, og, o.c3.v2 + bias);
-    store_pixel(row + 3u, col + 3u, og, o.c3.v3 + bias);
-    store_pixel(row + 4u, col + 3u, og, o.c3.v4 + bias);
-    store_pixel(row + 5u, col + 3u, og, o.c3.v5 + bias);
-    store_pixel(row + 0u, col + 4u, og, o.c4.v0 + bias);
-    store_pixel(row + 1u, col + 4u, og, o.c4.v1 + bias);
-    store_pixel(row + 2u, col + 4u, og, o.c4.v2 + bias);
-    store_pixel(row + 3u, col + 4u, og, o.c4.v3 + bias);
-    store_pixel(row + 4u, col + 4u, og, o.c4.v4 + bias);
-    store_pixel(row + 5u, col + 4u, og, o.c4.v5 + bias);
-    store_pixel(row + 0u, col + 5u, og, o.c5.v0 + bias);
-    store_pixel(row + 1u, col + 5u, og, o.c5.v1 + bias);
-    store_pixel(row + 2u, col + 5u, og, o.c5.v2 + bias);
-    store_pixel(row + 3u, col + 5u, og, o.c5.v3 + bias);
-    store_pixel(row + 4u, col + 5u, og, o.c5.v4 + bias);
-    store_pixel(row + 5u, col + 5u, og, o.c5.v5 + bias);
+    store_column(row, col, og, o.c0, bias);
+    store_column(row, col + 1u, og, o.c1, bias);
+    store_column(row, col + 2u, og, o.c2, bias);
+    store_column(row, col + 3u, og, o.c3, bias);
+    store_column(row, col + 4u, og, o.c4, bias);
+    store_column(row, col + 5u, og, o.c5, bias);
 }
 
 // As `winograd_output`, writing the output band in pixel pairs for a Winograd layer next
@@ -689,22 +601,7 @@ fn winograd_output_paired(@builtin(global_invocation_id) id: vec3<u32>) {
     let o = output_tile(t, og);
     let row = params.out_row0 + (t / params.tiles_x) * TILE;
     let col = (t % params.tiles_x) * TILE;
-    store_pixel_pair(row + 0u, col + 0u, og, o.c0.v0 + bias, o.c1.v0 + bias);
-    store_pixel_pair(row + 1u, col + 0u, og, o.c0.v1 + bias, o.c1.v1 + bias);
-    store_pixel_pair(row + 2u, col + 0u, og, o.c0.v2 + bias, o.c1.v2 + bias);
-    store_pixel_pair(row + 3u, col + 0u, og, o.c0.v3 + bias, o.c1.v3 + bias);
-    store_pixel_pair(row + 4u, col + 0u, og, o.c0.v4 + bias, o.c1.v4 + bias);
-    store_pixel_pair(row + 5u, col + 0u, og, o.c0.v5 + bias, o.c1.v5 + bias);
-    store_pixel_pair(row + 0u, col + 2u, og, o.c2.v0 + bias, o.c3.v0 + bias);
-    store_pixel_pair(row + 1u, col + 2u, og, o.c2.v1 + bias, o.c3.v1 + bias);
-    store_pixel_pair(row + 2u, col + 2u, og, o.c2.v2 + bias, o.c3.v2 + bias);
-    store_pixel_pair(row + 3u, col + 2u, og, o.c2.v3 + bias, o.c3.v3 + bias);
-    store_pixel_pair(row + 4u, col + 2u, og, o.c2.v4 + bias, o.c3.v4 + bias);
-    store_pixel_pair(row + 5u, col + 2u, og, o.c2.v5 + bias, o.c3.v5 + bias);
-    store_pixel_pair(row + 0u, col + 4u, og, o.c4.v0 + bias, o.c5.v0 + bias);
-    store_pixel_pair(row + 1u, col + 4u, og, o.c4.v1 + bias, o.c5.v1 + bias);
-    store_pixel_pair(row + 2u, col + 4u, og, o.c4.v2 + bias, o.c5.v2 + bias);
-    store_pixel_pair(row + 3u, col + 4u, og, o.c4.v3 + bias, o.c5.v3 + bias);
-    store_pixel_pair(row + 4u, col + 4u, og, o.c4.v4 + bias, o.c5.v4 + bias);
-    store_pixel_pair(row + 5u, col + 4u, og, o.c4.v5 + bias, o.c5.v5 + bias);
+    store_column_pair(row, col, og, o.c0, o.c1, bias);
+    store_column_pair(row, col + 2u, og, o.c2, o.c3, bias);
+    store_column_pair(row, col + 4u, og, o.c4, o.c5, bias);
 }

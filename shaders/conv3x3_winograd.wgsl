@@ -23,9 +23,11 @@
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
 // vec4), or, for `winograd_input_paired` and `winograd_output_paired` (between two Winograd
-// layers), in pixel pairs: `[(row − row0)·width/2 + col/2][group][col % 2]`. V: `[((ξ / 4)·tiles_padded + t)·cin_groups + g][ξ % 4]`, M the same with cout_groups
-// and og (`XI_UNIT`, `m_index`), ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row t / tiles_x, column
-// t % tiles_x; its output origin is (out_row0 + 6·(t / tiles_x), 6·(t % tiles_x)).
+// layers), in pixel pairs: `[(row − row0)·width/2 + col/2][group][col % 2]`.
+// V: `[((ξ / 4)·tiles_padded + t)·cin_groups + g][ξ % 4]`, M the same with cout_groups and og
+// (`XI_UNIT`, `m_index`), ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row
+// t / tiles_x, column t % tiles_x; its output origin is (out_row0 + 6·(t / tiles_x),
+// 6·(t % tiles_x)).
 // Weights (vec4): `[block][ξ][g][lane 0..7][k 0..3]`: lane l holds input channel 4g + l/2 and
 // output channels 32·block + 16·(k / 2) + 8·(l % 2) + 4·(k % 2) … +3.
 //

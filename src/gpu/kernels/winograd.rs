@@ -273,8 +273,8 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
 mod tests {
     use super::*;
 
-    /// The network's Winograd layers: blocks 1–3 (cout 128, 128, 64) take the 64-channel GEMM,
-    /// block 4 (cout 32) the 32-channel one, and each grid covers every output channel once.
+    /// Pixel pairs only between two Winograd layers: block 1 reads block 0's single pixels, block 4
+    /// writes single pixels for block 5.
     #[test]
     fn only_a_winograd_neighbour_gets_pixel_pairs() {
         use Kernel::*;
@@ -298,6 +298,8 @@ mod tests {
         );
     }
 
+    /// The network's Winograd layers: blocks 1–3 (cout 128, 128, 64) take the 64-channel GEMM,
+    /// block 4 (cout 32) the 32-channel one, and each grid covers every output channel once.
     #[test]
     fn gemm_kernel_and_grid_follow_cout() {
         for (cout, kernel, blocks) in [

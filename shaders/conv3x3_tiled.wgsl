@@ -13,13 +13,16 @@
 //   conv3x3_tiled16_opm_input    OPM block 0: reads the packed frame [r g b d | s M 0 0], and
 //       adds the position channels' precomputed terms (`add_position_terms`) instead of
 //       convolving them
+//   conv3x3_tiled16_opm_input_paired   the same, writing its output in pixel pairs for a
+//       Winograd block 1 (`winograd_input_paired`, conv3x3_winograd.wgsl)
 //   conv3x3_tiled16_stride2      stride 2 (the DRM's conv1, conv3)
 //   conv3x3_tiled_head           the DRM head: 4×4 px × its 2 output channels (at the end)
 // Layers whose cout is not a multiple of 16 (the DRM's: 12) pad their last pairs with zero
 // weights (`pack_weights` packs an even number of pairs); the padding is neither biased nor
 // stored.
 //
-// Tensors and band rows as in conv3x3.wgsl. Weights: [pair][tap][g][lane 0..7] vec4, where lane
+// Tensors and band rows as in conv3x3.wgsl; the paired entry point's output is in pixel pairs,
+// `[(row − row0)·width/2 + col/2][group][col % 2]` (the canvas width is a multiple of 4). Weights: [pair][tap][g][lane 0..7] vec4, where lane
 // l of output-channel pair `pair` is output channel 8·pair + l and the vec4 holds input channels
 // 4g … 4g+3 (src/gpu/kernels/tiled.rs `pack_weights`). The bias is the direct layout's, per group.
 
@@ -399,9 +402,20 @@ fn group16(t: Tile16, source: u32, y: i32, x: i32, g: u32, wa: u32, wb: u32, tap
     return tap16(r, p.x22, p.x23, p.x32, p.x33, load_weight_texel(wa + 8u * tap_stride), load_weight_texel(wb + 8u * tap_stride));
 }
 
+// A 2×2 tile of 16 channels and where it goes: rows `row`, `row + 1`, columns `col`, `col + 1`
+// (`col` even), output groups og … og+3.
+struct Tile16At {
+    t: Tile16,
+    row: u32,
+    col: u32,
+    og: u32,
+}
+
 // A stride-1 layer: 2×2 px × two output-channel pairs (16 channels) per invocation, so every
 // input load feeds the FMAs of both (measured 1.3–1.5× faster than one pair per invocation).
-fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
+// The entry point stores the tile (`store16` or `store16_paired`: one view of the output
+// binding per entry point).
+fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) -> Tile16At {
     let pair = wg.z * 2u;
     let og = pair * 2u;
     let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
@@ -429,7 +443,7 @@ fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) {
             wb += 8u;
         }
     }
-    store16(row, col, og, t);
+    return Tile16At(t, row, col, og);
 }
 
 // The 2×2 tile's 16 channels from output group `og` on; the second pair's upper half is
@@ -444,6 +458,28 @@ fn store16(row: u32, col: u32, og: u32, t: Tile16) {
         store(row, col + 1u, og + 2u, t.a01.b);
         store(row + 1u, col, og + 2u, t.a10.b);
         store(row + 1u, col + 1u, og + 2u, t.a11.b);
+    }
+}
+
+// Pixels (row, col) and (row, col + 1), `col` even, of output groups og and og + 1 (`p` and
+// `q`, each a Pair of those groups) into the output in pixel pairs: one 32-byte store per group.
+fn store_pixel_pair(row: u32, col: u32, og: u32, p: Pair, q: Pair) {
+    if row < params.out_row0 + params.out_rows && col < params.out_width {
+        let j = ((row - params.out_buf_row0) * (params.out_width / 2u) + col / 2u) * params.cout_groups + og;
+        store_output_pair(j, activate(p.lo, params.leaky), activate(q.lo, params.leaky));
+        if og + 1u < params.cout_groups {
+            store_output_pair(j + 1u, activate(p.hi, params.leaky), activate(q.hi, params.leaky));
+        }
+    }
+}
+
+// As `store16`, in pixel pairs: the tile's columns are one pair, so 8 stores instead of 16.
+fn store16_paired(row: u32, col: u32, og: u32, t: Tile16) {
+    store_pixel_pair(row, col, og, t.a00.a, t.a01.a);
+    store_pixel_pair(row + 1u, col, og, t.a10.a, t.a11.a);
+    if og + 2u < params.cout_groups {
+        store_pixel_pair(row, col, og + 2u, t.a00.b, t.a01.b);
+        store_pixel_pair(row + 1u, col, og + 2u, t.a10.b, t.a11.b);
     }
 }
 
@@ -484,7 +520,8 @@ fn conv3x3_tiled16(
     @builtin(local_invocation_index) local: u32,
     @builtin(subgroup_invocation_id) lane: u32,
 ) {
-    run16(SOURCE_TENSOR, wg, local, lane);
+    let r = run16(SOURCE_TENSOR, wg, local, lane);
+    store16(r.row, r.col, r.og, r.t);
 }
 
 @compute @workgroup_size(64, 1, 1)
@@ -493,7 +530,18 @@ fn conv3x3_tiled16_opm_input(
     @builtin(local_invocation_index) local: u32,
     @builtin(subgroup_invocation_id) lane: u32,
 ) {
-    run16(SOURCE_OPM_INPUT, wg, local, lane);
+    let r = run16(SOURCE_OPM_INPUT, wg, local, lane);
+    store16(r.row, r.col, r.og, r.t);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn conv3x3_tiled16_opm_input_paired(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+) {
+    let r = run16(SOURCE_OPM_INPUT, wg, local, lane);
+    store16_paired(r.row, r.col, r.og, r.t);
 }
 
 @compute @workgroup_size(64, 1, 1)

@@ -22,8 +22,9 @@
 // are all padding skips its loop as a whole: `live_groups`). Layers: cout a multiple of 32.
 //
 // Tensors: input and output bands as in conv3x3.wgsl (`[(row − row0)·width + col][group]`
-// vec4), or, for `winograd_input_paired` and `winograd_output_paired` (between two Winograd
-// layers), in pixel pairs: `[(row − row0)·width/2 + col/2][group][col % 2]`.
+// vec4), or, for `winograd_input_paired` and `winograd_output_paired` (into a Winograd layer
+// from a Winograd layer or the tiled block 0, `conv3x3_tiled16_opm_input_paired`), in pixel
+// pairs: `[(row − row0)·width/2 + col/2][group][col % 2]`.
 // V: `[((ξ / 4)·tiles_padded + t)·cin_groups + g][ξ % 4]`, M the same with cout_groups and og
 // (`XI_UNIT`, `m_index`), ξ = 8·a + b for patch row a, column b. Tile t of the chunk is tile row
 // t / tiles_x, column t % tiles_x; its output origin is (out_row0 + 6·(t / tiles_x),

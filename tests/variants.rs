@@ -210,6 +210,54 @@ fn every_variant_matches_cpu_whole_and_banded() {
     }
 }
 
+/// Block 1 reads block 0's output in pixel pairs when block 0 runs tiled
+/// (`conv3x3_tiled16_opm_input_paired`, position channels per axis a multiple of 4) and in
+/// single pixels when it runs direct (per axis 2 or 6: a position group would straddle the two
+/// tables). Winograd plans of both, whole and in 3-row bands, against the CPU reference
+/// (tolerance as in `every_variant_matches_cpu_whole_and_banded`: `DEFAULT_ULPS`).
+#[test]
+fn winograd_block_one_reads_either_block_zero() {
+    let Some(ctx) = gpu() else { return };
+    let winograd: Vec<Variant> = variants(&ctx.device)
+        .into_iter()
+        .filter(|v| v.conv == ConvAlgorithm::Winograd)
+        .collect();
+    for (i, per_axis) in [6usize, 4, 2].into_iter().enumerate() {
+        let seed = 300 + i as u64;
+        let config = ModelConfig {
+            position_channels_per_axis: per_axis,
+            ..ModelConfig::default()
+        };
+        let weights = Weights::random(config, seed);
+        let frame_data = RandomFrame::new(37, 50, seed);
+        let frame = frame_data.frame(DepthKind::Depth);
+        let reference = cpu::refine(&weights, &frame).expect("cpu");
+        let tol_d = random_tolerance(&reference.refined_disparity, DEFAULT_ULPS);
+        let tol_i = random_tolerance(&reference.refined_inverse_depth, DEFAULT_ULPS);
+        for variant in &winograd {
+            let banded = RefinerOptions {
+                bands: BandOptions {
+                    max_band_rows: Some(3),
+                    max_winograd_tile_rows: Some(1),
+                    ..Default::default()
+                },
+                ..variant.options()
+            };
+            for (what, options) in [("whole", variant.options()), ("3-row bands", banded)] {
+                let out = refiner(&weights, options).unwrap().refine(&frame).unwrap();
+                let (d, o, inv) = errors(&out, &reference);
+                report(&format!(
+                    "{variant} {per_axis} position channels per axis, {what} vs cpu: disparity {d:.2e} occlusion {o:.2e} inverse depth {inv:.2e}"
+                ));
+                assert!(
+                    d <= tol_d && inv <= tol_i && o <= 1e-4,
+                    "{variant} per axis {per_axis} {what}: {d:e} / {inv:e} / {o:e} > {tol_d:e} / {tol_i:e} / 1e-4"
+                );
+            }
+        }
+    }
+}
+
 /// 64-bit storage words move the same bytes as vec4<f32> (shaders/storage_u64.wgsl), so the
 /// subgroup families (tiled, tiled deconvolution, Winograd) give the same bits with either word
 /// size: whole frames and 3-row bands with several Winograd chunks, at sizes with one and with

@@ -121,6 +121,9 @@ pub enum Kernel {
     Conv3x3Tiled16,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
     Conv3x3Tiled16OpmInput,
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input_paired` (the same, writing its output in
+    /// pixel pairs for a Winograd block 1).
+    Conv3x3Tiled16OpmInputPaired,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_stride2` (the DRM's 12-channel stride-2 layers).
     Conv3x3Tiled16Stride2,
     /// conv3x3_tiled.wgsl `conv3x3_tiled_head` (stride 1, 2 output channels: the DRM head).
@@ -134,7 +137,7 @@ pub enum Kernel {
     /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
     WinogradInput,
     /// conv3x3_winograd.wgsl `winograd_input_paired` (the same, reading a tensor in pixel
-    /// pairs: the output of a Winograd layer).
+    /// pairs: the output of a Winograd layer or of the tiled block 0).
     WinogradInputPaired,
     /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
     WinogradGemm32,

@@ -27,6 +27,11 @@ pub const FAMILY: Family = Family {
             layout: LayoutKind::Layer,
         },
         EntryPoint {
+            kernel: Kernel::Conv3x3Tiled16OpmInputPaired,
+            name: "conv3x3_tiled16_opm_input_paired",
+            layout: LayoutKind::Layer,
+        },
+        EntryPoint {
             kernel: Kernel::Conv3x3Tiled16Stride2,
             name: "conv3x3_tiled16_stride2",
             layout: LayoutKind::Layer,
@@ -51,6 +56,15 @@ pub fn kernel(stride: u32) -> Kernel {
     match stride {
         2 => Kernel::Conv3x3Tiled16Stride2,
         _ => Kernel::Conv3x3Tiled16,
+    }
+}
+
+/// The entry point for OPM block 0: writing pixel pairs when the next layer reads them (a
+/// Winograd block 1, `winograd_input_paired`; ARCHITECTURE.md "Winograd").
+pub fn opm_input_kernel(output_in_pairs: bool) -> Kernel {
+    match output_in_pairs {
+        true => Kernel::Conv3x3Tiled16OpmInputPaired,
+        false => Kernel::Conv3x3Tiled16OpmInput,
     }
 }
 

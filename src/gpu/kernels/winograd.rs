@@ -78,16 +78,17 @@ pub fn gemm_kernel(cout_groups: u32) -> Kernel {
     }
 }
 
-/// The input and output transforms of a Winograd layer whose previous and next layers do or do
-/// not run as Winograd: between two Winograd layers the activation is in pixel pairs, which
-/// only `winograd_output_paired` writes and `winograd_input_paired` reads (ARCHITECTURE.md
+/// The input and output transforms of a Winograd layer whose input and output are or are not
+/// in pixel pairs: a Winograd layer's input is in pairs when the previous layer wrote them (a
+/// Winograd layer, or block 0's `conv3x3_tiled16_opm_input_paired`), and it writes pairs when
+/// the next layer runs as Winograd. Only `winograd_input_paired` reads pairs (ARCHITECTURE.md
 /// "Winograd").
-pub fn transform_kernels(previous_winograd: bool, next_winograd: bool) -> (Kernel, Kernel) {
-    let input = match previous_winograd {
+pub fn transform_kernels(input_in_pairs: bool, output_in_pairs: bool) -> (Kernel, Kernel) {
+    let input = match input_in_pairs {
         true => Kernel::WinogradInputPaired,
         false => Kernel::WinogradInput,
     };
-    let output = match next_winograd {
+    let output = match output_in_pairs {
         true => Kernel::WinogradOutputPaired,
         false => Kernel::WinogradOutput,
     };
@@ -273,28 +274,44 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
 mod tests {
     use super::*;
 
-    /// Pixel pairs only between two Winograd layers: block 1 reads block 0's single pixels, block 4
-    /// writes single pixels for block 5.
+    /// Pixel pairs only where the previous layer writes them: block 1 reads them from block 0
+    /// when block 0 runs tiled (`conv3x3_tiled16_opm_input_paired`) and its single pixels when
+    /// it runs direct; block 4 writes single pixels for block 5.
     #[test]
     fn only_a_winograd_neighbour_gets_pixel_pairs() {
         use Kernel::*;
-        // OPM blocks 0 … 5: 1–4 run as Winograd.
+        // OPM blocks 0 … 5: 1–4 run as Winograd; 0 writes pairs (tiled) or not (direct).
         let winograd = [false, true, true, true, true, false];
-        let kernels: Vec<_> = (1..=4)
-            .map(|l| transform_kernels(winograd[l - 1], winograd[l + 1]))
-            .collect();
-        assert_eq!(
-            kernels,
-            [
-                (WinogradInput, WinogradOutputPaired),
-                (WinogradInputPaired, WinogradOutputPaired),
-                (WinogradInputPaired, WinogradOutputPaired),
-                (WinogradInputPaired, WinogradOutput),
-            ]
-        );
+        for block0_pairs in [true, false] {
+            let input_in_pairs = [block0_pairs, true, true, true, true];
+            let kernels: Vec<_> = (1..=4)
+                .map(|l| transform_kernels(input_in_pairs[l - 1], winograd[l + 1]))
+                .collect();
+            let block1_input = match block0_pairs {
+                true => WinogradInputPaired,
+                false => WinogradInput,
+            };
+            assert_eq!(
+                kernels,
+                [
+                    (block1_input, WinogradOutputPaired),
+                    (WinogradInputPaired, WinogradOutputPaired),
+                    (WinogradInputPaired, WinogradOutputPaired),
+                    (WinogradInputPaired, WinogradOutput),
+                ]
+            );
+        }
         assert_eq!(
             transform_kernels(false, false),
             (WinogradInput, WinogradOutput)
+        );
+        assert_eq!(
+            crate::gpu::kernels::tiled::opm_input_kernel(true),
+            Conv3x3Tiled16OpmInputPaired
+        );
+        assert_eq!(
+            crate::gpu::kernels::tiled::opm_input_kernel(false),
+            Conv3x3Tiled16OpmInput
         );
     }
 

@@ -242,6 +242,19 @@ impl<'a> Emitter<'a> {
             .filter(|_| self.conv == ConvAlgorithm::Winograd)
     }
 
+    /// True when OPM layer `layer` writes its output in pixel pairs: when the next layer runs as
+    /// Winograd and reads them (`winograd_input_paired`), and this one is Winograd or block 0 on
+    /// the tiled kernel (`conv3x3_tiled16_opm_input_paired`); ARCHITECTURE.md "Winograd".
+    fn writes_pixel_pairs(&self, layer: usize) -> bool {
+        let next_winograd =
+            layer + 1 < self.weights.opm.len() && self.winograd_weights(layer + 1).is_some();
+        let pairs = match layer {
+            0 => self.tiled_weights(0).is_some(),
+            _ => self.winograd_weights(layer).is_some(),
+        };
+        next_winograd && pairs
+    }
+
     /// The tiled kernel's weights of OPM layer `layer` if it runs tiled in this plan.
     fn tiled_weights(&self, layer: usize) -> Option<u32> {
         let slot = &self.weights.opm[layer];
@@ -298,9 +311,10 @@ impl<'a> Emitter<'a> {
             None => Kernel::Conv3x3,
         };
         let (kernel, group) = match rows.layer {
-            0 if tiled_weights.is_some() => {
-                (Kernel::Conv3x3Tiled16OpmInput, GroupId::OpmInput(rows.band))
-            }
+            0 if tiled_weights.is_some() => (
+                tiled::opm_input_kernel(self.writes_pixel_pairs(0)),
+                GroupId::OpmInput(rows.band),
+            ),
             0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput(rows.band)),
             _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead(rows.band)),
             layer => (inner, GroupId::OpmFrom(Band::read_by(layer))),
@@ -334,11 +348,10 @@ impl<'a> Emitter<'a> {
             Band::B => Band::A,
         };
         let step = Step::Opm(rows.layer);
-        // Between two Winograd layers the tensor is in pixel pairs.
+        // Into a Winograd layer the tensor is in pixel pairs where the previous layer wrote them.
         let (input_kernel, output_kernel) = winograd::transform_kernels(
-            rows.layer > 0 && self.winograd_weights(rows.layer - 1).is_some(),
-            rows.layer + 1 < self.weights.opm.len()
-                && self.winograd_weights(rows.layer + 1).is_some(),
+            rows.layer > 0 && self.writes_pixel_pairs(rows.layer - 1),
+            self.writes_pixel_pairs(rows.layer),
         );
         for chunk in self.layout.winograd_chunks(rows.layer, rows.output.clone()) {
             let tile_count = tiles_x * chunk.len().div_ceil(WINOGRAD_TILE);

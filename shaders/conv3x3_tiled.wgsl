@@ -22,9 +22,10 @@
 // stored.
 //
 // Tensors and band rows as in conv3x3.wgsl; the paired entry point's output is in pixel pairs,
-// `[(row − row0)·width/2 + col/2][group][col % 2]` (the canvas width is a multiple of 4). Weights: [pair][tap][g][lane 0..7] vec4, where lane
-// l of output-channel pair `pair` is output channel 8·pair + l and the vec4 holds input channels
-// 4g … 4g+3 (src/gpu/kernels/tiled.rs `pack_weights`). The bias is the direct layout's, per group.
+// `[(row − row0)·width/2 + col/2][group][col % 2]` (the canvas width is a multiple of 4).
+// Weights: [pair][tap][g][lane 0..7] vec4, where lane l of output-channel pair `pair` is output
+// channel 8·pair + l and the vec4 holds input channels 4g … 4g+3 (src/gpu/kernels/tiled.rs
+// `pack_weights`). The bias is the direct layout's, per group.
 
 // ConvParams: shaders/common.wgsl.
 

@@ -253,7 +253,7 @@ fn store_v(t: u32, g: u32, r: Rows8) {
 
 // Neighbouring invocations take neighbouring channel groups of one tile, so their loads are
 // contiguous, and their stores 32 bytes at a time. The input is a tensor of single pixels (OPM
-// block 0's output).
+// block 0's output where block 0 runs on the direct kernel).
 @compute @workgroup_size(64, 1, 1)
 fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
     let g = id.x % params.cin_groups;

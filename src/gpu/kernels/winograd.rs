@@ -278,7 +278,7 @@ mod tests {
     /// when block 0 runs tiled (`conv3x3_tiled16_opm_input_paired`) and its single pixels when
     /// it runs direct; block 4 writes single pixels for block 5.
     #[test]
-    fn only_a_winograd_neighbour_gets_pixel_pairs() {
+    fn pixel_pairs_only_where_the_previous_layer_writes_them() {
         use Kernel::*;
         // OPM blocks 0 … 5: 1–4 run as Winograd; 0 writes pairs (tiled) or not (direct).
         let winograd = [false, true, true, true, true, false];

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # Runs every test of the project: the Rust suite (CPU reference, GPU engine on whatever Vulkan
-# adapter is present — lavapipe on a plain CPU), the Python reference's pytest suite, and the
-# Python binding (built with `pip install ./bindings/python`) against the CLI and the fixtures.
+# adapter is present — lavapipe on a plain CPU, at 8-, 4- and 16-lane subgroups), the Python
+# reference's pytest suite, and the Python binding (an abi3 wheel built by maturin, installed in a
+# fresh venv with no Rust toolchain on PATH) against the CLI and the fixtures.
 #
 #   DGOR_REQUIRE_GPU=1  make GPU tests fail instead of skip when no adapter exists (CI sets it)
 #   DGOR_VENV=DIR       where the Python venv lives (default ~/.cache/dgor-gpu/venv)
 #   DGOR_SKIP_PYTHON=1  run only the Rust tests
-#   DGOR_SKIP_WIDE=1    skip the second, 512-bit lavapipe run (the whole Rust suite on an
-#                       AVX-512 CPU, the kernel variants' golden tests elsewhere)
+#   DGOR_SKIP_WIDE=1    skip the 512-bit lavapipe run (16-lane subgroups: the whole Rust suite
+#                       on an AVX-512 CPU, the kernel variants' golden tests elsewhere)
+#   DGOR_SKIP_NARROW=1  skip the 128-bit lavapipe run (4-lane subgroups: the subgroup and
+#                       golden tests, on the direct kernels)
 #   DGOR_SKIP_C=1       leave out the C binding (bindings/c: its unit tests, the header check,
 #                       and examples/c built with cmake and compared with the CLI on the sample)
 set -euo pipefail
@@ -31,9 +34,9 @@ if [ -z "$user_cache" ]; then
   export MESA_SHADER_CACHE_DIR="$cache_home/dgor-gpu/mesa-shader-cache-${width_digits:+lp}${width_digits:-default}"
 fi
 # On some AVX-512 CPUs lavapipe's JIT code crashed (SIGSEGV, an aligned 64-byte store to a
-# misaligned address) in every shader that reads a texture: seen 2026-12-18 with Mesa 25.0.7 /
-# LLVM 15 on a VM reporting Intel family 6 model 167, with Mesa's default cache directory only
-# (docs/PERFORMANCE.md, "The shader cache and the vector width"). examples/access_cost reads a
+# misaligned address) in every shader that reads a texture: seen with Mesa 25.0.7 / LLVM 15 on an
+# Intel CPU (family 6 model 167), with Mesa's default cache directory only (docs/PERFORMANCE.md,
+# "The shader cache and the vector width"). examples/access_cost reads a
 # texture; if it dies of SIGSEGV, the tests run with lavapipe's AVX-512 code off
 # (GALLIUM_OVERRIDE_CPU_CAPS=avx keeps AVX2), and this says so. Any other failure of the probe is
 # left to the tests.
@@ -50,15 +53,25 @@ fi
 cargo test --release "${packages[@]}"
 # The GPU suite again at 16-lane subgroups (llvmpipe's 512-bit mode), whatever width the run
 # above used. On a CPU with AVX-512 that is the whole Rust suite (the engine, the CLI, bands,
-# GPU-resident frames, the C binding: 3.3 min with a warm shader cache, 16.5 min cold beside a
-# cargo build, on the 2-vCPU Zen 4 VM of docs/PERFORMANCE.md). Without AVX-512 (or with it masked off above) llvmpipe
+# GPU-resident frames, the C binding: minutes with a warm shader cache, several times that cold).
+# Without AVX-512 (or with it masked off above) llvmpipe
 # emulates the width, several times slower, so only the two tests of every kernel variant against
 # the golden fixtures run twice; their first run compiles for minutes, later runs find the cache.
 # The same packages as above, so cargo reuses that build (another package set unifies features
 # differently and rebuilds the engine).
+# The subgroup tests at 4-lane subgroups (llvmpipe's 128-bit mode), below the 8 lanes the
+# subgroup kernels broadcast from: the plan must run the direct kernels there, refuse Tiled and
+# Winograd, and still match the golden fixtures (tests/subgroups.rs, ARCHITECTURE.md "Subgroup
+# sizes"); the golden tests of every variant the device offers run there too.
+if [ "${DGOR_SKIP_NARROW:-0}" != 1 ]; then
+  narrow_cache=${user_cache:+$user_cache/lp128}
+  echo "test.sh: the 128-bit lavapipe run (4-lane subgroups): tests/subgroups.rs, golden_gpu.rs, variants.rs" >&2
+  LP_NATIVE_VECTOR_WIDTH=128 MESA_SHADER_CACHE_DIR="${narrow_cache:-$cache_home/dgor-gpu/mesa-shader-cache-lp128}" \
+    cargo test --release "${packages[@]}" --test subgroups --test golden_gpu --test variants
+fi
 if [ "${DGOR_SKIP_WIDE:-0}" != 1 ]; then
   wide_cache=${user_cache:+$user_cache/lp512}
-  wide_tests=(--test variants -- every_variant_matches_golden_fixtures shaders_run_at_the_adapters_subgroup_size)
+  wide_tests=(--test variants --test subgroups -- every_variant_matches_golden_fixtures shaders_run_at_the_adapters_subgroup_size the_plan_follows_the_devices_subgroup_size)
   if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ] && grep -qw avx512f /proc/cpuinfo 2>/dev/null; then
     wide_tests=()
   fi
@@ -70,9 +83,36 @@ if [ "${DGOR_SKIP_PYTHON:-0}" != 1 ]; then
   venv=${DGOR_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/dgor-gpu/venv}
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
   "$venv/bin/pip" install -q -r python/requirements.txt
-  # The two packages as a user installs them: the reference (`import dgornet`, no build step)
-  # and the binding (`import dgor_gpu`, built by maturin with cargo into target/).
+  # The PyTorch reference as a user installs it (`import dgornet`, no build step), and its tests
+  # (the README-table check among them).
   "$venv/bin/pip" install -q --no-deps ./python
-  "$venv/bin/pip" install -q ./bindings/python
-  "$venv/bin/python" -m pytest -q python/ bindings/python/tests
+  "$venv/bin/python" -m pytest -q python/
+  # The binding as a user without a Rust toolchain gets it: maturin builds one abi3 wheel here
+  # (with cargo, into target/), and a fresh venv installs that wheel and runs the binding's tests
+  # with no cargo or rustc on its PATH, so nothing can be built from source there.
+  "$venv/bin/pip" install -q "maturin==1.16.0"
+  wheel_tmp=$(mktemp -d "${TMPDIR:-/tmp}/dgor-wheel.XXXXXX")
+  trap 'rm -rf "$wheel_tmp"' EXIT
+  "$venv/bin/maturin" build --release --quiet -m bindings/python/Cargo.toml \
+    -i "$venv/bin/python" --out "$wheel_tmp/dist"
+  wheel=$(ls "$wheel_tmp"/dist/dgor_gpu-*-abi3-*.whl)
+  no_rust_path=
+  IFS=: read -ra path_dirs <<<"$PATH"
+  for dir in "${path_dirs[@]}"; do
+    [ -n "$dir" ] && { [ -e "$dir/cargo" ] || [ -e "$dir/rustc" ]; } && continue
+    no_rust_path=${no_rust_path:+$no_rust_path:}$dir
+  done
+  python3 -m venv "$wheel_tmp/venv"
+  # The binding's test dependencies, at the versions python/requirements.txt pins.
+  test_deps=$(grep -E '^(numpy|pytest|safetensors|tifffile|opencv-python-headless|ray)==' python/requirements.txt)
+  # shellcheck disable=SC2086 # one requirement per word
+  PATH="$wheel_tmp/venv/bin:$no_rust_path" "$wheel_tmp/venv/bin/pip" install -q "$wheel" $test_deps
+  PATH="$wheel_tmp/venv/bin:$no_rust_path" "$wheel_tmp/venv/bin/python" - <<'PY'
+import shutil, sys
+import dgor_gpu
+assert dgor_gpu.__file__.startswith(sys.prefix), f"dgor_gpu from {dgor_gpu.__file__}, not the wheel"
+assert shutil.which("cargo") is None and shutil.which("rustc") is None, "a Rust toolchain is on PATH"
+print(f"test.sh: dgor_gpu {dgor_gpu.__version__} from {dgor_gpu.__file__}, no Rust toolchain on PATH")
+PY
+  PATH="$wheel_tmp/venv/bin:$no_rust_path" "$wheel_tmp/venv/bin/python" -m pytest -q bindings/python/tests
 fi

@@ -9,7 +9,7 @@
 // and 4–7 (`hi4`) of the pair, broadcast from the lanes that hold them, one component at a
 // time, each straight into the FMAs of every pixel it feeds. (This form alone measured no
 // faster than broadcasting a lane's vec4 whole; with it, the transposed convolutions gained from
-// texel weights: docs/PERFORMANCE.md, thirteenth session.)
+// texel weights: docs/PERFORMANCE.md, "Weights as texels".)
 fn lo4(w: f32) -> vec4<f32> {
     return vec4<f32>(subgroupBroadcast(w, 0u), subgroupBroadcast(w, 1u), subgroupBroadcast(w, 2u), subgroupBroadcast(w, 3u));
 }

@@ -8,8 +8,8 @@
 //   (winograd_output_paired: stored in pixel pairs, for a Winograd layer next)
 //
 // A 6×6 output tile costs 64 multiplies per (input, output) channel pair instead of 324, so the
-// GEMM does a fifth of the direct kernel's arithmetic (F(4×4, 3×3), before: a quarter, with
-// 36/16 = 2.25 GEMM loads and transform accesses per output pixel against 64/36 = 1.78 now).
+// GEMM does a fifth of the direct kernel's arithmetic (F(4×4, 3×3) would do a quarter, with
+// 36/16 = 2.25 GEMM loads and transform accesses per output pixel against F(6×6)'s 64/36 = 1.78).
 // U = G g Gᵀ is computed on the host in f64 (src/gpu/kernels/winograd.rs `pack_weights`, whose
 // tests check the matrices below).
 //

@@ -26,7 +26,38 @@
 //! # }
 //! ```
 //!
-//! # Embedding in a real-time viewer
+//! # Embedding
+//!
+//! The library never creates a device of its own unless asked to ([`create_device`] is a
+//! convenience for tools). A host hands [`Refiner::new`] its own `wgpu::Device` and
+//! `wgpu::Queue`, and everything the Refiner allocates lives on that device:
+//!
+//! - **The device.** Request it with `adapter.features() & dgor_gpu::OPTIONAL_FEATURES` among
+//!   its features: subgroups for the tiled and Winograd kernels, 64-bit integers for lavapipe's
+//!   cheaper storage accesses, timestamps for per-layer timing. Without them the engine runs, on
+//!   slower kernels. Build against [`wgpu`] as re-exported here, so the types match.
+//! - **The frame.** [`GpuFrame`] takes the left image as an `Rgba8Unorm` texture view and each
+//!   map as an `R32Float` texture view or an f32 storage buffer ([`GpuMap`]), where the host
+//!   already has them. [`Refiner::encode`] records the whole refinement into the host's command
+//!   encoder and returns [`RefinedTextures`]: `R32Float` textures the host's render pass can
+//!   sample once it submits. There is no submit, no map and no readback, and nothing is
+//!   allocated after the first frame of a size. [`Refiner::refine`] is the same for frames in
+//!   CPU memory, with upload and readback.
+//! - **The host's CPU cost** per frame is `encode` plus `CommandEncoder::finish`: tens of
+//!   microseconds at 640×512 on lavapipe (docs/PERFORMANCE.md; `cargo bench --bench refine --
+//!   encode/` measures it on yours).
+//! - **Memory.** The plan for a size is built on its first frame, in row bands sized from the
+//!   device's storage-binding limit, so no binding exceeds what the adapter allows.
+//!   [`BandOptions`] in [`RefinerOptions`] caps the Winograd scratch for a host short of memory;
+//!   [`Refiner::prepare`] builds a size's plan ahead of its first frame and reports what it
+//!   holds ([`PlanSummary`]).
+//! - **lavapipe.** A host that may run on Mesa's lavapipe calls
+//!   [`lavapipe::isolate_shader_cache`] at the start of `main`, before it creates its
+//!   `wgpu::Instance`: Mesa's shader cache does not tell llvmpipe's vector widths apart.
+//! - **Errors** are one [`Error`] enum: a bad frame is [`Error::InvalidInput`], an adapter that
+//!   cannot hold the plan [`Error::DeviceLimit`], a failure the device reports [`Error::Gpu`].
+//!
+//! ## In a real-time viewer
 //!
 //! A viewer owns its device and has its frames on the GPU already. The Refiner borrows the
 //! device, reads the caller's textures (or storage buffers) where they are, and records its work
@@ -116,12 +147,15 @@ pub use weights::Weights;
 /// few facts about them that tests check against: whether the device runs the subgroup kernels,
 /// the Winograd scratch bound of the memory model, and the readback helper.
 pub mod low_level {
-    /// True when the device can run the tiled and Winograd kernels (subgroups of ≥ 8 lanes).
+    /// True when the device can run the tiled and Winograd kernels (subgroups of ≥ 8 lanes,
+    /// reported and measured).
     pub use crate::gpu::kernels::supports_tiled;
     /// Upper bound on each Winograd scratch buffer (ARCHITECTURE.md "Bands").
     pub use crate::gpu::plan::WINOGRAD_SCRATCH_BYTES;
     /// Waits for the queue and reads a staging buffer back as f32.
     pub use crate::gpu::readback::read_f32;
+    /// The subgroup facts the kernel choice uses, and why the subgroup kernels cannot run.
+    pub use crate::gpu::{Measured, Subgroups, Unsupported, BROADCAST_LANES};
 }
 
 /// The wgpu this crate is built against, so hosts can match its version.

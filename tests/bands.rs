@@ -16,7 +16,7 @@ use dgor_gpu::{
 
 fn refiner(bands: BandOptions, weights: &Weights) -> Option<Refiner> {
     let ctx = gpu()?;
-    let conv_algorithm = if supports_tiled(&ctx.device) {
+    let conv_algorithm = if supports_tiled(&ctx.device, &ctx.queue) {
         ConvAlgorithm::Tiled
     } else {
         ConvAlgorithm::Direct

@@ -47,13 +47,13 @@ impl std::fmt::Display for Variant {
 }
 
 /// The explicit variants this device runs (Auto resolves to one of them).
-fn variants(device: &wgpu::Device) -> Vec<Variant> {
+fn variants(device: &wgpu::Device, queue: &wgpu::Queue) -> Vec<Variant> {
     let f32 = |conv| Variant {
         conv,
         words: StorageWords::F32,
     };
     let mut v = vec![f32(ConvAlgorithm::Direct)];
-    if supports_tiled(device) {
+    if supports_tiled(device, queue) {
         v.push(f32(ConvAlgorithm::Tiled));
         v.push(f32(ConvAlgorithm::Winograd));
         if device.features().contains(wgpu::Features::SHADER_INT64) {
@@ -89,7 +89,7 @@ fn every_variant_matches_golden_fixtures() {
     let Some(ctx) = gpu() else { return };
     let weights = Weights::from_file(common::weights_path()).expect("fixture weights load");
     let mut failures = Vec::new();
-    for variant in variants(&ctx.device) {
+    for variant in variants(&ctx.device, &ctx.queue) {
         let mut r = refiner(&weights, variant.options()).unwrap();
         for path in case_paths(3) {
             let case = Case::load(&path);
@@ -118,7 +118,7 @@ fn every_variant_matches_golden_fixtures() {
 #[test]
 fn every_variant_matches_cpu_whole_and_banded() {
     let Some(ctx) = gpu() else { return };
-    for variant in variants(&ctx.device) {
+    for variant in variants(&ctx.device, &ctx.queue) {
         let conv = variant.conv;
         // 80×72 has 360 Winograd tiles: more than one GEMM workgroup (256 tiles) per chunk.
         for (i, &(w, h)) in [(1, 1), (9, 5), (37, 50), (64, 17), (23, 61), (80, 72)]
@@ -218,7 +218,7 @@ fn every_variant_matches_cpu_whole_and_banded() {
 #[test]
 fn winograd_block_one_reads_either_block_zero() {
     let Some(ctx) = gpu() else { return };
-    let winograd: Vec<Variant> = variants(&ctx.device)
+    let winograd: Vec<Variant> = variants(&ctx.device, &ctx.queue)
         .into_iter()
         .filter(|v| v.conv == ConvAlgorithm::Winograd)
         .collect();
@@ -265,7 +265,8 @@ fn winograd_block_one_reads_either_block_zero() {
 #[test]
 fn storage_words_give_the_same_bits() {
     let Some(ctx) = gpu() else { return };
-    if !supports_tiled(&ctx.device) || !ctx.device.features().contains(wgpu::Features::SHADER_INT64)
+    if !supports_tiled(&ctx.device, &ctx.queue)
+        || !ctx.device.features().contains(wgpu::Features::SHADER_INT64)
     {
         report("device lacks subgroups ≥ 8 or SHADER_INT64: storage words not compared");
         return;
@@ -581,7 +582,7 @@ fn half_resolution_matches_its_cpu_definition() {
         let frame = data.frame(DepthKind::Depth);
         let reference = refine_half(&weights, &frame);
         let full_cpu = cpu::refine(&weights, &frame).unwrap();
-        for variant in variants(&ctx.device) {
+        for variant in variants(&ctx.device, &ctx.queue) {
             let options = RefinerOptions {
                 resolution: Resolution::Half,
                 ..variant.options()
@@ -607,7 +608,7 @@ fn half_resolution_matches_its_cpu_definition() {
 #[test]
 fn shaders_run_at_the_adapters_subgroup_size() {
     let Some(ctx) = gpu() else { return };
-    if !supports_tiled(&ctx.device) {
+    if !supports_tiled(&ctx.device, &ctx.queue) {
         report("device lacks subgroups ≥ 8: subgroup size not checked");
         return;
     }

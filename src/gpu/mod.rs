@@ -11,6 +11,7 @@ pub(crate) mod plan;
 pub(crate) mod readback;
 mod refiner;
 mod resources;
+pub(crate) mod subgroups;
 mod upload;
 mod weights;
 
@@ -22,3 +23,4 @@ pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures};
 pub use kernels::storage::StorageWords;
 pub use plan::{BandOptions, ConvAlgorithm, PlanSummary};
 pub use refiner::{Refiner, RefinerOptions, Resolution};
+pub use subgroups::{Measured, Subgroups, Unsupported, BROADCAST_LANES};

@@ -5,6 +5,7 @@ use super::kernels::storage::StorageWords;
 use super::kernels::Kernels;
 use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanContext, PlanOptions, PlanSummary};
 use super::resources::Resources;
+use super::subgroups::Subgroups;
 use super::upload::CpuUpload;
 use super::weights::DeviceWeights;
 use crate::frame::{DepthKind, Frame, Refined, Size};
@@ -101,17 +102,43 @@ fn scoped<T>(device: &wgpu::Device, context: &str, work: impl FnOnce() -> Result
 
 impl Refiner {
     /// Compiles the kernels and uploads `weights` on the host's device.
+    ///
+    /// The subgroup kernels are compiled only where every subgroup has at least 8 lanes, as the
+    /// adapter reports and a probe shader measures ([`Subgroups::probe`]: one small dispatch
+    /// and readback); elsewhere [`ConvAlgorithm::Auto`] runs the direct kernels.
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         weights: &Weights,
         options: RefinerOptions,
     ) -> Result<Self> {
+        let subgroups = scoped(device, "probing subgroups", || {
+            Ok(Subgroups::probe(device, queue))
+        })?;
+        Self::with_subgroups(device, queue, weights, options, subgroups)
+    }
+
+    /// As [`Refiner::new`], with the subgroup facts given instead of probed: a host that knows
+    /// its driver misreports, or a test forcing the fallback with [`Subgroups::limited_to`].
+    /// Facts that claim more than the device has are refused.
+    pub fn with_subgroups(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        weights: &Weights,
+        options: RefinerOptions,
+        subgroups: Subgroups,
+    ) -> Result<Self> {
+        if subgroups.feature && !device.features().contains(wgpu::Features::SUBGROUP) {
+            return Err(Error::InvalidInput(
+                "Subgroups::feature is set but the device was created without Features::SUBGROUP"
+                    .into(),
+            ));
+        }
         let resources = Resources::new(device);
         let storage_words = options.storage_words.resolve(device)?;
         let (kernels, weights) = scoped(device, "creating pipelines", || {
             Ok((
-                Kernels::new(device, storage_words),
+                Kernels::new(device, storage_words, subgroups),
                 DeviceWeights::upload(&resources, queue, weights)?,
             ))
         })?;
@@ -136,6 +163,11 @@ impl Refiner {
         })?;
         self.plan = None;
         Ok(())
+    }
+
+    /// The subgroup facts this Refiner chose its kernels by.
+    pub fn subgroups(&self) -> Subgroups {
+        self.kernels.subgroups()
     }
 
     /// What the plan of the last frame size was built as, if there is one.

@@ -75,6 +75,7 @@ pub mod winograd;
 #[cfg(test)]
 mod tests;
 
+use crate::gpu::subgroups::Subgroups;
 use std::borrow::Cow;
 
 use storage::StorageWords;
@@ -366,15 +367,15 @@ pub struct Kernels {
     pub layouts: Layouts,
     /// Indexed by `Kernel as usize`; `None` only for subgroup kernels on devices without them.
     pipelines: Vec<Option<wgpu::ComputePipeline>>,
-    tiled: bool,
+    subgroups: Subgroups,
     storage_words: StorageWords,
 }
 
-/// True when `device` can run the subgroup families (conv3x3_tiled.wgsl, conv3x3_winograd.wgsl):
-/// subgroup operations with at least 8 lanes.
-pub fn supports_tiled(device: &wgpu::Device) -> bool {
-    device.features().contains(wgpu::Features::SUBGROUP)
-        && device.adapter_info().subgroup_min_size >= 8
+/// True when `device` can run the subgroup families (conv3x3_tiled.wgsl, conv3x3_winograd.wgsl,
+/// deconv4x4_tiled.wgsl): subgroup operations whose every subgroup has at least 8 lanes, as the
+/// adapter reports and the probe measures ([`Subgroups`]).
+pub fn supports_tiled(device: &wgpu::Device, queue: &wgpu::Queue) -> bool {
+    Subgroups::probe(device, queue).broadcast_kernels().is_ok()
 }
 
 /// Bytes of the largest uniform struct; every slot binds this much.
@@ -457,11 +458,12 @@ fn pipeline(
 
 impl Kernels {
     /// Compiles every family the device supports (the slow part of creating a Refiner), the
-    /// storage-prelude families with `storage_words` (resolved: never `Auto`).
-    pub fn new(device: &wgpu::Device, storage_words: StorageWords) -> Self {
+    /// storage-prelude families with `storage_words` (resolved: never `Auto`), the subgroup
+    /// families only where `subgroups` allows them.
+    pub fn new(device: &wgpu::Device, storage_words: StorageWords, subgroups: Subgroups) -> Self {
         let layouts = Layouts::new(device);
         let pipeline_layouts = pipeline_layouts(device, &layouts);
-        let tiled = supports_tiled(device);
+        let tiled = subgroups.broadcast_kernels().is_ok();
         let mut pipelines: Vec<Option<wgpu::ComputePipeline>> =
             (0..Kernel::COUNT).map(|_| None).collect();
         for family in FAMILIES.iter().filter(|f| tiled || !f.needs_subgroups) {
@@ -483,9 +485,14 @@ impl Kernels {
         Self {
             layouts,
             pipelines,
-            tiled,
+            subgroups,
             storage_words,
         }
+    }
+
+    /// The subgroup facts the families were chosen by.
+    pub fn subgroups(&self) -> Subgroups {
+        self.subgroups
     }
 
     /// The word size the storage-prelude families were compiled with (never `Auto`).
@@ -493,13 +500,8 @@ impl Kernels {
         self.storage_words
     }
 
-    /// True when the subgroup families were compiled (see [`supports_tiled`]).
-    pub fn has_tiled(&self) -> bool {
-        self.tiled
-    }
-
     /// The pipeline for a kernel. Plans resolve their [`ConvAlgorithm`] against
-    /// [`Kernels::has_tiled`] before they dispatch anything, so every kernel a plan names was
+    /// [`Kernels::subgroups`] before they dispatch anything, so every kernel a plan names was
     /// compiled.
     ///
     /// [`ConvAlgorithm`]: crate::ConvAlgorithm

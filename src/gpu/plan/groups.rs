@@ -59,7 +59,7 @@ pub enum GroupId {
 }
 
 /// Rows `rows` of `buffer`, a tensor shaped `tensor`: the whole buffer when they are all its
-/// rows (as bound before windows existed), else a window at the rows' offset.
+/// rows, else a window at the rows' offset.
 pub(super) fn rows<'a>(
     buffer: &'a wgpu::Buffer,
     tensor: &Tensor,

@@ -17,6 +17,7 @@ mod inputs;
 pub(crate) mod layout;
 mod windows;
 
+use crate::gpu::subgroups::Unsupported;
 use buffers::{Allocator, ParamsArena, PlanBuffers};
 use emit::Emitter;
 use groups::PlanBindGroups;
@@ -92,14 +93,14 @@ impl std::str::FromStr for ConvAlgorithm {
 
 impl ConvAlgorithm {
     /// The variant a plan runs on a device (never `Auto`), or why the device cannot run it.
-    fn resolve(self, device_has_tiled: bool) -> Result<Self> {
-        match self {
-            Self::Auto if device_has_tiled => Ok(Self::Winograd),
-            Self::Auto => Ok(Self::Direct),
-            Self::Tiled | Self::Winograd if !device_has_tiled => Err(Error::DeviceLimit(format!(
-                "ConvAlgorithm::{self:?} needs a device with Features::SUBGROUP and subgroups of at least 8 lanes"
+    pub(crate) fn resolve(self, subgroups: std::result::Result<(), Unsupported>) -> Result<Self> {
+        match (self, subgroups) {
+            (Self::Auto, Ok(())) => Ok(Self::Winograd),
+            (Self::Auto, Err(_)) => Ok(Self::Direct),
+            (Self::Tiled | Self::Winograd, Err(why)) => Err(Error::DeviceLimit(format!(
+                "ConvAlgorithm::{self:?} needs subgroups of at least 8 lanes: {why}"
             ))),
-            other => Ok(other),
+            (other, _) => Ok(other),
         }
     }
 }
@@ -270,7 +271,9 @@ impl Plan {
         depth_kind: DepthKind,
         options: PlanOptions,
     ) -> Result<Self> {
-        let conv_algorithm = options.conv.resolve(ctx.kernels.has_tiled())?;
+        let conv_algorithm = options
+            .conv
+            .resolve(ctx.kernels.subgroups().broadcast_kernels())?;
         let device_limits = ctx.res.device().limits();
         let limits = DeviceLimits::of(&device_limits);
         let layout = BandLayout::new(

@@ -2,7 +2,7 @@
 //! rows each dispatch binds, so that no binding exceeds the device's limit however large the
 //! frame (ARCHITECTURE.md "Bands"). Pure arithmetic, tested without a GPU.
 //!
-//! A buffer that fits one binding is bound whole, exactly as before windows existed. A buffer
+//! A buffer that fits one binding is bound whole. A buffer
 //! that does not is bound a window at a time: the stage that reads or writes it runs as several
 //! dispatches over consecutive output rows, each binding the rows it touches (widened down to an
 //! offset the device can bind at) and told that window's first row (`in_row0`, `out_buf_row0`,

@@ -43,7 +43,9 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def time_torch(model, device: str, width: int, height: int, repeats: int, warmup: int,
-               bf16: bool = False) -> list[float]:
+               bf16: bool = False, fp16: bool = False) -> list[float]:
+    """Wall ms of `repeats` forward passes after `warmup`: float32, or under autocast to bfloat16
+    on the CPU (`bf16`) or to float16 on `device` (`fp16`, PyTorch CUDA's fast path)."""
     import contextlib
 
     import torch
@@ -53,7 +55,12 @@ def time_torch(model, device: str, width: int, height: int, repeats: int, warmup
 
     x, pos, d, s = (t.to(device) for t in canvas_inputs(model, *canvas_size(height, width)))
     times = []
-    autocast = torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
+    if bf16:
+        autocast = torch.autocast("cpu", dtype=torch.bfloat16)
+    elif fp16:
+        autocast = torch.autocast(device, dtype=torch.float16)
+    else:
+        autocast = contextlib.nullcontext()
     with torch.inference_mode(), autocast:
         for i in range(warmup + repeats):
             if device == "cuda":
@@ -217,11 +224,13 @@ def main() -> None:
                 (f", bf16 {row['bf16_ms']:.0f} ms" if "bf16_ms" in row else "") +
                 (f" ({row['bf16_note']})" if "bf16_note" in row else "") +
                 (f", ONNX Runtime {row['onnx_ms']:.0f} ms" if "onnx_ms" in row else ""), flush=True)
-        cuda_ms = None
+        cuda_ms = cuda_fp16_ms = None
         if cuda:
             cuda_ms = med(time_torch(model.to("cuda"), "cuda", w, h, 20, 3))
+            cuda_fp16_ms = med(time_torch(model, "cuda", w, h, 20, 3, fp16=True))
             model.to("cpu")
         results.append({"width": w, "height": h, "rounds": rounds, "cuda_ms": cuda_ms,
+                        "cuda_fp16_ms": cuda_fp16_ms,
                         "onnx_max_diff": onnx_diff, "load_before": load_before, "load_after": load()})
 
     print()
@@ -229,7 +238,8 @@ def main() -> None:
     header = ("| size | " + ("dgor-gpu ms (end to end) | dgor-gpu GPU-resident ms | " if dgor else "")
               + "PyTorch fp32 ms | PyTorch bf16 ms | " + ("ONNX Runtime ms | " if onnx_on else "")
               + ("ratio fp32 | ratio bf16 | " if dgor else "") + ("ratio ONNX Runtime | " if dgor and onnx_on else "")
-              + "rounds | load before → after |" + (" PyTorch CUDA ms |" if cuda else ""))
+              + "rounds | load before → after |"
+              + (" PyTorch CUDA fp32 ms | PyTorch CUDA fp16 autocast ms |" if cuda else ""))
     print(header)
     print("|---" * (header.count("|") - 1) + "|")
     for res in results:
@@ -251,7 +261,7 @@ def main() -> None:
                 line += f"{med(x['onnx_ms'] / x['dgor_ms'] for x in rs):.2f} | "
         line += f"{len(rs)} | {res['load_before']} → {res['load_after']} |"
         if cuda:
-            line += f" {res['cuda_ms']:.2f} |"
+            line += f" {res['cuda_ms']:.2f} | {res['cuda_fp16_ms']:.2f} |"
         print(line)
     if dgor and results:
         print(f"\ndgor-gpu adapter: {results[0]['rounds'][0]['adapter']}; conv {args.conv}, "

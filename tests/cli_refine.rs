@@ -506,3 +506,58 @@ fn bench_reports_ms_per_frame() {
     );
     assert!(stdout.contains("FMA peak"), "{stdout}");
 }
+
+/// `bench --json` and `devices --json` print what the device check (scripts/device_check.py)
+/// reads: the frame times, the kernel of every layer, the subgroup facts; each adapter's
+/// subgroup sizes, features and cooperative-matrix shapes.
+#[test]
+fn bench_and_devices_print_json() {
+    if !gpu_available() {
+        return;
+    }
+    let (code, stdout, stderr) = run(dgor().args(["devices", "--json"]));
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    let adapters: serde_json::Value = serde_json::from_str(&stdout).expect("devices --json");
+    let adapters = adapters.as_array().expect("a list of adapters");
+    assert_eq!(
+        adapters.iter().filter(|a| a["picked"] == true).count(),
+        1,
+        "{stdout}"
+    );
+    for a in adapters {
+        assert!(
+            a["name"].is_string() && a["subgroup_min_size"].is_u64(),
+            "{a}"
+        );
+        assert!(
+            a["features"].is_array() && a["cooperative_matrix_shapes"].is_array(),
+            "{a}"
+        );
+    }
+    let (code, stdout, stderr) =
+        run(dgor().args(["bench", "--size", "16x8", "--frames", "2", "--json"]));
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).expect("bench --json");
+    assert_eq!(
+        (report["width"].as_u64(), report["height"].as_u64()),
+        (Some(16), Some(8))
+    );
+    assert_eq!(
+        report["frame_ms"].as_array().map(Vec::len),
+        Some(2),
+        "{report}"
+    );
+    assert!(
+        report["median_ms"].as_f64().is_some_and(|ms| ms > 0.0),
+        "{report}"
+    );
+    assert!(
+        report["subgroups"]["subgroup_kernels"].is_string(),
+        "{report}"
+    );
+    let layers = report["layers"].as_array().expect("layers");
+    assert!(
+        !layers.is_empty() && layers.iter().all(|l| l["kernel"].is_string()),
+        "{report}"
+    );
+}

@@ -16,8 +16,8 @@ use std::time::Instant;
 
 use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::ConvAlgorithm;
-use crate::gpu::StorageWords;
 use crate::gpu::{GpuFrame, GpuMap};
+use crate::gpu::{StorageWords, Subgroups};
 use crate::{DepthKind, Error, Frame, Refiner, RefinerOptions, Result, Weights};
 
 pub use fma::{fma_peak_gflops, FmaParams, FMA_PEAK_SOURCE};
@@ -115,6 +115,8 @@ pub struct BenchReport {
     pub layers: Option<Vec<LayerTime>>,
     /// How `layers` was measured.
     pub layer_method: LayerTiming,
+    /// The subgroup facts the kernels were chosen by.
+    pub subgroups: Subgroups,
 }
 
 /// How per-layer times were measured.
@@ -144,12 +146,17 @@ impl fmt::Display for BenchReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{}×{} on {} — conv {:?}, storage words {:?}{}",
+            "{}×{} on {} — conv {:?}, storage words {:?}, subgroups {}{}",
             self.width,
             self.height,
             self.adapter,
             self.conv_algorithm,
             self.storage_words,
+            match (self.subgroups.measured, self.subgroups.broadcast_kernels()) {
+                (Some(m), Ok(())) => format!("{} lanes", m.size),
+                (_, Err(why)) => format!("off ({why})"),
+                (None, Ok(())) => "?".to_string(),
+            },
             if self.half_resolution {
                 ", half resolution"
             } else {
@@ -437,6 +444,7 @@ pub fn run(
         gflop_per_frame,
         layers,
         layer_method,
+        subgroups: refiner.subgroups(),
     })
 }
 

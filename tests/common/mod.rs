@@ -42,11 +42,18 @@ pub const INTERMEDIATES: [&str; 20] = [
     "refined_inverse_depth",
 ];
 
-/// `tests/fixtures` of this crate.
+/// The environment variable that points the test binaries at a copy of `tests/fixtures`
+/// (scripts/device-check.sh runs them on a machine without this source tree).
+pub const FIXTURES_DIR_ENV: &str = "DGOR_FIXTURES_DIR";
+
+/// `tests/fixtures` of this crate, or `$DGOR_FIXTURES_DIR` where it is set.
 pub fn fixtures_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests")
-        .join("fixtures")
+    match std::env::var_os(FIXTURES_DIR_ENV) {
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests")
+            .join("fixtures"),
+    }
 }
 
 /// `tests/fixtures/weights.safetensors`; panics (never skips) when it is missing.

@@ -63,6 +63,9 @@ pub struct BenchArgs {
     /// Adapter to use (name substring or index).
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
+    /// Print the report as JSON (every frame's time, each layer's kernel and time).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args)]
@@ -166,6 +169,9 @@ pub struct DevicesArgs {
     /// Show which adapter this selection (name substring or index) would pick.
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
+    /// Print JSON instead of text: one object per adapter, and the pick.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args)]

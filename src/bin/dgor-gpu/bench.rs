@@ -1,6 +1,6 @@
 //! `dgor-gpu bench`: frame, encode and per-layer times of synthetic frames (profiling feature).
 
-use dgor_gpu::bench::{fma_peak_gflops, BenchOptions};
+use dgor_gpu::bench::{fma_peak_gflops, BenchOptions, BenchReport};
 use dgor_gpu::{RefinerOptions, Size};
 
 use crate::args::BenchArgs;
@@ -32,7 +32,54 @@ pub fn bench(args: &BenchArgs) -> Result<(), Failure> {
     };
     let peak = fma_peak_gflops(&context.device, &context.queue)?;
     let report = dgor_gpu::bench::run(&context.device, &context.queue, &weights, &options)?;
-    println!("{report}");
-    println!("FMA peak of this adapter (shaders/fma_peak.wgsl): {peak:.1} GFLOP/s");
+    if args.json {
+        let text = serde_json::to_string_pretty(&report_json(&report, peak))
+            .expect("JSON of plain values");
+        println!("{text}");
+    } else {
+        println!("{report}");
+        println!("FMA peak of this adapter (shaders/fma_peak.wgsl): {peak:.1} GFLOP/s");
+    }
     Ok(())
+}
+
+/// The report as `--json` prints it: the same numbers as the text, every frame's time.
+fn report_json(report: &BenchReport, fma_peak_gflops: f64) -> serde_json::Value {
+    let layers: Vec<_> = report
+        .layers
+        .iter()
+        .flatten()
+        .map(|l| {
+            serde_json::json!({
+                "name": l.name, "kernel": l.kernel, "dispatches": l.dispatches,
+                "ms": l.ms, "macs": l.macs, "gflops": l.gflops(),
+            })
+        })
+        .collect();
+    let s = report.subgroups;
+    serde_json::json!({
+        "adapter": report.adapter,
+        "width": report.width,
+        "height": report.height,
+        "conv": format!("{:?}", report.conv_algorithm),
+        "storage_words": format!("{:?}", report.storage_words),
+        "precision": "f32",
+        "half_resolution": report.half_resolution,
+        "subgroups": {
+            "reported_min": s.reported_min,
+            "reported_max": s.reported_max,
+            "measured": s.measured.map(|m| m.size),
+            "broadcasts_ok": s.measured.map(|m| m.broadcasts_ok),
+            "subgroup_kernels": s.broadcast_kernels().map_or_else(|why| why.to_string(), |()| "on".to_string()),
+        },
+        "first_frame_ms": report.first_frame_ms,
+        "frame_ms": report.frame_ms,
+        "median_ms": report.median_ms,
+        "gpu_frame_ms": report.gpu_frame_ms,
+        "encode_ms": report.encode_ms,
+        "gflop_per_frame": report.gflop_per_frame,
+        "fma_peak_gflops": fma_peak_gflops,
+        "layer_timing": format!("{:?}", report.layer_method),
+        "layers": layers,
+    })
 }

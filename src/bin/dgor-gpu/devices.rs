@@ -18,6 +18,73 @@ fn bytes(n: u64) -> String {
     }
 }
 
+/// The optional features the engine uses (or will), by name, that `adapter` offers.
+fn feature_names(features: wgpu::Features) -> Vec<&'static str> {
+    [
+        (wgpu::Features::SUBGROUP, "SUBGROUP"),
+        (wgpu::Features::SHADER_F16, "SHADER_F16"),
+        (wgpu::Features::SHADER_INT64, "SHADER_INT64"),
+        (wgpu::Features::TIMESTAMP_QUERY, "TIMESTAMP_QUERY"),
+        (
+            wgpu::Features::EXPERIMENTAL_COOPERATIVE_MATRIX,
+            "EXPERIMENTAL_COOPERATIVE_MATRIX",
+        ),
+    ]
+    .into_iter()
+    .filter(|(f, _)| features.contains(*f))
+    .map(|(_, name)| name)
+    .collect()
+}
+
+/// A cooperative-matrix shape as `M×N×K A·B→C`, e.g. `16×16×16 f16·f16→f32`.
+fn coop_shape(p: &wgpu::wgt::CooperativeMatrixProperties) -> String {
+    let t = |t: wgpu::wgt::CooperativeScalarType| format!("{t:?}").to_lowercase();
+    format!(
+        "{}×{}×{} {}·{}→{}",
+        p.m_size,
+        p.n_size,
+        p.k_size,
+        t(p.ab_type),
+        t(p.ab_type),
+        t(p.cr_type)
+    )
+}
+
+/// The cooperative-matrix shapes the adapter offers (none without the feature).
+fn coop_shapes(adapter: &wgpu::Adapter) -> Vec<String> {
+    if !adapter
+        .features()
+        .contains(wgpu::Features::EXPERIMENTAL_COOPERATIVE_MATRIX)
+    {
+        return Vec::new();
+    }
+    adapter
+        .cooperative_matrix_properties()
+        .iter()
+        .map(coop_shape)
+        .collect()
+}
+
+fn adapter_json(index: usize, adapter: &wgpu::Adapter, picked: bool) -> serde_json::Value {
+    let info = adapter.get_info();
+    let l = adapter.limits();
+    serde_json::json!({
+        "index": index,
+        "name": info.name,
+        "picked": picked,
+        "backend": format!("{:?}", info.backend),
+        "device_type": format!("{:?}", info.device_type),
+        "driver": info.driver,
+        "driver_info": info.driver_info,
+        "subgroup_min_size": info.subgroup_min_size,
+        "subgroup_max_size": info.subgroup_max_size,
+        "features": feature_names(adapter.features()),
+        "cooperative_matrix_shapes": coop_shapes(adapter),
+        "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
+        "max_buffer_size": l.max_buffer_size,
+    })
+}
+
 pub fn devices(args: &DevicesArgs) -> Result<(), Failure> {
     let adapters = list_adapters();
     let selection = args
@@ -26,6 +93,16 @@ pub fn devices(args: &DevicesArgs) -> Result<(), Failure> {
         .map(AdapterSelection::parse)
         .unwrap_or_default();
     let picked = pick_adapter(&adapters, &selection);
+    if args.json {
+        let list: Vec<_> = adapters
+            .iter()
+            .enumerate()
+            .map(|(i, a)| adapter_json(i, a, picked.as_ref().ok() == Some(&i)))
+            .collect();
+        let text = serde_json::to_string_pretty(&list).expect("JSON of plain values");
+        println!("{text}");
+        return picked.map(|_| ()).map_err(Failure::from);
+    }
     for (i, adapter) in adapters.iter().enumerate() {
         let info = adapter.get_info();
         let l = adapter.limits();
@@ -44,6 +121,18 @@ pub fn devices(args: &DevicesArgs) -> Result<(), Failure> {
             bytes(l.max_storage_buffer_binding_size),
             bytes(l.max_buffer_size),
             l.max_storage_buffers_per_shader_stage
+        );
+        let shapes = coop_shapes(adapter);
+        println!(
+            "      subgroups {}–{} lanes; features: {}; cooperative matrices: {}",
+            info.subgroup_min_size,
+            info.subgroup_max_size,
+            feature_names(adapter.features()).join(" "),
+            if shapes.is_empty() {
+                "none".to_string()
+            } else {
+                shapes.join(", ")
+            }
         );
         println!(
             "      workgroup size ≤ {}×{}×{} ({} invocations), {} workgroups per dimension, {} workgroup memory",

@@ -1,0 +1,50 @@
+"""scripts/device_check.py's pure parts: the libtest result lines it reads, the `--precision`
+values it finds in `dgor-gpu bench --help`, and the summary it writes from interleaved rounds."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def check():
+    spec = importlib.util.spec_from_file_location("device_check", ROOT / "scripts" / "device_check.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_reads_each_tests_result(check):
+    out = ("running 2 tests\ntest a_test ... ok\ntest other ... FAILED\ntest slow ... ignored\n"
+           "test result: FAILED. 1 passed; 1 failed; 1 ignored\n")
+    assert {m.group(1): m.group(2) for m in check.TEST_LINE.finditer(out)} == {
+        "a_test": "ok", "other": "FAILED", "slow": "ignored"}
+
+
+def test_finds_the_precisions_bench_offers(check, monkeypatch):
+    help_text = ("      --precision <PRECISION>\n          Arithmetic\n\n"
+                 "          [default: f32]\n          [possible values: f32, f16]\n")
+    monkeypatch.setattr(check, "run", lambda cmd, timeout: {"stdout": help_text, "rc": 0})
+    assert check.precisions() == ["f32", "f16"]
+    monkeypatch.setattr(check, "run", lambda cmd, timeout: {"stdout": "--size <WxH>", "rc": 0})
+    assert check.precisions() is None
+
+
+def test_summary_pairs_each_round_with_pytorch(check):
+    def ours(ms):
+        return {"width": 640, "height": 512, "precision": "f32", "args": [],
+                "report": {"median_ms": ms, "gpu_frame_ms": ms / 2, "conv": "Winograd",
+                           "adapter": "gpu"}}
+    bench = [ours(2.0), ours(4.0), ours(3.0),
+             dict(ours(9.0), args=["--conv", "direct"])]  # a kernel comparison: not in the summary
+    torch = [{"width": 640, "height": 512, "engine": "fp32", "ms": ms} for ms in (4.0, 4.0, 9.0)] + \
+            [{"width": 640, "height": 512, "engine": "fp16 autocast", "ms": ms} for ms in (1.0, 2.0, 1.5)]
+    (row,) = check.summarise(bench, torch)
+    assert row["rounds"] == 3 and row["dgor_ms"] == 3.0 and row["dgor_gpu_resident_ms"] == 1.5
+    assert row["torch_fp32_ms"] == 4.0 and row["torch_fp16_ms"] == 1.5
+    # Per-round ratios 4/2, 4/4, 9/3: their median, not a ratio of medians.
+    assert row["ratio_torch_fp32"] == 2.0
+    assert row["ratio_torch_fp16"] == 0.5

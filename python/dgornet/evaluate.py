@@ -9,7 +9,7 @@ folder (then its hole-filled coarse maps are the input).
         --weights weights/dgornet-synthetic.safetensors \
         --ablation "w/o PE=/tmp/dgor/ablation_nope.safetensors" \
         --ablation "w/o OFDLoss=/tmp/dgor/ablation_noofd.safetensors" \
-        --json docs/results.json --tables /tmp/dgor/tables.md \
+        --json results/quality/results.json --tables /tmp/dgor/tables.md \
         --figure docs/figures/refinement.png --eval-subset tests/data/synthetic_eval
 
 Methods (all per full frame, pixels pooled over the whole test set):

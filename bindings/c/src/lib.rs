@@ -265,7 +265,7 @@ fn check_buffer<T>(ptr: *const T, name: &str, optional: bool) -> Result<Option<*
 /// least as many floats as listed above, valid for reading (inputs) or writing (outputs) for
 /// the duration of the call.
 #[no_mangle]
-#[allow(clippy::too_many_arguments)] // the C signature of issue 12
+#[allow(clippy::too_many_arguments)] // one pointer per array keeps the C signature plain
 pub unsafe extern "C" fn dgor_refine(
     r: *mut DgorRefiner,
     width: u32,

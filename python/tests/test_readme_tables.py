@@ -49,16 +49,18 @@ def test_check_fails_when_a_number_in_the_readme_differs(tmp_path, capsys):
 
 
 def test_the_results_table_has_every_baseline_and_the_current_files(results):
+    import hashlib
+
     text = render(results)
-    # The methods of dgornet.evaluate's files, under the names dgornet.baselines gives them.
-    for method in ("coarse", "aligned LS", "aligned robust", "fuse LS", "network"):
+    for method in ("coarse", "aligned LS", "aligned robust", "fuse LS", "fuse robust", "network"):
         assert f"| {readme_tables.METHODS[method]} |" in text, method
-    assert "the first weights (no depth alignment)" in text
-    synthetic = json.loads((results / "quality" / "results_synthetic.json").read_text())
-    refined = synthetic["results"]["refined (DGORNet)"]
-    expected = f"**{refined['all']['epe']:.3f} / {refined['lrc_consistent']['epe']:.3f}**"
+    sha = hashlib.sha256(readme_tables.DEFAULT_WEIGHTS.read_bytes()).hexdigest()
+    synthetic = json.loads((results / "quality" / "synthetic_baselines.json").read_text())
+    refined = synthetic["results"][f"network:{sha}"]
+    expected = f"**{refined['all']['epe']:.3f} / {refined['consistent']['epe']:.3f}**"
     assert expected in text, f"{expected} not in the DGORNet row"
-    assert "`results/quality/results_layered.json`" in text
+    assert "`independent`: made by no training code" in text
+    assert "`results/quality/layered_baselines.json`" in text
 
 
 def test_each_size_comes_from_the_newest_bench_file_with_all_four_engines(results):
@@ -163,8 +165,9 @@ def test_baselines_files_give_every_baseline_under_the_same_names(results):
     sha = hashlib.sha256(readme_tables.DEFAULT_WEIGHTS.read_bytes()).hexdigest()
     index = (results / "INDEX.md").read_text()
     rows = ""
+    for current in ("synthetic_baselines", "samples_baselines", "layered_baselines", "independent"):
+        index = index.replace(f"| `quality/{current}.json` | current", f"| `quality/{current}.json` | superseded")
     for name in ("synthetic", "samples", "layered", "independent"):
-        index = index.replace(f"| `quality/results_{name}.json` | current", f"| `quality/results_{name}.json` | superseded")
         (results / "quality" / f"{name}_test.json").write_text(json.dumps(baselines_file(name, sha)))
         rows += f"| `quality/{name}_test.json` | current | `1234567` | zen4 | test |\n"
     (results / "INDEX.md").write_text(index.replace("## device/", rows + "\n## device/"))

@@ -128,8 +128,8 @@ pub fn run(
     let mut refiner = Refiner::new(device, queue, weights, RefinerOptions::default())?;
     let host = host_textures(device, queue, width, height);
     let frame = GpuFrame {
-        width: width as usize,
-        height: height as usize,
+        width,
+        height,
         left: &host.left,
         disparity: GpuMap::Texture(&host.disparity),
         depth: GpuMap::Texture(&host.depth),

@@ -409,8 +409,8 @@ impl Gpu {
         let (left, disparity, depth) = (view(&self.left), view(&self.disparity), view(&self.depth));
         if refine || self.bind_group.is_none() {
             let frame = GpuFrame {
-                width: self.left.width() as usize,
-                height: self.left.height() as usize,
+                width: self.left.width(),
+                height: self.left.height(),
                 left: &left,
                 disparity: GpuMap::Texture(&disparity),
                 depth: GpuMap::Texture(&depth),

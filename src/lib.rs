@@ -35,7 +35,14 @@
 //! - **The device.** Request it with `adapter.features() & dgor_gpu::OPTIONAL_FEATURES` among
 //!   its features: subgroups for the tiled and Winograd kernels, 64-bit integers for lavapipe's
 //!   cheaper storage accesses, timestamps for per-layer timing. Without them the engine runs, on
-//!   slower kernels. Build against [`wgpu`] as re-exported here, so the types match.
+//!   slower kernels. The subgroup kernels also need every subgroup to have at least 8 lanes: the
+//!   Refiner probes that once when it is created ([`Refiner::subgroups`]) and falls back to the
+//!   direct kernels where it does not hold. Request `required_limits: adapter.limits()` (or at
+//!   least its `max_storage_buffer_binding_size`, `max_buffer_size` and
+//!   `max_texture_dimension_2d`): wgpu's defaults cap a storage binding at 128 MiB, which makes
+//!   large frames run in more, smaller bands, and the weight texture needs 2-D textures of a few
+//!   thousand rows. Build against [`wgpu`] as re-exported here, so the types match; it is
+//!   compiled with the Vulkan, Metal and DX12 backends (not GL).
 //! - **The frame.** [`GpuFrame`] takes the left image as an `Rgba8Unorm` texture view and each
 //!   map as an `R32Float` texture view or an f32 storage buffer ([`GpuMap`]), where the host
 //!   already has them. [`Refiner::encode`] records the whole refinement into the host's command
@@ -53,7 +60,10 @@
 //!   holds ([`PlanSummary`]).
 //! - **lavapipe.** A host that may run on Mesa's lavapipe calls
 //!   [`lavapipe::isolate_shader_cache`] at the start of `main`, before it creates its
-//!   `wgpu::Instance`: Mesa's shader cache does not tell llvmpipe's vector widths apart.
+//!   `wgpu::Instance`: Mesa's shader cache does not tell llvmpipe's vector widths apart. With a
+//!   cold cache, creating the first Refiner and its first frame compile every pipeline (tens of
+//!   seconds on lavapipe, against a few with a warm one); do both before the first frame is due
+//!   ([`Refiner::new`], then [`Refiner::prepare`]).
 //! - **Errors** are one [`Error`] enum: a bad frame is [`Error::InvalidInput`], an adapter that
 //!   cannot hold the plan [`Error::DeviceLimit`], a failure the device reports [`Error::Gpu`].
 //!
@@ -76,7 +86,7 @@
 //!     left: &wgpu::TextureView,      // Rgba8Unorm, TEXTURE_BINDING
 //!     disparity: &wgpu::TextureView, // R32Float, TEXTURE_BINDING
 //!     depth: &wgpu::TextureView,     // R32Float, TEXTURE_BINDING
-//!     (width, height): (usize, usize),
+//!     (width, height): (u32, u32),
 //! ) -> dgor_gpu::Result<()> {
 //!     let mut encoder = device.create_command_encoder(&Default::default());
 //!     let frame = GpuFrame {

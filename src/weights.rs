@@ -73,6 +73,15 @@ impl Weights {
         &self.drm
     }
 
+    /// `(K, B)` where the DRM's head has no weights but zeros, so that its output is its bias at
+    /// every pixel whatever the DRM's input: the shipped weights' DRM is such an identity
+    /// (`K = 1`, `B = 0`), and the engine then writes K and B once instead of running the DRM.
+    pub fn constant_drm_head(&self) -> Option<[f32; 2]> {
+        let head = self.drm.last()?;
+        (head.bias.len() == 2 && head.weight.iter().all(|&w| w == 0.0))
+            .then(|| [head.bias[0], head.bias[1]])
+    }
+
     /// All metadata of the file, `dgornet.*` and others.
     pub fn metadata(&self) -> &BTreeMap<String, String> {
         &self.metadata

@@ -142,8 +142,8 @@ impl HostFrame {
             )
         };
         GpuFrame {
-            width: data.width,
-            height: data.height,
+            width: data.width as u32,
+            height: data.height as u32,
             left: &self.left,
             disparity,
             depth,
@@ -426,4 +426,102 @@ fn a_device_without_the_optional_features_refines_and_refuses_u64_words() {
         plan.conv_algorithm, plan.storage_words
     ));
     assert!(err_d <= tol, "{err_d:e} > {tol:e}");
+}
+
+/// A left texture the shaders cannot sample as colour code values is one clear `InvalidInput`
+/// naming the accepted formats, before wgpu sees it: an integer format (which wgpu would
+/// reject with a multi-line validation error naming an internal bind group), an sRGB format
+/// (which it would accept and linearise silently), a depth format, a multisampled texture.
+#[test]
+fn left_textures_of_the_wrong_kind_are_clear_errors() {
+    let Some(ctx) = gpu() else { return };
+    let weights = Weights::random(ModelConfig::default(), 5);
+    let mut refiner =
+        Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap();
+    let data = RandomFrame::new(8, 8, 3);
+    let host = HostFrame::new(&ctx.device, &ctx.queue, &data, true);
+    let left = |format: wgpu::TextureFormat, samples: u32| {
+        let usage = if samples > 1 {
+            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::RENDER_ATTACHMENT
+        } else {
+            wgpu::TextureUsages::TEXTURE_BINDING
+        };
+        ctx.device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("host.left.wrong_kind"),
+                size: wgpu::Extent3d {
+                    width: 8,
+                    height: 8,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+            .create_view(&Default::default())
+    };
+    for (format, samples, expected) in [
+        (
+            wgpu::TextureFormat::Rgba8Uint,
+            1,
+            "cannot sample as float colour",
+        ),
+        (
+            wgpu::TextureFormat::Rgba8UnormSrgb,
+            1,
+            "sRGB formats are refused",
+        ),
+        (
+            wgpu::TextureFormat::Bgra8UnormSrgb,
+            1,
+            "sRGB formats are refused",
+        ),
+        (
+            wgpu::TextureFormat::Depth32Float,
+            1,
+            "cannot sample as float colour",
+        ),
+        (wgpu::TextureFormat::Rgba8Unorm, 4, "single-sampled 2-D"),
+    ] {
+        let view = left(format, samples);
+        let frame = GpuFrame {
+            left: &view,
+            ..host.gpu_frame(&data, true)
+        };
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        let err = refiner
+            .encode(&mut encoder, &frame)
+            .expect_err("a wrong left format is refused");
+        let text = err.to_string();
+        assert!(
+            matches!(err, dgor_gpu::Error::InvalidInput(_)),
+            "{format:?}: {text}"
+        );
+        assert!(text.contains(expected), "{format:?}: {text}");
+        assert!(
+            !text.contains('\n') && !text.contains("dgor.bg"),
+            "{format:?}: one line, no internal labels: {text}"
+        );
+        if !text.contains("single-sampled") {
+            assert!(
+                text.contains("Rgba8Unorm"),
+                "{format:?} names the accepted formats: {text}"
+            );
+        }
+    }
+    // The formats a host usually has all pass.
+    for format in dgor_gpu::gpu::LEFT_FORMATS {
+        let view = left(format, 1);
+        let frame = GpuFrame {
+            left: &view,
+            ..host.gpu_frame(&data, true)
+        };
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        refiner
+            .encode(&mut encoder, &frame)
+            .unwrap_or_else(|e| panic!("{format:?} is accepted: {e}"));
+    }
 }

@@ -337,8 +337,8 @@ impl DeviceInputs {
     /// The GPU-resident frame over these resources (`width × height` as uploaded).
     pub fn frame(&self, width: usize, height: usize) -> GpuFrame<'_> {
         GpuFrame {
-            width,
-            height,
+            width: width as u32,
+            height: height as u32,
             left: &self.left_view,
             disparity: GpuMap::Buffer(&self.disparity),
             depth: GpuMap::Buffer(&self.depth),

@@ -1,9 +1,11 @@
 //! Frames that already live on the GPU (the embedding path) and the textures results land in.
 //!
 //! Required formats and usages:
-//! - `left`: a 2-D texture of any float-sampled colour format (`Rgba8Unorm`, `Rgba16Float`,
-//!   `Rgba32Float`, …) with `TEXTURE_BINDING`, holding RGB code values in `[0, 1]` (use a
-//!   non-sRGB format, or the view would hand the shader linearised values).
+//! - `left`: a single-sampled 2-D texture of a float-sampled, non-sRGB colour format
+//!   ([`LEFT_FORMATS`] lists the usual ones) with `TEXTURE_BINDING`, holding RGB code values in
+//!   `[0, 1]`. sRGB formats are refused: sampling one hands the shader linearised values, not
+//!   the code values the network was trained on. A host whose frames are `Rgba8UnormSrgb` creates
+//!   the texture with `view_formats: &[Rgba8Unorm]` and passes an `Rgba8Unorm` view of it.
 //! - `disparity` and `depth`: both `R32Float` textures with `TEXTURE_BINDING`, or both f32
 //!   storage buffers (`STORAGE`) of `width·height` row-major values.
 //! - Outputs: [`RefinedTextures`], `R32Float`, `TEXTURE_BINDING | STORAGE_BINDING | COPY_SRC`,
@@ -25,9 +27,11 @@ pub enum GpuMap<'a> {
 /// One frame whose inputs are GPU resources owned by the caller.
 ///
 /// Required formats and usages:
-/// - `left`: a 2-D texture of any float-sampled colour format (`Rgba8Unorm`, `Rgba16Float`,
-///   `Rgba32Float`, …) with `TEXTURE_BINDING`, holding RGB code values in `[0, 1]` (use a
-///   non-sRGB format, or the view would hand the shader linearised values).
+/// - `left`: a single-sampled 2-D texture of a float-sampled, non-sRGB colour format
+///   ([`LEFT_FORMATS`] lists the usual ones) with `TEXTURE_BINDING`, holding RGB code values in
+///   `[0, 1]`. sRGB formats are refused: sampling one hands the shader linearised values, not
+///   the code values the network was trained on. A host whose frames are `Rgba8UnormSrgb` creates
+///   the texture with `view_formats: &[Rgba8Unorm]` and passes an `Rgba8Unorm` view of it.
 /// - `disparity` and `depth`: both `R32Float` textures with `TEXTURE_BINDING`, or both f32
 ///   storage buffers (`STORAGE`) of `width·height` row-major values.
 /// - Outputs: [`RefinedTextures`], `R32Float`, `TEXTURE_BINDING | STORAGE_BINDING | COPY_SRC`,
@@ -35,10 +39,10 @@ pub enum GpuMap<'a> {
 ///   sample it with `textureLoad` or a non-filtering sampler.
 #[derive(Clone, Copy, Debug)]
 pub struct GpuFrame<'a> {
-    /// Columns.
-    pub width: usize,
+    /// Columns (as wgpu sizes textures).
+    pub width: u32,
     /// Rows.
-    pub height: usize,
+    pub height: u32,
     /// The left image.
     pub left: &'a wgpu::TextureView,
     /// Coarse disparity in pixels.
@@ -52,7 +56,7 @@ pub struct GpuFrame<'a> {
 impl GpuFrame<'_> {
     /// The frame's size.
     pub fn size(&self) -> Size {
-        Size::new(self.width, self.height)
+        Size::new(self.width as usize, self.height as usize)
     }
 
     /// True when the maps are textures (they must both be textures or both buffers).
@@ -74,7 +78,7 @@ impl GpuFrame<'_> {
                 self.width, self.height
             )));
         }
-        let size = (self.width as u32, self.height as u32);
+        let size = (self.width, self.height);
         let texture = |what: &str, view: &wgpu::TextureView, r32: bool| {
             let t = view.texture();
             if (t.width(), t.height()) != size {
@@ -100,7 +104,8 @@ impl GpuFrame<'_> {
             Ok(())
         };
         texture("left", self.left, false)?;
-        let needed = (self.width * self.height * 4) as u64;
+        check_left_format(self.left.texture())?;
+        let needed = u64::from(self.width) * u64::from(self.height) * 4;
         for (what, map) in [("disparity", self.disparity), ("depth", self.depth)] {
             match map {
                 GpuMap::Texture(v) => texture(what, v, true)?,
@@ -121,6 +126,56 @@ impl GpuFrame<'_> {
         }
         self.maps_are_textures().map(|_| ())
     }
+}
+
+/// Colour formats a left image usually comes in, all accepted (any other float-sampled, non-sRGB
+/// colour format is too); named in the error for a format that is not.
+pub const LEFT_FORMATS: [wgpu::TextureFormat; 5] = [
+    wgpu::TextureFormat::Rgba8Unorm,
+    wgpu::TextureFormat::Bgra8Unorm,
+    wgpu::TextureFormat::Rgb10a2Unorm,
+    wgpu::TextureFormat::Rgba16Float,
+    wgpu::TextureFormat::Rgba32Float,
+];
+
+/// The left texture must be single-sampled, 2-D, and of a float-sampled, non-sRGB colour format.
+fn check_left_format(texture: &wgpu::Texture) -> Result<()> {
+    let format = texture.format();
+    let accepted = || {
+        LEFT_FORMATS
+            .iter()
+            .map(|f| format!("{f:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if format.is_srgb() {
+        return Err(Error::InvalidInput(format!(
+            "left texture is {format:?}: sRGB formats are refused, as sampling one linearises the \
+             code values the network takes; pass a view of it as {:?} (create the texture with \
+             that in view_formats), or one of: {}",
+            format.remove_srgb_suffix(),
+            accepted()
+        )));
+    }
+    let float = matches!(
+        format.sample_type(None, None),
+        Some(wgpu::TextureSampleType::Float { .. })
+    );
+    if !float || format.is_depth_stencil_format() {
+        return Err(Error::InvalidInput(format!(
+            "left texture is {format:?}, which the shaders cannot sample as float colour; \
+             expected a non-sRGB colour format such as {}",
+            accepted()
+        )));
+    }
+    if texture.dimension() != wgpu::TextureDimension::D2 || texture.sample_count() != 1 {
+        return Err(Error::InvalidInput(format!(
+            "left texture is {:?} with {} samples; expected a single-sampled 2-D texture",
+            texture.dimension(),
+            texture.sample_count()
+        )));
+    }
+    Ok(())
 }
 
 /// One result texture and its default view.

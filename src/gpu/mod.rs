@@ -19,7 +19,7 @@ pub use device::{
     create_device, list_adapters, pick_adapter, AdapterSelection, GpuContext, ADAPTER_ENV,
     OPTIONAL_FEATURES,
 };
-pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures};
+pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures, LEFT_FORMATS};
 pub use kernels::storage::StorageWords;
 pub use plan::{BandOptions, ConvAlgorithm, PlanSummary};
 pub use refiner::{Refiner, RefinerOptions, Resolution};

@@ -54,6 +54,10 @@ pub struct RefinerOptions {
     pub resolution: Resolution,
     /// How the tiled and Winograd kernels move their vec4s (the same results either way).
     pub storage_words: StorageWords,
+    /// Run the DRM even where the weights' DRM head is constant ([`Weights::constant_drm_head`],
+    /// as in the shipped weights). By default such a DRM is skipped and its K and B are written
+    /// once per frame size: the same bits, as tests/variants.rs checks with this option.
+    pub run_constant_drm: bool,
 }
 
 impl RefinerOptions {
@@ -62,6 +66,7 @@ impl RefinerOptions {
             bands: self.bands,
             conv: self.conv_algorithm,
             half_resolution: self.resolution == Resolution::Half,
+            run_constant_drm: self.run_constant_drm,
         }
     }
 }

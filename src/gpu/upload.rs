@@ -103,8 +103,8 @@ impl CpuUpload {
     /// The uploaded frame as the GPU-resident API sees it.
     pub fn gpu_frame(&self, frame: &Frame<'_>) -> GpuFrame<'_> {
         GpuFrame {
-            width: self.width,
-            height: self.height,
+            width: self.width as u32,
+            height: self.height as u32,
             left: &self.left_view,
             disparity: GpuMap::Buffer(&self.disparity),
             depth: GpuMap::Buffer(&self.depth),

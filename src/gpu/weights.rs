@@ -60,6 +60,8 @@ pub struct DeviceWeights {
     pub position_weights: Option<tiled::PositionWeights>,
     /// The checkpoint's settings.
     pub config: ModelConfig,
+    /// `(K, B)` where the DRM's head is constant ([`Weights::constant_drm_head`]).
+    pub constant_drm_head: Option<[f32; 2]>,
 }
 
 impl DeviceWeights {
@@ -158,6 +160,7 @@ impl DeviceWeights {
             drm,
             position_weights,
             config: weights.config().clone(),
+            constant_drm_head: weights.constant_drm_head(),
         })
     }
 }

@@ -66,6 +66,10 @@ pub struct BenchArgs {
     /// Print the report as JSON (every frame's time, each layer's kernel and time).
     #[arg(long)]
     pub json: bool,
+    /// Run the DRM even where the weights' DRM head is constant (the shipped weights'), which
+    /// is otherwise skipped with the same bits out: to time what skipping it saves.
+    #[arg(long)]
+    pub run_constant_drm: bool,
 }
 
 #[derive(Args)]

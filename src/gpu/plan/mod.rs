@@ -114,6 +114,8 @@ pub struct PlanOptions {
     pub conv: ConvAlgorithm,
     /// Run the network at half resolution and upsample M, K and B (ARCHITECTURE.md).
     pub half_resolution: bool,
+    /// Run the DRM even where its head is constant (then K and B are written once instead).
+    pub run_constant_drm: bool,
 }
 
 /// What a dispatch computes: a structured id for profiling and labels, never parsed from text.
@@ -169,7 +171,6 @@ impl Step {
 #[derive(Clone, Debug)]
 pub struct Dispatch {
     /// What it computes (profiling groups dispatches by it).
-    #[cfg_attr(not(feature = "profiling"), allow(dead_code))]
     pub step: Step,
     /// Its debug label, e.g. `opm.blocks.2 band 1`.
     pub label: String,
@@ -223,6 +224,8 @@ pub struct PlanSummary {
     pub device_bytes: u64,
     /// Dispatches per frame.
     pub dispatches: usize,
+    /// Whether the DRM runs; false where its head is constant and K and B were written once.
+    pub runs_drm: bool,
     /// Multiply-accumulates per frame.
     pub macs: u64,
 }
@@ -297,7 +300,15 @@ impl Plan {
         let position_tables = emit.position_tables();
         let resample = emit.frame_inputs(depth_kind);
         emit.opm();
-        emit.drm();
+        // A constant head makes K and B its bias whatever the DRM computes before it: they
+        // are written once below instead (the same values the head would store).
+        let constant_drm = ctx
+            .weights
+            .constant_drm_head
+            .filter(|_| !options.run_constant_drm);
+        if constant_drm.is_none() {
+            emit.drm();
+        }
         emit.fusion(resample);
         let Emitter {
             params, dispatches, ..
@@ -316,6 +327,9 @@ impl Plan {
             compute_position_tables(ctx, &bind_groups, &position_tables);
         }
         write_position_terms(ctx, &buffers, layout.network);
+        if let Some(kb) = constant_drm {
+            write_constant_scale_shift(ctx, &buffers, kb);
+        }
         Ok(Self {
             size,
             depth_kind,
@@ -484,6 +498,10 @@ impl Plan {
             },
             device_bytes: self.device_bytes,
             dispatches: self.dispatches.len(),
+            runs_drm: self
+                .dispatches
+                .iter()
+                .any(|d| matches!(d.step, Step::Drm(_))),
             macs: self.macs(),
         }
     }
@@ -530,6 +548,16 @@ fn write_position_terms(ctx: &PlanContext<'_>, buffers: &PlanBuffers, network: S
         ctx.queue
             .write_buffer(&buffers.position, offset, bytemuck::cast_slice(&terms));
     }
+}
+
+/// K and B at every pixel of the network canvas, as the DRM head stores them (`[K, B, 0, 0]`,
+/// its padded channels zero): for weights whose head is constant, once per plan.
+fn write_constant_scale_shift(ctx: &PlanContext<'_>, buffers: &PlanBuffers, [k, b]: [f32; 2]) {
+    let buffer = &buffers.drm.scale_shift;
+    let pixels = (buffer.size() / 16) as usize;
+    let values = vec![[k, b, 0.0, 0.0]; pixels];
+    ctx.queue
+        .write_buffer(buffer, 0, bytemuck::cast_slice(&values));
 }
 
 /// Runs the position-table dispatch in a submission of its own (the plan's one submit).

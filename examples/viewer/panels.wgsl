@@ -1,21 +1,20 @@
-// The viewer's one render pass: left | coarse | refined | occlusion, colour-mapped here.
-// Disparities use turbo on one shared range; the frame time is drawn with a 3×5 bitmap font.
+// The 2D view: left | coarse | refined | occlusion, colour-mapped here.
+// Disparities use turbo on one shared range. Keep PanelParams in sync with `PanelParams` in
+// examples/viewer/panels.rs.
 
-struct ViewParams {
+struct PanelParams {
     // 0: 2×2 grid; 1–4: one panel full window.
     mode: u32,
     frame_width: u32,
     frame_height: u32,
-    glyph_count: u32,
+    _pad0: u32,
     range_min: f32,
     range_max: f32,
-    _pad0: u32,
     _pad1: u32,
-    // Glyph indices of the overlay text (see GLYPHS), four per vec4.
-    glyphs: array<vec4<u32>, 4>,
+    _pad2: u32,
 }
 
-@group(0) @binding(0) var<uniform> view: ViewParams;
+@group(0) @binding(0) var<uniform> view: PanelParams;
 @group(0) @binding(1) var left: texture_2d<f32>;
 @group(0) @binding(2) var coarse: texture_2d<f32>;
 @group(0) @binding(3) var refined: texture_2d<f32>;
@@ -43,28 +42,6 @@ fn turbo(t_in: f32) -> vec3<f32> {
     let g = 0.09140261 + t * (2.19418839 + t * (4.84296658 + t * (-14.18503333 + t * (4.27729857 + t * 2.82956604))));
     let b = 0.10667330 + t * (12.64194608 + t * (-60.58204836 + t * (110.36276771 + t * (-89.90310912 + t * 27.34824973))));
     return clamp(vec3<f32>(r, g, b), vec3<f32>(0.0), vec3<f32>(1.0));
-}
-
-// 3×5 glyphs, row-major from the top, bit 14 = top-left: 0–9, '.', 'm', 's', ' '.
-const GLYPHS = array<u32, 14>(
-    0x7B6Fu, 0x2C97u, 0x73E7u, 0x73CFu, 0x5BC9u, 0x79CFu, 0x79EFu, 0x7249u, 0x7BEFu, 0x7BCFu,
-    0x0002u, 0x01FDu, 0x070Eu, 0x0000u,
-);
-
-// 1 where the overlay text covers window pixel `p` (4 px per font pixel, top-left corner).
-fn text_mask(p: vec2<f32>) -> f32 {
-    let cell = vec2<i32>(floor(p / 4.0)) - vec2<i32>(2, 2);
-    if cell.x < 0 || cell.y < 0 || cell.y >= 5 {
-        return 0.0;
-    }
-    let index = u32(cell.x) / 4u;
-    let column = u32(cell.x) % 4u;
-    if index >= view.glyph_count || column == 3u {
-        return 0.0;
-    }
-    let glyph = GLYPHS[min(view.glyphs[index / 4u][index % 4u], 13u)];
-    let bit = 14u - (u32(cell.y) * 3u + column);
-    return f32((glyph >> bit) & 1u);
 }
 
 fn panel_color(panel: u32, uv: vec2<f32>) -> vec3<f32> {
@@ -101,7 +78,5 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     } else {
         color = panel_color(view.mode - 1u, in.uv);
     }
-    let text = text_mask(in.position.xy);
-    color = mix(color, vec3<f32>(1.0, 1.0, 1.0), text);
     return vec4<f32>(color, 1.0);
 }

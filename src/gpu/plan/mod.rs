@@ -396,9 +396,7 @@ impl Plan {
     fn check_frame(&self, frame: &GpuFrame<'_>) -> Result<()> {
         frame.validate()?;
         let size = self.size;
-        if (frame.width, frame.height, frame.depth_kind)
-            == (size.width, size.height, self.depth_kind)
-        {
+        if (frame.size(), frame.depth_kind) == (size, self.depth_kind) {
             return Ok(());
         }
         Err(Error::InvalidInput(format!(

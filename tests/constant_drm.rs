@@ -31,7 +31,10 @@ fn with_constant_head(bias: [f32; 2]) -> Weights {
         })
         .collect();
     for (name, dtype, _, data) in &mut owned {
-        assert_eq!(*dtype, safetensors::Dtype::F32, "{name}");
+        let head = name == "drm.head.weight" || name == "drm.head.bias";
+        if head {
+            assert_eq!(*dtype, safetensors::Dtype::F32, "{name}");
+        }
         match name.as_str() {
             "drm.head.weight" => data.iter_mut().for_each(|b| *b = 0),
             "drm.head.bias" => *data = bytemuck::cast_slice(&bias).to_vec(),
@@ -92,8 +95,8 @@ fn a_constant_drm_head_skips_the_drm_with_the_same_bits() {
                     resolution,
                     run_constant_drm,
                     bands: BandOptions {
-                        max_band_rows: banded.then_some(5),
-                        max_window_bytes: banded.then_some(8 * 32 * 40),
+                        max_band_rows: banded.then_some(2),
+                        max_window_bytes: banded.then_some(16 * 32 * 40),
                         ..Default::default()
                     },
                     ..Default::default()

@@ -136,6 +136,12 @@ impl PlanBuffers {
             layout.bytes_of("dgor.position.tables"),
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         )?;
+        // K/B is written by the host once where the DRM's head is constant (plan/mod.rs).
+        let scale_shift = alloc.buffer(
+            "dgor.drm.scale_shift",
+            layout.bytes_of("dgor.drm.scale_shift"),
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        )?;
         let mut storage = |label: &str| alloc.storage(label, layout.bytes_of(label));
         Ok(Self {
             partials: storage("dgor.reduce.partials")?,
@@ -157,7 +163,7 @@ impl PlanBuffers {
                 low: storage("dgor.drm.low")?,
                 post: storage("dgor.drm.post")?,
                 up: storage("dgor.drm.up")?,
-                scale_shift: storage("dgor.drm.scale_shift")?,
+                scale_shift,
             },
         })
     }

@@ -9,10 +9,12 @@ inference_mode) on the CPU with `--threads` threads (default 2), in float32 and 
 `onnxruntime` packages are installed (python/requirements.txt has them), the same network is
 exported to ONNX for each size (python/dgornet/onnx_export.py) and ONNX Runtime runs it on its
 CPU provider with the same threads, every graph optimisation on; its largest difference from
-PyTorch fp32 on the refined disparity is printed once per size. dgor-gpu runs
-`cargo test --release --test perf_report -- --ignored` (lavapipe by default, with
-`LP_NUM_THREADS=--threads`): `Refiner::refine` end to end (upload, GPU work, readback) and the
-GPU-resident frame (`Refiner::encode` into the caller's encoder, no transfers).
+PyTorch fp32 on the refined disparity is printed once per size. dgor-gpu runs as
+`dgor-gpu bench --json` (`--dgor-bin`, else `cargo run --release` builds it; lavapipe by default,
+with `LP_NUM_THREADS=--threads`): `Refiner::refine` end to end (upload, GPU work, readback) and
+the GPU-resident frame (`Refiner::encode` into the caller's encoder, no transfers), with the
+built-in weights and `--run-constant-drm`, so that it runs the same network PyTorch does (the
+shipped weights' DRM is constant and the engine otherwise skips it).
 
 The machine a CPU benchmark runs on is noisy, so the sizes are measured in `--rounds` rounds
 (default 5), each round dgor-gpu, then PyTorch float32, then PyTorch bf16, then ONNX Runtime, so
@@ -112,27 +114,21 @@ def time_onnx(sess, inputs, repeats: int, warmup: int) -> list[float]:
 
 
 def run_dgor(width: int, height: int, frames: int, threads: int, conv: str, scale: int,
-             layers: bool) -> dict:
-    with tempfile.NamedTemporaryFile(suffix=".jsonl", delete=False) as f:
-        out = Path(f.name)
+             layers: bool, binary: str | None = None) -> dict:
+    """One `dgor-gpu bench --json` process: its report (median_ms, gpu_frame_ms, encode_ms,
+    fma_peak_gflops, adapter, layers)."""
     env = dict(os.environ)
-    env.update(
-        DGOR_BENCH_SIZES=f"{width}x{height}",
-        DGOR_BENCH_FRAMES=str(frames),
-        DGOR_BENCH_JSON=str(out),
-        DGOR_CONV=conv,
-        DGOR_SCALE=str(scale),
-        DGOR_BENCH_LAYERS="1" if layers else "0",
-    )
     env.setdefault("LP_NUM_THREADS", str(threads))
-    cmd = ["cargo", "test", "--release", "--test", "perf_report", "--", "--ignored", "--nocapture"]
+    prefix = [binary] if binary else ["cargo", "run", "--release", "--quiet", "--bin", "dgor-gpu", "--"]
+    cmd = prefix + ["bench", "--size", f"{width}x{height}", "--frames", str(frames), "--conv", conv,
+                    "--resolution", str(scale), "--run-constant-drm", "--json"]
+    if not layers:
+        cmd.append("--no-layers")
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     sys.stderr.write(proc.stderr[-6000:])
     if proc.returncode != 0:
         raise SystemExit(f"dgor-gpu measurement failed ({proc.returncode})")
-    lines = out.read_text().splitlines()
-    out.unlink()
-    return json.loads(lines[-1])
+    return json.loads(proc.stdout)
 
 
 def load() -> str:
@@ -151,6 +147,7 @@ def main() -> None:
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--with-dgor", action="store_true", help="also run dgor-gpu in every round")
     ap.add_argument("--dgor-frames", type=int, default=3, help="timed dgor-gpu frames per round")
+    ap.add_argument("--dgor-bin", help="the dgor-gpu binary (default: cargo run --release)")
     ap.add_argument("--conv", default="auto", help="dgor-gpu kernels: auto|direct|tiled|winograd")
     ap.add_argument("--scale", type=int, default=1, help="dgor-gpu resolution divisor (2 = half)")
     ap.add_argument("--no-bf16", action="store_true", help="skip PyTorch's bf16 autocast")
@@ -201,7 +198,7 @@ def main() -> None:
             row = {"round": r}
             if args.with_dgor:
                 d = run_dgor(w, h, args.dgor_frames, args.threads, args.conv, args.scale,
-                             per_layer and r == args.rounds - 1)
+                             per_layer and r == args.rounds - 1, args.dgor_bin)
                 row.update(dgor_ms=d["median_ms"], dgor_gpu_ms=d["gpu_frame_ms"],
                            encode_ms=d["encode_ms"], fma_peak=d["fma_peak_gflops"],
                            adapter=d["adapter"], layers=d["layers"])

@@ -110,16 +110,20 @@ def precisions() -> list[str] | None:
 
 
 def bench(width: int, height: int, precision: str, frames: int, layers: bool,
-          extra: list[str] | None = None) -> dict:
+          extra: list[str] | None = None, runs_drm: bool = True) -> dict:
+    """One `dgor-gpu bench --json`. `runs_drm`: with `--run-constant-drm`, the same network
+    PyTorch runs (the built-in weights' DRM is constant, which the engine otherwise skips)."""
     cmd = [str(BIN / "dgor-gpu"), "bench", "--size", f"{width}x{height}",
            "--frames", str(frames), "--json"] + (extra or [])
+    if runs_drm:
+        cmd.append("--run-constant-drm")
     if PRECISION_FLAG:
         cmd += ["--precision", precision]
     if not layers:
         cmd.append("--no-layers")
     r = run(cmd, BENCH_TIMEOUT_S)
     entry = {"width": width, "height": height, "precision": precision, "args": extra or [],
-             "rc": r["rc"], "seconds": r["seconds"]}
+             "runs_drm": runs_drm, "rc": r["rc"], "seconds": r["seconds"]}
     if r["rc"] == 0:
         entry["report"] = json.loads(r["stdout"])
         log(f"dgor-gpu {width}x{height} {precision} {' '.join(extra or [])}: median "
@@ -172,10 +176,11 @@ class Torch:
 def summarise(bench_runs: list[dict], torch_runs: list[dict]) -> list[dict]:
     """Per size and precision: medians over rounds, and PyTorch's over the same rounds."""
     rows = []
-    keys = sorted({(b["width"], b["height"], b["precision"]) for b in bench_runs if not b["args"]})
+    headline = [b for b in bench_runs if not b["args"] and b.get("runs_drm", True)]
+    keys = sorted({(b["width"], b["height"], b["precision"]) for b in headline})
     for w, h, p in keys:
-        ours = [b["report"] for b in bench_runs
-                if (b["width"], b["height"], b["precision"]) == (w, h, p) and not b["args"] and "report" in b]
+        ours = [b["report"] for b in headline
+                if (b["width"], b["height"], b["precision"]) == (w, h, p) and "report" in b]
         row = {"width": w, "height": h, "precision": p, "rounds": len(ours)}
         if ours:
             row.update(dgor_ms=statistics.median(r["median_ms"] for r in ours),
@@ -252,8 +257,13 @@ def main() -> int:
                     except Exception as e:  # noqa: BLE001 — recorded, the check goes on
                         torch_runs.append({"width": w, "height": h, "engine": engine, "round": r,
                                            "error": f"{type(e).__name__}: {e}"})
-    # On a GPU, each kernel family once at 1280×1024: which is fastest there.
+    # On a GPU: each size once as users run the built-in weights (their constant DRM skipped),
+    # and each kernel family once at 1280×1024, to see which is fastest there.
     if picked and not cpu_adapter:
+        for w, h in SIZES:
+            entry = bench(w, h, "f32", frames, layers=False, runs_drm=False)
+            entry["round"] = 0
+            bench_runs.append(entry)
         for conv in ("direct", "tiled", "winograd"):
             for words in ("f32", "u64"):
                 if words == "u64" and conv == "direct":

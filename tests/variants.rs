@@ -10,7 +10,7 @@ mod common;
 
 use common::random_frame::{max_abs, max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{case_paths, compare, gpu, report, Case};
-use dgor_gpu::low_level::supports_tiled;
+use dgor_gpu::low_level::{supports_tiled, Subgroups};
 use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
 use dgor_gpu::preprocess::position_map;
 use dgor_gpu::weights::FoldedLayer;
@@ -601,10 +601,11 @@ fn half_resolution_matches_its_cpu_definition() {
     }
 }
 
-/// The shaders run at a subgroup size the adapter reports. On lavapipe a shader cache filled at
-/// another vector width would break this (Mesa's cache key leaves `LP_NATIVE_VECTOR_WIDTH` out,
-/// src/gpu/lavapipe.rs): scripts/test.sh's 512-bit pass would then test 8-lane code, or a
-/// default run would be slowed by 16-lane code. The subgroup families need this to hold.
+/// The shaders run at a subgroup size the adapter reports (measured by the engine's own probe,
+/// `Subgroups::probe`, from lane ids). On lavapipe a shader cache filled at another vector width
+/// would break this (Mesa's cache key leaves `LP_NATIVE_VECTOR_WIDTH` out, src/gpu/lavapipe.rs):
+/// scripts/test.sh's 512-bit pass would then test 8-lane code, or a default run would be slowed
+/// by 16-lane code. The subgroup families need this to hold.
 #[test]
 fn shaders_run_at_the_adapters_subgroup_size() {
     let Some(ctx) = gpu() else { return };
@@ -612,81 +613,20 @@ fn shaders_run_at_the_adapters_subgroup_size() {
         report("device lacks subgroups ≥ 8: subgroup size not checked");
         return;
     }
-    let device = &ctx.device;
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("subgroup size probe"),
-        source: wgpu::ShaderSource::Wgsl(
-            "@group(0) @binding(0) var<storage, read_write> sizes: array<u32>;\n\
-             @compute @workgroup_size(64)\n\
-             fn main(@builtin(subgroup_invocation_id) lane: u32, @builtin(local_invocation_index) i: u32) {\n\
-                 sizes[i] = lane;\n\
-             }"
-            .into(),
-        ),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("subgroup size probe"),
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
-    let bytes = 64 * 4;
-    let sizes = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("subgroup sizes"),
-        size: bytes,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("subgroup sizes staging"),
-        size: bytes,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("subgroup size probe"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: sizes.as_entire_binding(),
-        }],
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("subgroup size probe"),
-    });
-    {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("subgroup size probe"),
-            timestamp_writes: None,
-        });
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.dispatch_workgroups(1, 1, 1);
-    }
-    encoder.copy_buffer_to_buffer(&sizes, 0, &staging, 0, bytes);
-    ctx.queue.submit([encoder.finish()]);
-    let slice = staging.slice(..);
-    slice.map_async(wgpu::MapMode::Read, |r| r.expect("map the sizes"));
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .expect("poll");
-    let lanes: Vec<u32> = bytemuck::cast_slice(&slice.get_mapped_range().unwrap()).to_vec();
-    // The compiled width from the lane ids (64 invocations fill whole subgroups), not from
-    // `subgroup_size`: lavapipe folds that into the shader before Mesa hashes it, so a shader
-    // reading it never shares a cache entry across widths, while the engine's kernels do.
-    let size = lanes.iter().max().unwrap() + 1;
-    let info = device.adapter_info();
+    let subgroups = Subgroups::probe(&ctx.device, &ctx.queue);
+    let size = subgroups
+        .measured
+        .expect("probed where the report allows it")
+        .size;
     assert!(
-        (info.subgroup_min_size..=info.subgroup_max_size).contains(&size),
+        (subgroups.reported_min..=subgroups.reported_max).contains(&size),
         "shaders ran at subgroup size {size}, the adapter reports {}–{} (on lavapipe: a shader \
          cache compiled at another LP_NATIVE_VECTOR_WIDTH; see src/gpu/lavapipe.rs)",
-        info.subgroup_min_size,
-        info.subgroup_max_size
+        subgroups.reported_min,
+        subgroups.reported_max
     );
     report(&format!(
         "shaders run at subgroup size {size} (adapter {}–{})",
-        info.subgroup_min_size, info.subgroup_max_size
+        subgroups.reported_min, subgroups.reported_max
     ));
 }

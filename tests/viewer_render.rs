@@ -116,6 +116,25 @@ impl Target {
     }
 }
 
+/// The test device for render pipelines. lavapipe at 512 bits (`LP_NATIVE_VECTOR_WIDTH=512`,
+/// the 16-lane pass of scripts/test.sh) crashes inside LLVM while compiling any render pipeline
+/// (SIGSEGV in `llvm::ConstantVector`, seen with Mesa 25.0.7 / LLVM 15, the compute pipelines
+/// unaffected), so the render tests run at lavapipe's default width only and say so.
+fn render_gpu() -> Option<&'static dgor_gpu::GpuContext> {
+    let ctx = common::gpu()?;
+    let wide = std::env::var("LP_NATIVE_VECTOR_WIDTH")
+        .ok()
+        .and_then(|w| w.trim().parse::<u32>().ok())
+        .is_some_and(|bits| bits > 256);
+    if wide && ctx.info.device_type == wgpu::DeviceType::Cpu {
+        common::report(
+            "SKIPPING render test: lavapipe crashes compiling render pipelines at LP_NATIVE_VECTOR_WIDTH > 256",
+        );
+        return None;
+    }
+    Some(ctx)
+}
+
 fn clear_rgba8() -> [u8; 4] {
     let c = |v: f64| (v * 255.0).round() as u8;
     [c(CLEAR.r), c(CLEAR.g), c(CLEAR.b), 255]
@@ -140,7 +159,7 @@ fn scene_camera((w, h): (usize, usize)) -> Reprojection {
 
 #[test]
 fn a_refined_frame_renders_offscreen_and_later_frames_create_no_gpu_object() {
-    let Some(ctx) = common::gpu() else { return };
+    let Some(ctx) = render_gpu() else { return };
     let (device, queue) = (&ctx.device, &ctx.queue);
     let started = std::time::Instant::now();
     let size = (96, 80);
@@ -267,7 +286,7 @@ fn a_refined_frame_renders_offscreen_and_later_frames_create_no_gpu_object() {
 /// surfaces drawn in either order: the middle of the image is red, the border blue.
 #[test]
 fn a_near_quad_hides_a_far_one_in_either_draw_order() {
-    let Some(ctx) = common::gpu() else { return };
+    let Some(ctx) = render_gpu() else { return };
     let (device, queue) = (&ctx.device, &ctx.queue);
     let (w, h) = (32usize, 32usize);
     let objects = Objects::new(device);

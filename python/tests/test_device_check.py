@@ -39,7 +39,8 @@ def test_summary_pairs_each_round_with_pytorch(check):
                 "report": {"median_ms": ms, "gpu_frame_ms": ms / 2, "conv": "Winograd",
                            "adapter": "gpu"}}
     bench = [ours(2.0), ours(4.0), ours(3.0),
-             dict(ours(9.0), args=["--conv", "direct"])]  # a kernel comparison: not in the summary
+             dict(ours(9.0), args=["--conv", "direct"]),  # a kernel comparison: not in the summary
+             dict(ours(1.0), runs_drm=False)]  # the built-in weights' DRM skipped: not either
     torch = [{"width": 640, "height": 512, "engine": "fp32", "ms": ms} for ms in (4.0, 4.0, 9.0)] + \
             [{"width": 640, "height": 512, "engine": "fp16 autocast", "ms": ms} for ms in (1.0, 2.0, 1.5)]
     (row,) = check.summarise(bench, torch)

@@ -9,8 +9,8 @@
 #   DGOR_SKIP_PYTHON=1  run only the Rust tests
 #   DGOR_SKIP_WIDE=1    skip the 512-bit lavapipe run (16-lane subgroups: the whole Rust suite
 #                       on an AVX-512 CPU, the kernel variants' golden tests elsewhere)
-#   DGOR_SKIP_NARROW=1  skip the 128-bit lavapipe run (4-lane subgroups: the subgroup and
-#                       golden tests, on the direct kernels)
+#   DGOR_SKIP_NARROW=1  skip the 128-bit lavapipe run (4-lane subgroups: the whole Rust suite,
+#                       on the direct kernels)
 #   DGOR_SKIP_C=1       leave out the C binding (bindings/c: its unit tests, the header check,
 #                       and examples/c built with cmake and compared with the CLI on the sample)
 set -euo pipefail
@@ -59,15 +59,15 @@ cargo test --release "${packages[@]}"
 # the golden fixtures run twice; their first run compiles for minutes, later runs find the cache.
 # The same packages as above, so cargo reuses that build (another package set unifies features
 # differently and rebuilds the engine).
-# The subgroup tests at 4-lane subgroups (llvmpipe's 128-bit mode), below the 8 lanes the
-# subgroup kernels broadcast from: the plan must run the direct kernels there, refuse Tiled and
-# Winograd, and still match the golden fixtures (tests/subgroups.rs, ARCHITECTURE.md "Subgroup
-# sizes"); the golden tests of every variant the device offers run there too.
+# The whole Rust suite again at 4-lane subgroups (llvmpipe's 128-bit mode, native on every x86-64
+# CPU), below the 8 lanes the subgroup kernels broadcast from: the plan must run the direct
+# kernels there, refuse Tiled and Winograd, and every test must still pass (tests/subgroups.rs,
+# ARCHITECTURE.md "Subgroup sizes"; about 2 min with a warm shader cache on 2 vCPUs).
 if [ "${DGOR_SKIP_NARROW:-0}" != 1 ]; then
   narrow_cache=${user_cache:+$user_cache/lp128}
-  echo "test.sh: the 128-bit lavapipe run (4-lane subgroups): tests/subgroups.rs, golden_gpu.rs, variants.rs" >&2
+  echo "test.sh: the 128-bit lavapipe run (4-lane subgroups): the whole Rust suite" >&2
   LP_NATIVE_VECTOR_WIDTH=128 MESA_SHADER_CACHE_DIR="${narrow_cache:-$cache_home/dgor-gpu/mesa-shader-cache-lp128}" \
-    cargo test --release "${packages[@]}" --test subgroups --test golden_gpu --test variants
+    cargo test --release "${packages[@]}"
 fi
 if [ "${DGOR_SKIP_WIDE:-0}" != 1 ]; then
   wide_cache=${user_cache:+$user_cache/lp512}

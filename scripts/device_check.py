@@ -174,26 +174,29 @@ class Torch:
 
 
 def summarise(bench_runs: list[dict], torch_runs: list[dict]) -> list[dict]:
-    """Per size and precision: medians over rounds, and PyTorch's over the same rounds."""
+    """Per size and precision: medians over rounds, PyTorch's medians, and the median of the
+    per-round ratios (PyTorch ms / dgor-gpu ms, paired by round). Failed runs are left out."""
     rows = []
-    headline = [b for b in bench_runs if not b["args"] and b.get("runs_drm", True)]
-    keys = sorted({(b["width"], b["height"], b["precision"]) for b in headline})
-    for w, h, p in keys:
-        ours = [b["report"] for b in headline
-                if (b["width"], b["height"], b["precision"]) == (w, h, p) and "report" in b]
-        row = {"width": w, "height": h, "precision": p, "rounds": len(ours)}
-        if ours:
-            row.update(dgor_ms=statistics.median(r["median_ms"] for r in ours),
-                       dgor_gpu_resident_ms=statistics.median(r["gpu_frame_ms"] for r in ours),
-                       conv=ours[0]["conv"], adapter=ours[0]["adapter"])
+    headline = [b for b in bench_runs
+                if not b["args"] and b.get("runs_drm", True) and "report" in b]
+    for w, h, p in sorted({(b["width"], b["height"], b["precision"]) for b in headline}):
+        ours = {b.get("round", i): b["report"] for i, b in enumerate(headline)
+                if (b["width"], b["height"], b["precision"]) == (w, h, p)}
+        row = {"width": w, "height": h, "precision": p, "rounds": len(ours),
+               "dgor_ms": statistics.median(r["median_ms"] for r in ours.values()),
+               "dgor_gpu_resident_ms": statistics.median(r["gpu_frame_ms"] for r in ours.values()),
+               "conv": next(iter(ours.values()))["conv"],
+               "adapter": next(iter(ours.values()))["adapter"]}
         for engine in ("fp32", "fp16 autocast"):
-            t = [x["ms"] for x in torch_runs if (x["width"], x["height"], x["engine"]) == (w, h, engine)]
-            if t:
-                row[f"torch_{engine.split()[0]}_ms"] = statistics.median(t)
-                if ours:
-                    ratios = [x["ms"] / r["median_ms"] for x, r in zip(
-                        [x for x in torch_runs if (x["width"], x["height"], x["engine"]) == (w, h, engine)], ours)]
-                    row[f"ratio_torch_{engine.split()[0]}"] = statistics.median(ratios)
+            theirs = {x.get("round", i): x["ms"] for i, x in enumerate(torch_runs)
+                      if (x["width"], x["height"], x["engine"]) == (w, h, engine) and "ms" in x}
+            if not theirs:
+                continue
+            key = engine.split()[0]
+            row[f"torch_{key}_ms"] = statistics.median(theirs.values())
+            ratios = [ms / ours[r]["median_ms"] for r, ms in theirs.items() if r in ours]
+            if ratios:
+                row[f"ratio_torch_{key}"] = statistics.median(ratios)
         rows.append(row)
     return rows
 

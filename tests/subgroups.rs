@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{case_paths, compare, gpu, report, Case};
+use common::{case_paths, check_golden_outputs, gpu, report, Case};
 use dgor_gpu::low_level::{Subgroups, Unsupported, BROADCAST_LANES};
 use dgor_gpu::{ConvAlgorithm, Error, Refiner, RefinerOptions, Weights};
 
@@ -27,19 +27,7 @@ fn matches_golden(refiner: &mut Refiner, expected: ConvAlgorithm, what: &str) {
         let case = Case::load(&path);
         let out = refiner.refine(&case.frame()).expect("refine");
         assert_eq!(refiner.plan().unwrap().conv_algorithm, expected, "{what}");
-        let mut line = format!("{what}, golden {}:", case.name);
-        for (name, ours, tol) in [
-            ("refined_disparity", &out.refined_disparity, 1e-3),
-            ("occlusion", &out.occlusion, 1e-4),
-            ("refined_inverse_depth", &out.refined_inverse_depth, 1e-3),
-        ] {
-            let c = compare(&case, name, None, ours).expect("comparable");
-            line += &format!(" {name} {:.2e}", c.max_abs_error);
-            if c.max_abs_error > tol {
-                failures.push(format!("{what} {}: {c:?} > {tol:e}", case.name));
-            }
-        }
-        report(&line);
+        report(&check_golden_outputs(&case, &out, what, &mut failures));
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

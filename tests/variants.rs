@@ -9,7 +9,7 @@
 mod common;
 
 use common::random_frame::{max_abs, max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
-use common::{case_paths, compare, gpu, report, Case};
+use common::{case_paths, check_golden_outputs, gpu, report, Case};
 use dgor_gpu::low_level::{supports_tiled, Subgroups};
 use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
 use dgor_gpu::preprocess::position_map;
@@ -97,19 +97,12 @@ fn every_variant_matches_golden_fixtures() {
             let plan = r.plan().unwrap();
             assert_eq!(plan.conv_algorithm, variant.conv);
             assert_eq!(plan.storage_words, variant.words);
-            let mut line = format!("{variant} golden {}:", case.name);
-            for (name, ours, tol) in [
-                ("refined_disparity", &out.refined_disparity, 1e-3),
-                ("occlusion", &out.occlusion, 1e-4),
-                ("refined_inverse_depth", &out.refined_inverse_depth, 1e-3),
-            ] {
-                let c = compare(&case, name, None, ours).expect("comparable");
-                line += &format!(" {name} {:.2e}", c.max_abs_error);
-                if c.max_abs_error > tol {
-                    failures.push(format!("{variant} {}: {c:?} > {tol:e}", case.name));
-                }
-            }
-            report(&line);
+            report(&check_golden_outputs(
+                &case,
+                &out,
+                &variant.to_string(),
+                &mut failures,
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

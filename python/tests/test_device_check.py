@@ -34,15 +34,20 @@ def test_finds_the_precisions_bench_offers(check, monkeypatch):
 
 
 def test_summary_pairs_each_round_with_pytorch(check):
-    def ours(ms):
-        return {"width": 640, "height": 512, "precision": "f32", "args": [],
+    def ours(ms, r):
+        return {"width": 640, "height": 512, "precision": "f32", "args": [], "round": r,
                 "report": {"median_ms": ms, "gpu_frame_ms": ms / 2, "conv": "Winograd",
                            "adapter": "gpu"}}
-    bench = [ours(2.0), ours(4.0), ours(3.0),
-             dict(ours(9.0), args=["--conv", "direct"]),  # a kernel comparison: not in the summary
-             dict(ours(1.0), runs_drm=False)]  # the built-in weights' DRM skipped: not either
-    torch = [{"width": 640, "height": 512, "engine": "fp32", "ms": ms} for ms in (4.0, 4.0, 9.0)] + \
-            [{"width": 640, "height": 512, "engine": "fp16 autocast", "ms": ms} for ms in (1.0, 2.0, 1.5)]
+    bench = [ours(2.0, 0), ours(4.0, 1), ours(3.0, 2),
+             dict(ours(9.0, 0), args=["--conv", "direct"]),  # a kernel comparison: not in the summary
+             dict(ours(1.0, 0), runs_drm=False)]  # the built-in weights' DRM skipped: not either
+
+    def theirs(engine, times):
+        return [{"width": 640, "height": 512, "engine": engine, "round": r, "ms": ms}
+                for r, ms in enumerate(times)]
+    torch = theirs("fp32", (4.0, 4.0, 9.0)) + theirs("fp16 autocast", (1.0, 2.0, 1.5))
+    # A failed PyTorch pass is recorded without a time and left out.
+    torch.append({"width": 640, "height": 512, "engine": "fp32", "round": 3, "error": "OOM"})
     (row,) = check.summarise(bench, torch)
     assert row["rounds"] == 3 and row["dgor_ms"] == 3.0 and row["dgor_gpu_resident_ms"] == 1.5
     assert row["torch_fp32_ms"] == 4.0 and row["torch_fp16_ms"] == 1.5

@@ -275,6 +275,31 @@ pub struct Comparison {
     pub golden: f32,
 }
 
+/// The three outputs of `out` against `case`'s golden tensors at the engine's tolerances (≤ 1e-3
+/// px on refined disparity and refined inverse depth, ≤ 1e-4 on occlusion): a report line that
+/// starts with `what`, and one entry in `failures` per output over its tolerance.
+#[allow(dead_code)]
+pub fn check_golden_outputs(
+    case: &Case,
+    out: &dgor_gpu::Refined,
+    what: &str,
+    failures: &mut Vec<String>,
+) -> String {
+    let mut line = format!("{what} golden {}:", case.name);
+    for (name, ours, tol) in [
+        ("refined_disparity", &out.refined_disparity, 1e-3),
+        ("occlusion", &out.occlusion, 1e-4),
+        ("refined_inverse_depth", &out.refined_inverse_depth, 1e-3),
+    ] {
+        let c = compare(case, name, None, ours).expect("comparable");
+        line += &format!(" {name} {:.2e}", c.max_abs_error);
+        if c.max_abs_error > tol {
+            failures.push(format!("{what} {}: {c:?} > {tol:e}", case.name));
+        }
+    }
+    line
+}
+
 /// Compares `ours` against the golden tensor, checking element counts and, when `shape` is
 /// given, the golden shape too. Non-finite values count as an infinite error.
 pub fn compare(

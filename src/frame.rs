@@ -132,7 +132,10 @@ pub struct Refined {
     pub height: usize,
     /// Refined disparity in pixels (`μS·ŝ`).
     pub refined_disparity: Vec<f32>,
-    /// Occlusion probability `1 − M`.
+    /// "Stereo not trusted": `1 − W`, the share of each pixel's result not taken from the stereo
+    /// (`1 − M`, and 1 where the stereo input is invalid; docs/MODEL.md §4.3). High at
+    /// occlusions and wherever else the network distrusts the stereo; not a calibrated
+    /// occlusion probability.
     pub occlusion: Vec<f32>,
     /// Refined inverse depth in disparity units (`μS·d̂`).
     pub refined_inverse_depth: Vec<f32>,

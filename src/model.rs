@@ -96,10 +96,91 @@ pub enum LayerKind {
     Deconv4x4,
 }
 
+/// A layer of the network by name: the engine's emitters, windows, reports and kernel choice
+/// refer to layers by these, never by their position in a list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LayerId {
+    /// OPM block `0..6` (`opm.blocks.<n>`); block 0 reads the packed frame and the position
+    /// tables.
+    OpmBlock(usize),
+    /// The OPM's one-channel head (the stereo weight before its sigmoid).
+    OpmHead,
+    /// A layer of the DRM hourglass.
+    Drm(DrmLayer),
+}
+
+impl LayerId {
+    /// The checkpoint's state_dict prefix, e.g. `opm.blocks.2`, `opm.head` or `drm.conv5`.
+    pub fn prefix(self) -> String {
+        match self {
+            Self::OpmBlock(block) => format!("opm.blocks.{block}"),
+            Self::OpmHead => "opm.head".into(),
+            Self::Drm(layer) => format!("drm.{}", layer.name()),
+        }
+    }
+
+    /// A head: a plain convolution with a bias, no BatchNorm and no activation.
+    pub fn is_head(self) -> bool {
+        matches!(self, Self::OpmHead | Self::Drm(DrmLayer::Head))
+    }
+}
+
+/// The DRM hourglass's layers in execution order (docs/MODEL.md §4.2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DrmLayer {
+    /// 3×3, stride 2: full to half resolution.
+    Conv1,
+    /// 3×3 at half resolution; its output is conv5's skip tensor.
+    Conv2,
+    /// 3×3, stride 2: half to quarter resolution.
+    Conv3,
+    /// 3×3 at quarter resolution.
+    Conv4,
+    /// 4×4 transposed, quarter to half resolution, plus conv2's output before its LeakyReLU.
+    Conv5,
+    /// 4×4 transposed, half to full resolution.
+    Conv6,
+    /// 3×3 to the two channels K and B.
+    Head,
+}
+
+impl DrmLayer {
+    /// Every layer, in execution order ([`drm_layers`] order).
+    pub const ALL: [Self; 7] = [
+        Self::Conv1,
+        Self::Conv2,
+        Self::Conv3,
+        Self::Conv4,
+        Self::Conv5,
+        Self::Conv6,
+        Self::Head,
+    ];
+
+    /// The name under `drm.` (`conv1` … `conv6`, `head`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Conv1 => "conv1",
+            Self::Conv2 => "conv2",
+            Self::Conv3 => "conv3",
+            Self::Conv4 => "conv4",
+            Self::Conv5 => "conv5",
+            Self::Conv6 => "conv6",
+            Self::Head => "head",
+        }
+    }
+
+    /// The layer's position in [`DrmLayer::ALL`] and [`drm_layers`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
 /// One layer of the network, with the checkpoint names of its tensors.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LayerSpec {
-    /// The state_dict prefix, e.g. `opm.blocks.0` or `drm.head`.
+    /// Which layer this is.
+    pub id: LayerId,
+    /// The state_dict prefix, e.g. `opm.blocks.0` or `drm.head` ([`LayerId::prefix`]).
     pub prefix: String,
     /// The key of the weight under the prefix (`conv`, `deconv` or nothing for heads).
     pub weight_key: String,
@@ -113,42 +194,74 @@ pub struct LayerSpec {
     pub batch_norm: bool,
     /// Followed by LeakyReLU 0.1 (after the DRM skip-add for conv5).
     pub leaky_relu: bool,
+    /// The input's resolution: the network canvas divided by this (1, 2 or 4).
+    pub input_divisor: usize,
+    /// The output's resolution: the network canvas divided by this.
+    pub output_divisor: usize,
+    /// The layer whose output is added to this one's before the activation (conv5: conv2).
+    pub skip: Option<DrmLayer>,
 }
 
 impl LayerSpec {
-    fn block(prefix: String, cin: usize, cout: usize, stride: usize) -> Self {
+    /// A layer of `kind` at full resolution with a bias, no BatchNorm and no activation (a
+    /// head); the builders below change what differs.
+    fn new(id: LayerId, weight_key: &str, kind: LayerKind, cin: usize, cout: usize) -> Self {
+        let prefix = id.prefix();
         Self {
-            weight_key: format!("{prefix}.conv.weight"),
+            id,
+            weight_key: match weight_key {
+                "" => format!("{prefix}.weight"),
+                key => format!("{prefix}.{key}.weight"),
+            },
             prefix,
-            kind: LayerKind::Conv3x3 { stride },
-            cin,
-            cout,
-            batch_norm: true,
-            leaky_relu: true,
-        }
-    }
-
-    fn head(prefix: &str, cin: usize, cout: usize) -> Self {
-        Self {
-            weight_key: format!("{prefix}.weight"),
-            prefix: prefix.to_string(),
-            kind: LayerKind::Conv3x3 { stride: 1 },
+            kind,
             cin,
             cout,
             batch_norm: false,
             leaky_relu: false,
+            input_divisor: 1,
+            output_divisor: 1,
+            skip: None,
         }
     }
 
-    fn deconv(prefix: &str, cin: usize, cout: usize, leaky_relu: bool) -> Self {
+    /// A ConvBnLRelu block of `stride`.
+    fn block(id: LayerId, cin: usize, cout: usize, stride: usize) -> Self {
         Self {
-            weight_key: format!("{prefix}.deconv.weight"),
-            prefix: prefix.to_string(),
-            kind: LayerKind::Deconv4x4,
-            cin,
-            cout,
+            batch_norm: true,
+            leaky_relu: true,
+            ..Self::new(id, "conv", LayerKind::Conv3x3 { stride }, cin, cout)
+        }
+    }
+
+    /// A 3×3 head.
+    fn head(id: LayerId, cin: usize, cout: usize) -> Self {
+        Self::new(id, "", LayerKind::Conv3x3 { stride: 1 }, cin, cout)
+    }
+
+    /// A DeconvBn(LRelu) layer.
+    fn deconv(id: LayerId, cin: usize, cout: usize, leaky_relu: bool) -> Self {
+        Self {
             batch_norm: true,
             leaky_relu,
+            ..Self::new(id, "deconv", LayerKind::Deconv4x4, cin, cout)
+        }
+    }
+
+    /// The same layer reading at `1/input` and writing at `1/output` of the canvas.
+    fn at(self, input_divisor: usize, output_divisor: usize) -> Self {
+        Self {
+            input_divisor,
+            output_divisor,
+            ..self
+        }
+    }
+
+    /// The stride of a 3×3 layer (2 for a transposed layer, which upsamples by it).
+    pub fn stride(&self) -> usize {
+        match self.kind {
+            LayerKind::Conv3x3 { stride } => stride,
+            LayerKind::Deconv4x4 => 2,
         }
     }
 
@@ -177,28 +290,34 @@ impl LayerSpec {
 
 /// The OPM's six ConvBnLRelu blocks followed by its 1-channel head.
 pub fn opm_layers(config: &ModelConfig) -> Vec<LayerSpec> {
-    let mut layers = Vec::with_capacity(7);
+    let mut layers = Vec::with_capacity(OPM_WIDTHS.len() + 1);
     let mut cin = config.opm_input_channels();
     for (b, &cout) in OPM_WIDTHS.iter().enumerate() {
-        layers.push(LayerSpec::block(format!("opm.blocks.{b}"), cin, cout, 1));
+        layers.push(LayerSpec::block(LayerId::OpmBlock(b), cin, cout, 1));
         cin = cout;
     }
-    layers.push(LayerSpec::head("opm.head", cin, 1));
+    layers.push(LayerSpec::head(LayerId::OpmHead, cin, 1));
     layers
 }
 
-/// The DRM hourglass in order conv1, conv2, conv3, conv4, conv5, conv6, head.
+/// The DRM hourglass in [`DrmLayer::ALL`] order: conv1 … conv6, then the head.
 pub fn drm_layers() -> Vec<LayerSpec> {
-    let w = DRM_WIDTH;
+    use DrmLayer::*;
+    let (w, io) = (DRM_WIDTH, DRM_INPUT_CHANNELS);
+    let id = LayerId::Drm;
     vec![
-        LayerSpec::block("drm.conv1".into(), DRM_INPUT_CHANNELS, w, 2),
-        LayerSpec::block("drm.conv2".into(), w, w, 1),
-        LayerSpec::block("drm.conv3".into(), w, w, 2),
-        LayerSpec::block("drm.conv4".into(), w, w, 1),
-        // conv5's activation comes after the skip-add, so the layer itself has none.
-        LayerSpec::deconv("drm.conv5", w, w, false),
-        LayerSpec::deconv("drm.conv6", w, DRM_INPUT_CHANNELS, true),
-        LayerSpec::head("drm.head", DRM_INPUT_CHANNELS, 2),
+        LayerSpec::block(id(Conv1), io, w, 2).at(1, 2),
+        LayerSpec::block(id(Conv2), w, w, 1).at(2, 2),
+        LayerSpec::block(id(Conv3), w, w, 2).at(2, 4),
+        LayerSpec::block(id(Conv4), w, w, 1).at(4, 4),
+        // conv5's activation comes after the skip-add, so the layer itself has none; the pass
+        // applies it (docs/MODEL.md §4.2).
+        LayerSpec {
+            skip: Some(Conv2),
+            ..LayerSpec::deconv(id(Conv5), w, w, false).at(4, 2)
+        },
+        LayerSpec::deconv(id(Conv6), w, io, true).at(2, 1),
+        LayerSpec::head(id(Head), io, 2),
     ]
 }
 
@@ -226,11 +345,9 @@ pub fn flops(config: &ModelConfig, canvas_height: usize, canvas_width: usize) ->
         .iter()
         .map(|l| l.macs_per_output_pixel() as f64 * px)
         .sum();
-    let scale = [0.25, 0.25, 1.0 / 16.0, 1.0 / 16.0, 0.25, 1.0, 1.0];
     let drm: f64 = drm_layers()
         .iter()
-        .zip(scale)
-        .map(|(l, s)| l.macs_per_output_pixel() as f64 * px * s)
+        .map(|l| l.macs_per_output_pixel() as f64 * px / (l.output_divisor.pow(2) as f64))
         .sum();
     2.0 * (opm + drm)
 }
@@ -242,6 +359,51 @@ mod tests {
     #[test]
     fn parameter_count_matches_model_md() {
         assert_eq!(parameter_count(&ModelConfig::default()), 334_683);
+    }
+
+    #[test]
+    fn names_are_the_checkpoints() {
+        let opm: Vec<_> = opm_layers(&ModelConfig::default())
+            .into_iter()
+            .map(|l| (l.prefix, l.weight_key))
+            .collect();
+        assert_eq!(
+            opm[0],
+            ("opm.blocks.0".into(), "opm.blocks.0.conv.weight".into())
+        );
+        assert_eq!(opm[6], ("opm.head".into(), "opm.head.weight".into()));
+        let drm = drm_layers();
+        for (spec, id) in drm.iter().zip(DrmLayer::ALL) {
+            assert_eq!(spec.id, LayerId::Drm(id));
+            assert_eq!(spec.id.prefix(), spec.prefix);
+        }
+        assert_eq!(drm[4].weight_key, "drm.conv5.deconv.weight");
+        assert_eq!(drm[6].weight_key, "drm.head.weight");
+    }
+
+    #[test]
+    fn drm_resolutions_chain_and_the_skip_matches_its_target() {
+        let drm = drm_layers();
+        assert_eq!(drm[0].input_divisor, 1);
+        for pair in drm.windows(2) {
+            assert_eq!(pair[0].output_divisor, pair[1].input_divisor);
+        }
+        assert_eq!(drm.last().unwrap().output_divisor, 1);
+        for layer in &drm {
+            let stride = layer.stride();
+            let expected = match layer.kind {
+                LayerKind::Conv3x3 { .. } => layer.input_divisor * stride,
+                LayerKind::Deconv4x4 => layer.input_divisor / stride,
+            };
+            assert_eq!(layer.output_divisor, expected, "{}", layer.prefix);
+            if let Some(skip) = layer.skip {
+                let source = &drm[skip.index()];
+                assert_eq!(
+                    (source.cout, source.output_divisor),
+                    (layer.cout, layer.output_divisor)
+                );
+            }
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Every kernel variant (each convolution variant, and Winograd with 64-bit storage words too)
 //! against the golden fixtures and the CPU reference, the two word sizes against each other
-//! (the same bits), the half-resolution mode against a CPU implementation of its definition, and
+//! (the same bits), the half-resolution mode against its CPU definition (`cpu::refine_half`), and
 //! "no per-frame setup".
 //!
 //! Tolerances as for the default engine: ≤ 1e-3 px on refined disparity and refined inverse
@@ -11,12 +11,9 @@ mod common;
 use common::random_frame::{max_abs, max_abs_diff, random_tolerance, RandomFrame, DEFAULT_ULPS};
 use common::{case_paths, check_golden_outputs, gpu, report, Case};
 use dgor_gpu::low_level::{supports_tiled, Subgroups};
-use dgor_gpu::model::{canvas_size, LayerKind, LEAKY_SLOPE};
-use dgor_gpu::preprocess::position_map;
-use dgor_gpu::weights::FoldedLayer;
 use dgor_gpu::{
-    cpu, BandOptions, ConvAlgorithm, DepthAlignment, DepthKind, Frame, ModelConfig, Refined,
-    Refiner, RefinerOptions, Resolution, Size, StorageWords, Weights,
+    cpu, BandOptions, ConvAlgorithm, DepthAlignment, DepthKind, ModelConfig, Refined, Refiner,
+    RefinerOptions, Resolution, StorageWords, Weights,
 };
 
 /// One kernel variant: a convolution variant and the word size of the subgroup kernels' storage
@@ -364,207 +361,6 @@ fn scale_must_be_1_or_2() {
     }
 }
 
-// ---- The half-resolution definition on the CPU (ARCHITECTURE.md "Half-resolution mode") ----
-
-/// Channels-first planes.
-struct Planes {
-    channels: usize,
-    height: usize,
-    width: usize,
-    data: Vec<f64>,
-}
-
-impl Planes {
-    fn zeros(channels: usize, height: usize, width: usize) -> Self {
-        Self {
-            channels,
-            height,
-            width,
-            data: vec![0.0; channels * height * width],
-        }
-    }
-    fn at(&self, c: usize, y: usize, x: usize) -> f64 {
-        self.data[(c * self.height + y) * self.width + x]
-    }
-    fn concat(parts: &[&Planes]) -> Self {
-        let mut out = Planes::zeros(0, parts[0].height, parts[0].width);
-        for p in parts {
-            out.channels += p.channels;
-            out.data.extend_from_slice(&p.data);
-        }
-        out
-    }
-}
-
-fn apply(layer: &FoldedLayer, x: &Planes) -> Planes {
-    let (cin, cout) = (layer.spec.cin, layer.spec.cout);
-    assert_eq!(x.channels, cin);
-    let (ih, iw) = (x.height, x.width);
-    let mut out = match layer.spec.kind {
-        LayerKind::Conv3x3 { stride } => {
-            let (oh, ow) = (ih.div_ceil(stride), iw.div_ceil(stride));
-            let mut out = Planes::zeros(cout, oh, ow);
-            for o in 0..cout {
-                for y in 0..oh {
-                    for xx in 0..ow {
-                        let mut acc = layer.bias[o] as f64;
-                        for c in 0..cin {
-                            for k in 0..9 {
-                                let (iy, ix) = (stride * y + k / 3, stride * xx + k % 3);
-                                if iy >= 1 && ix >= 1 && iy - 1 < ih && ix - 1 < iw {
-                                    acc += x.at(c, iy - 1, ix - 1)
-                                        * layer.weight[(o * cin + c) * 9 + k] as f64;
-                                }
-                            }
-                        }
-                        out.data[(o * oh + y) * ow + xx] = acc;
-                    }
-                }
-            }
-            out
-        }
-        LayerKind::Deconv4x4 => {
-            let (oh, ow) = (2 * ih, 2 * iw);
-            let mut out = Planes::zeros(cout, oh, ow);
-            for o in 0..cout {
-                out.data[o * oh * ow..(o + 1) * oh * ow].fill(layer.bias[o] as f64);
-            }
-            for c in 0..cin {
-                for iy in 0..ih {
-                    for ix in 0..iw {
-                        for k in 0..16 {
-                            let (y, xx) = (2 * iy + k / 4, 2 * ix + k % 4);
-                            if y >= 1 && xx >= 1 && y - 1 < oh && xx - 1 < ow {
-                                for o in 0..cout {
-                                    out.data[(o * oh + y - 1) * ow + xx - 1] += x.at(c, iy, ix)
-                                        * layer.weight[(c * cout + o) * 16 + k] as f64;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            out
-        }
-    };
-    if layer.spec.leaky_relu {
-        out.data.iter_mut().for_each(|v| {
-            *v = if *v >= 0.0 {
-                *v
-            } else {
-                LEAKY_SLOPE as f64 * *v
-            }
-        });
-    }
-    out
-}
-
-/// (M, K, B) of the network on a canvas of normalised image, d and s.
-fn network(weights: &Weights, image: &Planes, d: &Planes, s: &Planes) -> [Planes; 3] {
-    let (h, w) = (image.height, image.width);
-    let n = weights.config().position_channels_per_axis;
-    let pos = Planes {
-        channels: 2 * n,
-        height: h,
-        width: w,
-        data: position_map(h, w, n).into_iter().map(f64::from).collect(),
-    };
-    let mut x = Planes::concat(&[image, &pos, d, s]);
-    for layer in weights.opm() {
-        x = apply(layer, &x);
-    }
-    x.data
-        .iter_mut()
-        .for_each(|v| *v = 1.0 / (1.0 + (-*v).exp()));
-    let mask = x;
-    let drm = weights.drm();
-    let input = Planes::concat(&[image, &mask, d, s]);
-    let pre = apply(&drm[1], &apply(&drm[0], &input));
-    let low = apply(&drm[3], &apply(&drm[2], &pre));
-    let mut post = apply(&drm[4], &low);
-    for (p, k) in post.data.iter_mut().zip(&pre.data) {
-        let v = *p + k;
-        *p = if v >= 0.0 { v } else { LEAKY_SLOPE as f64 * v };
-    }
-    let kb = apply(&drm[6], &apply(&drm[5], &post));
-    let plane = |c: usize| Planes {
-        channels: 1,
-        height: h,
-        width: w,
-        data: kb.data[c * h * w..(c + 1) * h * w].to_vec(),
-    };
-    [mask, plane(0), plane(1)]
-}
-
-/// The half-resolution mode, written out: 2×2 box filter of the full canvas, replicate padding
-/// to a multiple of 4, the network, bilinear (half-pixel centres, clamped) upsampling of M, K,
-/// B over the Hp/2 × Wp/2 half frame, fusion with the full-resolution s and d.
-fn refine_half(weights: &Weights, frame: &Frame<'_>) -> Refined {
-    let t = cpu::trace(weights, frame).expect("cpu trace");
-    let (hp, wp) = (t.s.height, t.s.width);
-    let full = |p: &cpu::Tensor| Planes {
-        channels: p.channels,
-        height: p.height,
-        width: p.width,
-        data: p.data.iter().map(|&v| v as f64).collect(),
-    };
-    let (image, s, d) = (full(&t.image_normalized), full(&t.s), full(&t.d));
-    let (h2, w2) = (hp / 2, wp / 2);
-    let canvas = canvas_size(Size::new(w2, h2));
-    let (nh, nw) = (canvas.height, canvas.width);
-    let down = |p: &Planes| {
-        let mut out = Planes::zeros(p.channels, nh, nw);
-        for c in 0..p.channels {
-            for i in 0..nh {
-                for j in 0..nw {
-                    let (y, x) = (2 * i.min(h2 - 1), 2 * j.min(w2 - 1));
-                    out.data[(c * nh + i) * nw + j] = (p.at(c, y, x)
-                        + p.at(c, y, x + 1)
-                        + p.at(c, y + 1, x)
-                        + p.at(c, y + 1, x + 1))
-                        / 4.0;
-                }
-            }
-        }
-        out
-    };
-    let [m, k, b] = network(weights, &down(&image), &down(&d), &down(&s));
-    let axis = |o: usize, n: usize| {
-        let f = (o as f64 * 0.5 - 0.25).clamp(0.0, (n - 1) as f64);
-        let i0 = f.floor();
-        (i0 as usize, ((i0 + 1.0) as usize).min(n - 1), f - i0)
-    };
-    let up = |p: &Planes, y: usize, x: usize| {
-        let (y0, y1, wy) = axis(y, h2);
-        let (x0, x1, wx) = axis(x, w2);
-        let top = p.at(0, y0, x0) * (1.0 - wx) + p.at(0, y0, x1) * wx;
-        let bottom = p.at(0, y1, x0) * (1.0 - wx) + p.at(0, y1, x1) * wx;
-        top * (1.0 - wy) + bottom * wy
-    };
-    let (h, w) = (frame.height, frame.width);
-    let mu_s = t.stats.mu_s;
-    let mut out = Refined {
-        width: w,
-        height: h,
-        refined_disparity: Vec::new(),
-        occlusion: Vec::new(),
-        refined_inverse_depth: Vec::new(),
-    };
-    for y in 0..h {
-        for x in 0..w {
-            let (mm, kk, bb) = (up(&m, y, x), up(&k, y, x), up(&b, y, x));
-            // MODEL.md §4.3: a pixel without a stereo value is never trusted
-            let mm = if s.at(0, y, x) > 0.0 { mm } else { 0.0 };
-            let dh = kk * d.at(0, y, x) + bb;
-            let sh = mm * s.at(0, y, x) + (1.0 - mm) * dh;
-            out.refined_disparity.push((mu_s * sh) as f32);
-            out.occlusion.push((1.0 - mm) as f32);
-            out.refined_inverse_depth.push((mu_s * dh) as f32);
-        }
-    }
-    out
-}
-
 #[test]
 fn half_resolution_matches_its_cpu_definition() {
     let Some(ctx) = gpu() else { return };
@@ -573,7 +369,7 @@ fn half_resolution_matches_its_cpu_definition() {
         let weights = Weights::random(ModelConfig::default(), seed);
         let data = RandomFrame::new(w, h, seed);
         let frame = data.frame(DepthKind::Depth);
-        let reference = refine_half(&weights, &frame);
+        let reference = cpu::refine_half(&weights, &frame).unwrap();
         let full_cpu = cpu::refine(&weights, &frame).unwrap();
         for variant in variants(&ctx.device, &ctx.queue) {
             let options = RefinerOptions {

@@ -199,7 +199,7 @@ impl OutputTexture {
 pub struct RefinedTextures {
     /// Refined disparity in pixels.
     pub disparity: OutputTexture,
-    /// Occlusion probability `1 − M`.
+    /// "Stereo not trusted", `1 − W` ([`crate::Refined::occlusion`]).
     pub occlusion: OutputTexture,
     /// Refined inverse depth in disparity units.
     pub inverse_depth: OutputTexture,

@@ -11,6 +11,7 @@ pub(crate) mod plan;
 pub(crate) mod readback;
 mod refiner;
 mod resources;
+pub(crate) mod selection;
 pub(crate) mod subgroups;
 mod upload;
 mod weights;

@@ -1,13 +1,12 @@
 //! The network's weights on the device: one storage buffer of packed vec4, with per-layer
 //! offsets, and the same vec4 as the texels of a read-only storage texture.
 
-use super::kernels::direct::{pack_bias, pack_weights};
 use super::kernels::pack::{drm_input_lanes, groups, identity_lanes, opm_input_lanes};
-use super::kernels::{deconv_tiled, tiled, winograd};
+use super::kernels::{deconv_tiled, direct, tiled, winograd};
 use super::resources::Resources;
+use super::selection::{self, WeightLayout};
 use crate::error::{Error, Result};
-use crate::model::LayerKind;
-use crate::model::ModelConfig;
+use crate::model::{DrmLayer, LayerId, ModelConfig};
 use crate::weights::{FoldedLayer, Weights};
 
 /// Texels per row of the weight texture: weight vec4 `i` is texel (i % this, i / this)
@@ -22,25 +21,29 @@ pub fn texel_rows(vec4s: usize) -> usize {
 }
 
 /// Where one layer's data sits in the weights buffer, in vec4 units.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct LayerSlot {
-    /// First packed weight.
-    pub weight_offset: u32,
     /// First bias vec4.
     pub bias_offset: u32,
     /// Channel groups of the tensor the layer reads.
     pub cin_groups: u32,
     /// Output channel groups.
     pub cout_groups: u32,
-    /// First weight in the tiled kernels' layout: conv3x3_tiled.wgsl's for the OPM's 3×3 layers
-    /// with `cout` a multiple of 8 and every DRM 3×3 layer (last pair padded) but the head,
-    /// `conv3x3_tiled_head`'s for the DRM head, deconv4x4_tiled.wgsl's for the transposed
-    /// layers.
-    pub tiled_weight_offset: Option<u32>,
-    /// First transformed weight for conv3x3_winograd.wgsl, for the OPM's stride-1 3×3 layers
-    /// after block 0 with `cout` a multiple of 32 (blocks 1–4); `None` means the layer never
-    /// runs as Winograd.
-    pub winograd_weight_offset: Option<u32>,
+    /// First weight of each layout packed for the layer (`selection::weight_layouts`; the
+    /// direct one always).
+    packed: Vec<(WeightLayout, u32)>,
+}
+
+impl LayerSlot {
+    /// First weight of `layout`; plans choose only layouts the selection packed (its tests
+    /// check that).
+    pub fn weight_offset(&self, layout: WeightLayout) -> u32 {
+        self.packed
+            .iter()
+            .find(|(packed, _)| *packed == layout)
+            .map(|&(_, offset)| offset)
+            .unwrap_or_else(|| panic!("{layout:?} weights were not packed for this layer"))
+    }
 }
 
 /// Uploaded weights.
@@ -69,80 +72,47 @@ impl DeviceWeights {
     /// than the device allows.
     pub fn upload(res: &Resources, queue: &wgpu::Queue, weights: &Weights) -> Result<Self> {
         let mut data: Vec<[f32; 4]> = Vec::new();
-        // `winograd_candidate`: the layer reads an ordinary tensor (not the packed frame), so
-        // conv3x3_winograd.wgsl can run it.
-        // `drm`: the layer is the DRM's, whose 3×3 layers run tiled with a padded last pair.
-        let mut push = |layer: &FoldedLayer,
-                        lanes: Vec<Option<usize>>,
-                        winograd_candidate: bool,
-                        drm: bool| {
-            let cin_groups = (lanes.len() / 4) as u32;
-            let weight_offset = data.len() as u32;
-            data.extend(pack_weights(layer, &lanes));
-            let bias_offset = data.len() as u32;
-            data.extend(pack_bias(layer));
-            let tiled = match layer.spec.kind {
-                LayerKind::Deconv4x4 => Some(deconv_tiled::pack_weights(layer, &lanes)),
-                // A stride-1 layer of one output group runs as a head (plan/emit.rs): tiled
-                // with 2 outputs or fewer, direct otherwise.
-                LayerKind::Conv3x3 { stride: 1 } if drm && layer.spec.cout <= 4 => {
-                    tiled::head_eligible(&layer.spec)
-                        .then(|| tiled::pack_head_weights(layer, &lanes))
-                }
-                _ if drm || tiled::eligible(&layer.spec) => {
-                    Some(tiled::pack_weights(layer, &lanes))
-                }
-                _ => None,
-            };
-            let tiled_weight_offset = tiled.map(|packed| {
-                let offset = data.len() as u32;
-                data.extend(packed);
-                offset
-            });
-            let winograd_weight_offset =
-                winograd::eligible(&layer.spec, winograd_candidate).then(|| {
-                    let offset = data.len() as u32;
-                    data.extend(winograd::pack_weights(layer, &lanes));
-                    offset
+        let n = weights.config().position_channels_per_axis;
+        let mut push = |layer: &FoldedLayer, lanes: Vec<Option<usize>>| {
+            let mut packed = Vec::new();
+            let mut bias_offset = 0;
+            for layout in selection::weight_layouts(&layer.spec, n) {
+                packed.push((layout, data.len() as u32));
+                data.extend(match layout {
+                    WeightLayout::Direct => direct::pack_weights(layer, &lanes),
+                    WeightLayout::Tiled => tiled::pack_weights(layer, &lanes),
+                    WeightLayout::TiledHead => tiled::pack_head_weights(layer, &lanes),
+                    WeightLayout::DeconvTiled => deconv_tiled::pack_weights(layer, &lanes),
+                    WeightLayout::Winograd => winograd::pack_weights(layer, &lanes),
                 });
+                if layout == WeightLayout::Direct {
+                    bias_offset = data.len() as u32;
+                    data.extend(direct::pack_bias(layer));
+                }
+            }
             LayerSlot {
-                winograd_weight_offset,
-                weight_offset,
                 bias_offset,
-                cin_groups,
+                cin_groups: (lanes.len() / 4) as u32,
                 cout_groups: groups(layer.spec.cout) as u32,
-                tiled_weight_offset,
+                packed,
             }
         };
-        let n = weights.config().position_channels_per_axis;
+        // The lanes of the tensor each layer reads: the packed frame's for OPM block 0 and DRM
+        // conv1, the previous layer's channels otherwise.
         let opm = weights
             .opm()
             .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                // Block 0 reads the packed frame and the position tables where they lie, which
-                // only the direct and tiled kernels do (as Winograd, with 4 input groups to sum,
-                // it also measured no faster).
-                if i == 0 {
-                    push(l, opm_input_lanes(n), false, false)
-                } else {
-                    push(l, identity_lanes(l.spec.cin), true, false)
-                }
+            .map(|l| match l.spec.id {
+                LayerId::OpmBlock(0) => push(l, opm_input_lanes(n)),
+                _ => push(l, identity_lanes(l.spec.cin)),
             })
             .collect();
         let drm = weights
             .drm()
             .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                // The DRM's layers have both layouts: direct for `Direct` plans, tiled for
-                // the others.
-                let lanes = if i == 0 {
-                    drm_input_lanes()
-                } else {
-                    identity_lanes(l.spec.cin)
-                };
-                push(l, lanes, false, true)
+            .map(|l| match l.spec.id {
+                LayerId::Drm(DrmLayer::Conv1) => push(l, drm_input_lanes()),
+                _ => push(l, identity_lanes(l.spec.cin)),
             })
             .collect();
         let buffer = res.buffer_init(

@@ -120,7 +120,8 @@ const char *dgor_refiner_adapter(const DgorRefiner *r);
 // - `depth_kind`: `DGOR_DEPTH` (0) when `depth` holds depth up to scale and shift,
 //   `DGOR_INVERSE_DEPTH` (1) when it holds inverse depth;
 // - `out_disparity`: receives the refined disparity in pixels (`width*height` values);
-// - `out_occlusion`: receives the occlusion probability `1 - M` in [0, 1], or NULL;
+// - `out_occlusion`: receives "stereo not trusted", `1 - W` in [0, 1] (`1 - M`, and 1 where the
+//   stereo input is invalid; high at occlusions, not a calibrated occlusion probability), or NULL;
 // - `out_inverse_depth`: receives the refined inverse depth in disparity units, or NULL.
 //
 // The outputs are written only when the call succeeds, after the inputs have been read, so an

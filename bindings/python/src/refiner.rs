@@ -36,7 +36,8 @@ pub struct Refined {
     /// Refined disparity in pixels.
     #[pyo3(get)]
     disparity: Py<PyAny>,
-    /// Occlusion probability `1 − W`: how little the stereo value was trusted.
+    /// "Stereo not trusted", `1 − W`: the share of the result not taken from the stereo (1 where
+    /// the coarse disparity was invalid); high at occlusions, not a calibrated probability.
     #[pyo3(get)]
     occlusion: Py<PyAny>,
     /// Refined inverse depth, in disparity units.

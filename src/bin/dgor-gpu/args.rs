@@ -99,7 +99,9 @@ pub struct RefineArgs {
     /// beside DISP].
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     pub output: Option<PathBuf>,
-    /// Also write the occlusion probability (1 − M): .exr, .pfm or 8-bit .png.
+    /// Also write the "stereo not trusted" map 1 − W (1 − M, and 1 where the stereo is missing;
+    /// high at occlusions and wherever the network distrusts the stereo, not a calibrated
+    /// occlusion probability): .exr, .pfm or 8-bit .png.
     #[arg(long, value_name = "OUT")]
     pub occlusion: Option<PathBuf>,
     /// Also write the refined inverse depth (in disparity units): .exr or .pfm.

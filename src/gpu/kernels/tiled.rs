@@ -59,15 +59,6 @@ pub fn kernel(stride: u32) -> Kernel {
     }
 }
 
-/// The entry point for OPM block 0: writing pixel pairs when the next layer reads them (a
-/// Winograd block 1, `winograd_input_paired`; ARCHITECTURE.md "Winograd").
-pub fn opm_input_kernel(output_in_pairs: bool) -> Kernel {
-    match output_in_pairs {
-        true => Kernel::Conv3x3Tiled16OpmInputPaired,
-        false => Kernel::Conv3x3Tiled16OpmInput,
-    }
-}
-
 /// Workgroups of a tiled dispatch: 2×2 px × 16 channels (two pairs) per invocation, 8×8
 /// invocations.
 pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {

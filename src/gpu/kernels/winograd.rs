@@ -78,23 +78,6 @@ pub fn gemm_kernel(cout_groups: u32) -> Kernel {
     }
 }
 
-/// The input and output transforms of a Winograd layer whose input and output are or are not
-/// in pixel pairs: a Winograd layer's input is in pairs when the previous layer wrote them (a
-/// Winograd layer, or block 0's `conv3x3_tiled16_opm_input_paired`), and it writes pairs when
-/// the next layer runs as Winograd. Only `winograd_input_paired` reads pairs (ARCHITECTURE.md
-/// "Winograd").
-pub fn transform_kernels(input_in_pairs: bool, output_in_pairs: bool) -> (Kernel, Kernel) {
-    let input = match input_in_pairs {
-        true => Kernel::WinogradInputPaired,
-        false => Kernel::WinogradInput,
-    };
-    let output = match output_in_pairs {
-        true => Kernel::WinogradOutputPaired,
-        false => Kernel::WinogradOutput,
-    };
-    (input, output)
-}
-
 /// The workgroups of one chunk of `tile_count` tiles: (input transform, GEMM — the
 /// [`gemm_kernel`] of `cout_groups` —, output transform).
 pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32; 3]; 3] {
@@ -273,47 +256,6 @@ pub fn pack_weights(layer: &FoldedLayer, lanes: &LaneMap) -> Vec<[f32; 4]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Pixel pairs only where the previous layer writes them: block 1 reads them from block 0
-    /// when block 0 runs tiled (`conv3x3_tiled16_opm_input_paired`) and its single pixels when
-    /// it runs direct; block 4 writes single pixels for block 5.
-    #[test]
-    fn pixel_pairs_only_where_the_previous_layer_writes_them() {
-        use Kernel::*;
-        // OPM blocks 0 … 5: 1–4 run as Winograd; 0 writes pairs (tiled) or not (direct).
-        let winograd = [false, true, true, true, true, false];
-        for block0_pairs in [true, false] {
-            let input_in_pairs = [block0_pairs, true, true, true, true];
-            let kernels: Vec<_> = (1..=4)
-                .map(|l| transform_kernels(input_in_pairs[l - 1], winograd[l + 1]))
-                .collect();
-            let block1_input = match block0_pairs {
-                true => WinogradInputPaired,
-                false => WinogradInput,
-            };
-            assert_eq!(
-                kernels,
-                [
-                    (block1_input, WinogradOutputPaired),
-                    (WinogradInputPaired, WinogradOutputPaired),
-                    (WinogradInputPaired, WinogradOutputPaired),
-                    (WinogradInputPaired, WinogradOutput),
-                ]
-            );
-        }
-        assert_eq!(
-            transform_kernels(false, false),
-            (WinogradInput, WinogradOutput)
-        );
-        assert_eq!(
-            crate::gpu::kernels::tiled::opm_input_kernel(true),
-            Conv3x3Tiled16OpmInputPaired
-        );
-        assert_eq!(
-            crate::gpu::kernels::tiled::opm_input_kernel(false),
-            Conv3x3Tiled16OpmInput
-        );
-    }
 
     /// The network's Winograd layers: blocks 1–3 (cout 128, 128, 64) take the 64-channel GEMM,
     /// block 4 (cout 32) the 32-channel one, and each grid covers every output channel once.

@@ -8,6 +8,7 @@ use crate::frame::Size;
 use crate::gpu::gpu_frame::RefinedTextures;
 use crate::gpu::kernels::PARAMS_BINDING_SIZE;
 use crate::gpu::resources::Resources;
+use crate::model::{DrmLayer, LayerId};
 use crate::{Error, Result};
 
 /// Creates the plan's buffers, refusing any buffer over the device's limit, and counts their
@@ -85,22 +86,37 @@ impl<'a> Allocator<'a> {
     }
 }
 
-/// The DRM's activations (whole canvas, bound in row windows where they exceed a binding).
+/// The DRM's activations (whole canvas, bound in row windows where they exceed a binding): each
+/// layer's output, in `model::drm_layers` order; the head's is K and B per pixel.
 pub(super) struct DrmBuffers {
-    /// conv1's output (half resolution).
-    pub conv1: wgpu::Buffer,
-    /// conv2's output, the skip tensor of conv5 (half resolution).
-    pub pre: wgpu::Buffer,
-    /// conv3's output (quarter resolution).
-    pub conv3: wgpu::Buffer,
-    /// conv4's output (quarter resolution).
-    pub low: wgpu::Buffer,
-    /// conv5's output after the skip-add (half resolution).
-    pub post: wgpu::Buffer,
-    /// conv6's output (network resolution).
-    pub up: wgpu::Buffer,
-    /// The head's K and B per pixel.
-    pub scale_shift: wgpu::Buffer,
+    outputs: Vec<wgpu::Buffer>,
+}
+
+impl DrmBuffers {
+    /// What `layer` writes.
+    pub fn output(&self, layer: DrmLayer) -> &wgpu::Buffer {
+        &self.outputs[layer.index()]
+    }
+
+    /// K and B per pixel (the head's output).
+    pub fn scale_shift(&self) -> &wgpu::Buffer {
+        self.output(DrmLayer::Head)
+    }
+}
+
+/// The label of the buffer DRM layer `id` writes: `dgor.drm.<layer>`, the head's
+/// `dgor.drm.scale_shift` (`id` is a DRM layer).
+pub(super) fn drm_buffer_label(id: LayerId) -> &'static str {
+    match id {
+        LayerId::Drm(DrmLayer::Conv1) => "dgor.drm.conv1",
+        LayerId::Drm(DrmLayer::Conv2) => "dgor.drm.conv2",
+        LayerId::Drm(DrmLayer::Conv3) => "dgor.drm.conv3",
+        LayerId::Drm(DrmLayer::Conv4) => "dgor.drm.conv4",
+        LayerId::Drm(DrmLayer::Conv5) => "dgor.drm.conv5",
+        LayerId::Drm(DrmLayer::Conv6) => "dgor.drm.conv6",
+        LayerId::Drm(DrmLayer::Head) => "dgor.drm.scale_shift",
+        other => unreachable!("{other:?} is not a DRM layer"),
+    }
 }
 
 /// Every buffer of a plan.
@@ -136,12 +152,16 @@ impl PlanBuffers {
             layout.bytes_of("dgor.position.tables"),
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         )?;
-        // K/B is written by the host once where the DRM's head is constant (plan/mod.rs).
-        let scale_shift = alloc.buffer(
-            "dgor.drm.scale_shift",
-            layout.bytes_of("dgor.drm.scale_shift"),
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-        )?;
+        let mut drm = Vec::with_capacity(DrmLayer::ALL.len());
+        for layer in DrmLayer::ALL {
+            let label = drm_buffer_label(LayerId::Drm(layer));
+            // K/B is written by the host once where the DRM's head is constant (plan/mod.rs).
+            let usage = match layer {
+                DrmLayer::Head => wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                _ => wgpu::BufferUsages::STORAGE,
+            };
+            drm.push(alloc.buffer(label, layout.bytes_of(label), usage)?);
+        }
         let mut storage = |label: &str| alloc.storage(label, layout.bytes_of(label));
         Ok(Self {
             partials: storage("dgor.reduce.partials")?,
@@ -156,15 +176,7 @@ impl PlanBuffers {
             band_b: storage("dgor.opm.band_b")?,
             winograd_v: storage("dgor.opm.winograd_v")?,
             winograd_m: storage("dgor.opm.winograd_m")?,
-            drm: DrmBuffers {
-                conv1: storage("dgor.drm.conv1")?,
-                pre: storage("dgor.drm.pre")?,
-                conv3: storage("dgor.drm.conv3")?,
-                low: storage("dgor.drm.low")?,
-                post: storage("dgor.drm.post")?,
-                up: storage("dgor.drm.up")?,
-                scale_shift,
-            },
+            drm: DrmBuffers { outputs: drm },
         })
     }
 

@@ -7,7 +7,7 @@ use std::ops::Range;
 use super::buffers::ParamsArena;
 use super::groups::{Band, GroupId};
 use super::layout::BandLayout;
-use super::{Binding, ConvAlgorithm, Dispatch, Step};
+use super::{Binding, Dispatch, Step};
 use crate::frame::DepthKind;
 use crate::gpu::kernels::direct::ConvParams;
 use crate::gpu::kernels::fuse::FuseParams;
@@ -16,11 +16,10 @@ use crate::gpu::kernels::position::PositionParams;
 use crate::gpu::kernels::reduce::{ReduceParams, PIXELS_PER_WORKGROUP};
 use crate::gpu::kernels::resample::ResampleParams;
 use crate::gpu::kernels::winograd::{WinogradParams, TILE as WINOGRAD_TILE};
-use crate::gpu::kernels::{
-    deconv, deconv_tiled, direct, fuse, pack, position, resample, tiled, winograd, Kernel,
-};
+use crate::gpu::kernels::{fuse, pack, position, resample, winograd, Kernel};
+use crate::gpu::selection::{self, Capabilities, Grid, LayerKernel, Passes};
 use crate::gpu::weights::{DeviceWeights, LayerSlot};
-use crate::model::DepthAlignment;
+use crate::model::{DepthAlignment, LayerId, LayerKind, LayerSpec};
 use crate::preprocess::ALIGN_PASSES;
 
 /// Multiply-accumulates per output pixel of a layer with `taps` kernel taps.
@@ -39,35 +38,30 @@ pub(super) struct Emitter<'a> {
     pub dispatches: Vec<Dispatch>,
     layout: &'a BandLayout,
     weights: &'a DeviceWeights,
-    conv: ConvAlgorithm,
+    opm: &'a [ChosenLayer],
+    drm: &'a [ChosenLayer],
 }
 
 impl<'a> Emitter<'a> {
+    /// An emitter of the layers `opm` and `drm` (their kernels chosen for this plan).
     pub fn new(
         params: ParamsArena,
         layout: &'a BandLayout,
         weights: &'a DeviceWeights,
-        conv: ConvAlgorithm,
+        (opm, drm): (&'a [ChosenLayer], &'a [ChosenLayer]),
     ) -> Self {
         Self {
             params,
             dispatches: Vec::new(),
             layout,
             weights,
-            conv,
+            opm,
+            drm,
         }
     }
 
     fn push(&mut self, step: Step, label: String, work: Work) {
-        self.dispatches.push(Dispatch {
-            step,
-            label,
-            kernel: work.kernel,
-            binding: work.binding,
-            params_offset: work.params_offset,
-            workgroups: work.workgroups,
-            macs: work.macs,
-        });
+        self.dispatches.push(work.into_dispatch(step, label));
     }
 
     fn per_axis(&self) -> usize {
@@ -214,7 +208,7 @@ impl<'a> Emitter<'a> {
     /// The OPM, band by band; layer `l` computes its band widened by the halo still ahead.
     pub fn opm(&mut self) {
         for band in 0..self.layout.band_count {
-            for layer in 0..self.weights.opm.len() {
+            for layer in 0..self.opm.len() {
                 let input_rows = match layer {
                     // Block 0 reads (and the head writes) the band's window of the frame.
                     0 => self.layout.windows.opm[band].clone(),
@@ -227,63 +221,24 @@ impl<'a> Emitter<'a> {
                     input: input_rows,
                     output: rows,
                 };
-                match self.winograd_weights(layer) {
-                    Some(weights) => self.opm_winograd(&layer_rows, weights),
-                    None => self.opm_conv(&layer_rows),
+                match self.opm[layer].kernel.passes {
+                    Passes::Winograd {
+                        input,
+                        gemm,
+                        output,
+                    } => self.opm_winograd(&layer_rows, [input, gemm, output]),
+                    Passes::Single { kernel, grid } => self.opm_conv(&layer_rows, kernel, grid),
                 }
             }
         }
     }
 
-    /// The Winograd weights of OPM layer `layer` if it runs as Winograd in this plan.
-    fn winograd_weights(&self, layer: usize) -> Option<u32> {
-        let slot = &self.weights.opm[layer];
-        slot.winograd_weight_offset
-            .filter(|_| self.conv == ConvAlgorithm::Winograd)
-    }
-
-    /// True when OPM layer `layer` writes its output in pixel pairs: when the next layer runs as
-    /// Winograd and reads them (`winograd_input_paired`), and this one is Winograd or block 0 on
-    /// the tiled kernel (`conv3x3_tiled16_opm_input_paired`); ARCHITECTURE.md "Winograd".
-    fn writes_pixel_pairs(&self, layer: usize) -> bool {
-        let next_winograd =
-            layer + 1 < self.weights.opm.len() && self.winograd_weights(layer + 1).is_some();
-        let pairs = match layer {
-            0 => self.tiled_weights(0).is_some(),
-            _ => self.winograd_weights(layer).is_some(),
-        };
-        next_winograd && pairs
-    }
-
-    /// The tiled kernel's weights of OPM layer `layer` if it runs tiled in this plan.
-    fn tiled_weights(&self, layer: usize) -> Option<u32> {
-        let slot = &self.weights.opm[layer];
-        match (self.conv, slot.tiled_weight_offset) {
-            // Block 0's position groups must each lie in one table.
-            (ConvAlgorithm::Tiled | ConvAlgorithm::Winograd, Some(offset))
-                if layer > 0 || self.per_axis() % 4 == 0 =>
-            {
-                Some(offset)
-            }
-            _ => None,
-        }
-    }
-
-    /// The tiled kernels' weights of DRM layer `layer` if it runs tiled in this plan (every DRM
-    /// layer, in `Tiled` and `Winograd` plans).
-    fn drm_tiled_weights(&self, layer: usize) -> Option<u32> {
-        let tiled = matches!(self.conv, ConvAlgorithm::Tiled | ConvAlgorithm::Winograd);
-        self.weights.drm[layer]
-            .tiled_weight_offset
-            .filter(|_| tiled)
-    }
-
-    /// One OPM layer of one band with the direct or tiled kernels.
-    fn opm_conv(&mut self, rows: &LayerRows) {
+    /// One OPM layer of one band on a single-pass kernel.
+    fn opm_conv(&mut self, rows: &LayerRows, kernel: Kernel, grid: Grid) {
         let network = self.layout.network;
-        let slot = self.weights.opm[rows.layer];
-        let is_head = rows.layer == self.weights.opm.len() - 1;
-        let tiled_weights = self.tiled_weights(rows.layer);
+        let layer = &self.opm[rows.layer];
+        let slot = &self.weights.opm[rows.layer];
+        let id = layer.spec.id;
         let per_axis = self.per_axis();
         let params = ConvParams {
             in_width: network.width as u32,
@@ -294,65 +249,54 @@ impl<'a> Emitter<'a> {
             out_rows: rows.output.len() as u32,
             out_row0: rows.output.start as u32,
             cout_groups: slot.cout_groups,
-            out_buf_row0: match is_head {
-                true => self.layout.windows.opm[rows.band].start as u32,
-                false => rows.output.start as u32,
+            out_buf_row0: match id {
+                LayerId::OpmHead => self.layout.windows.opm[rows.band].start as u32,
+                _ => rows.output.start as u32,
             },
             stride: 1,
-            leaky: (!is_head) as u32,
-            weight_offset: tiled_weights.unwrap_or(slot.weight_offset),
+            leaky: layer.spec.leaky_relu as u32,
+            weight_offset: slot.weight_offset(layer.kernel.weights),
             bias_offset: slot.bias_offset,
             pos_per_axis: per_axis as u32,
             pos_cols_offset: (network.height * per_axis) as u32,
             skip: 0,
         };
-        let inner = match tiled_weights {
-            Some(_) => tiled::kernel(1),
-            None => Kernel::Conv3x3,
-        };
-        let (kernel, group) = match rows.layer {
-            0 if tiled_weights.is_some() => (
-                tiled::opm_input_kernel(self.writes_pixel_pairs(0)),
-                GroupId::OpmInput(rows.band),
-            ),
-            0 => (Kernel::Conv3x3OpmInput, GroupId::OpmInput(rows.band)),
-            _ if is_head => (Kernel::Conv3x3MaskHead, GroupId::OpmHead(rows.band)),
-            layer => (inner, GroupId::OpmFrom(Band::read_by(layer))),
+        let group = match id {
+            LayerId::OpmBlock(0) => GroupId::OpmInput(rows.band),
+            LayerId::OpmHead => GroupId::OpmHead(rows.band),
+            _ => GroupId::OpmFrom(Band::read_by(rows.layer)),
         };
         let out_rows = rows.output.len();
-        let workgroups = match tiled_weights {
-            _ if is_head => direct::head_workgroups(network.width, out_rows),
-            Some(_) => tiled::workgroups(network.width, out_rows, slot.cout_groups),
-            None => direct::workgroups(network.width, out_rows, slot.cout_groups),
-        };
         let work = Work {
             kernel,
             binding: Binding::Plan(group),
             params_offset: self.params.push(&params),
-            workgroups,
-            macs: macs_per_pixel(&slot, 9) * (out_rows * network.width) as u64,
+            workgroups: grid.workgroups(
+                network.width,
+                rows.output.start,
+                out_rows,
+                slot.cout_groups,
+            ),
+            macs: macs_per_pixel(slot, 9) * (out_rows * network.width) as u64,
         };
-        let step = Step::Opm(rows.layer);
+        let step = Step::Layer(id);
         self.push(step, format!("{} band {}", step.name(), rows.band), work);
     }
 
     /// One OPM layer of one band as Winograd: per chunk of tile rows, the input transform, the
-    /// GEMM and the output transform.
-    fn opm_winograd(&mut self, rows: &LayerRows, weight_offset: u32) {
+    /// GEMM and the output transform (`kernels`, in that order).
+    fn opm_winograd(&mut self, rows: &LayerRows, kernels: [Kernel; 3]) {
         let network = self.layout.network;
-        let slot = self.weights.opm[rows.layer];
+        let layer = &self.opm[rows.layer];
+        let slot = self.weights.opm[rows.layer].clone();
+        let weight_offset = slot.weight_offset(layer.kernel.weights);
+        let step = Step::Layer(layer.spec.id);
         let tiles_x = self.layout.winograd.tiles_x;
         let source = Band::read_by(rows.layer);
         let target = match source {
             Band::A => Band::B,
             Band::B => Band::A,
         };
-        let step = Step::Opm(rows.layer);
-        // Into a Winograd layer the tensor is in pixel pairs where the previous layer wrote them.
-        let (input_kernel, output_kernel) = winograd::transform_kernels(
-            rows.layer > 0 && self.writes_pixel_pairs(rows.layer - 1),
-            self.writes_pixel_pairs(rows.layer),
-        );
         for chunk in self.layout.winograd_chunks(rows.layer, rows.output.clone()) {
             let tile_count = tiles_x * chunk.len().div_ceil(WINOGRAD_TILE);
             let padded = tile_count.next_multiple_of(winograd::GEMM_TILES);
@@ -382,69 +326,53 @@ impl<'a> Emitter<'a> {
                 chunk.start,
                 chunk.end
             );
-            let [input, gemm, output] =
-                winograd::workgroups(tile_count, slot.cin_groups, slot.cout_groups);
-            let passes = [
-                (
-                    "input transform",
-                    input_kernel,
-                    GroupId::WinogradInput(source),
-                    input,
-                    0,
-                ),
-                (
-                    "gemm",
-                    winograd::gemm_kernel(slot.cout_groups),
-                    GroupId::WinogradGemm,
-                    gemm,
-                    // Counted as the direct convolution's (what the layer computes).
-                    macs_per_pixel(&slot, 9) * (chunk.len() * network.width) as u64,
-                ),
-                (
-                    "output transform",
-                    output_kernel,
-                    GroupId::WinogradOutput(target),
-                    output,
-                    0,
-                ),
+            let grids = winograd::workgroups(tile_count, slot.cin_groups, slot.cout_groups);
+            let groups = [
+                GroupId::WinogradInput(source),
+                GroupId::WinogradGemm,
+                GroupId::WinogradOutput(target),
             ];
-            for (pass, kernel, group, workgroups, macs) in passes {
+            // The GEMM counts the direct convolution's MACs (what the layer computes).
+            let macs = [
+                0,
+                macs_per_pixel(&slot, 9) * (chunk.len() * network.width) as u64,
+                0,
+            ];
+            let passes = ["input transform", "gemm", "output transform"];
+            for p in 0..3 {
                 let work = Work {
-                    kernel,
-                    binding: Binding::Plan(group),
+                    kernel: kernels[p],
+                    binding: Binding::Plan(groups[p]),
                     params_offset,
-                    workgroups,
-                    macs,
+                    workgroups: grids[p],
+                    macs: macs[p],
                 };
-                self.push(step, format!("{label} {pass}"), work);
+                self.push(step, format!("{label} {}", passes[p]), work);
             }
         }
     }
 
     /// The DRM on the whole network canvas: conv1 (stride 2) … conv4 at half and quarter
     /// resolution, two 4×4 deconvolutions back up (the first adds the skip tensor), the head;
-    /// each layer one dispatch per row chunk of its output (windows.rs).
+    /// each layer one dispatch per row chunk of its output (windows.rs). Sizes, strides,
+    /// activations and the skip come from the layer specs (`model::drm_layers`).
     pub fn drm(&mut self) {
         let network = self.layout.network;
-        let full = (network.width, network.height);
-        let half = (network.width / 2, network.height / 2);
-        let quarter = (network.width / 4, network.height / 4);
-        // (kernel, input size, output size, stride, LeakyReLU, skip-add)
-        let layers = [
-            (Kernel::Conv3x3, full, half, 2, true, false),
-            (Kernel::Conv3x3, half, half, 1, true, false),
-            (Kernel::Conv3x3, half, quarter, 2, true, false),
-            (Kernel::Conv3x3, quarter, quarter, 1, true, false),
-            (Kernel::Deconv4x4, quarter, half, 2, true, true),
-            (Kernel::Deconv4x4, half, full, 2, true, false),
-            (Kernel::Conv3x3, full, full, 1, false, false),
-        ];
-        for (layer, (kernel, input, output, stride, leaky, skip)) in layers.into_iter().enumerate()
-        {
-            let slot = self.weights.drm[layer];
+        for (layer, chosen) in self.drm.iter().enumerate() {
+            let spec = &chosen.spec;
+            let Passes::Single { kernel, grid } = chosen.kernel.passes else {
+                unreachable!("the DRM's layers are single-pass")
+            };
+            let slot = &self.weights.drm[layer];
+            let size = |divisor: usize| (network.width / divisor, network.height / divisor);
+            let (input, output) = (size(spec.input_divisor), size(spec.output_divisor));
+            let taps = match spec.kind {
+                LayerKind::Conv3x3 { .. } => 9,
+                LayerKind::Deconv4x4 => 4,
+            };
             let chunks = &self.layout.windows.drm[layer];
             for (chunk, c) in chunks.iter().enumerate() {
-                let mut params = ConvParams {
+                let params = ConvParams {
                     in_width: input.0 as u32,
                     in_height: input.1 as u32,
                     in_row0: c.input.start as u32,
@@ -454,57 +382,25 @@ impl<'a> Emitter<'a> {
                     out_row0: c.rows.start as u32,
                     cout_groups: slot.cout_groups,
                     out_buf_row0: c.output.start as u32,
-                    stride,
-                    leaky: leaky as u32,
-                    weight_offset: slot.weight_offset,
+                    stride: spec.stride() as u32,
+                    // conv5's LeakyReLU comes after its skip-add, in the same kernel.
+                    leaky: (spec.leaky_relu || spec.skip.is_some()) as u32,
+                    weight_offset: slot.weight_offset(chosen.kernel.weights),
                     bias_offset: slot.bias_offset,
-                    skip: skip as u32,
+                    skip: spec.skip.is_some() as u32,
                     ..Default::default()
                 };
                 let (width, rows) = (output.0, c.rows.len());
-                let narrow = kernel == Kernel::Conv3x3 && stride == 1 && slot.cout_groups == 1;
-                let (kernel, workgroups, taps) = match (kernel, self.drm_tiled_weights(layer)) {
-                    // The head (2 channels): 4×4 px per invocation, with its weights spread
-                    // over the subgroup where the plan has subgroups, direct otherwise.
-                    (_, Some(offset)) if narrow => {
-                        params.weight_offset = offset;
-                        (
-                            Kernel::Conv3x3TiledHead,
-                            direct::head_workgroups(width, rows),
-                            9,
-                        )
-                    }
-                    _ if narrow => (
-                        Kernel::Conv3x3Narrow,
-                        direct::head_workgroups(width, rows),
-                        9,
-                    ),
-                    (Kernel::Deconv4x4, Some(offset)) => {
-                        params.weight_offset = offset;
-                        let groups =
-                            deconv_tiled::workgroups(width, c.rows.start, rows, slot.cout_groups);
-                        (deconv_tiled::kernel(slot.cout_groups), groups, 4)
-                    }
-                    (Kernel::Deconv4x4, None) => {
-                        (kernel, deconv::workgroups(width, rows, slot.cout_groups), 4)
-                    }
-                    (_, Some(offset)) => {
-                        params.weight_offset = offset;
-                        let groups = tiled::workgroups(width, rows, slot.cout_groups);
-                        (tiled::kernel(stride), groups, 9)
-                    }
-                    (_, None) => (kernel, direct::workgroups(width, rows, slot.cout_groups), 9),
-                };
                 let work = Work {
                     kernel,
                     binding: Binding::Plan(GroupId::Drm(layer, chunk)),
                     params_offset: self.params.push(&params),
-                    workgroups,
-                    macs: macs_per_pixel(&slot, taps) * (width * rows) as u64,
+                    workgroups: grid.workgroups(width, c.rows.start, rows, slot.cout_groups),
+                    macs: macs_per_pixel(slot, taps) * (width * rows) as u64,
                 };
-                let step = Step::Drm(layer);
+                let step = Step::Layer(spec.id);
                 let label = chunk_label(&step.name(), &c.rows, chunks.len());
-                self.push(step, label, work);
+                self.dispatches.push(work.into_dispatch(step, label));
             }
         }
     }
@@ -569,4 +465,38 @@ struct Work {
     params_offset: u32,
     workgroups: [u32; 3],
     macs: u64,
+}
+
+impl Work {
+    fn into_dispatch(self, step: Step, label: String) -> Dispatch {
+        Dispatch {
+            step,
+            label,
+            kernel: self.kernel,
+            binding: self.binding,
+            params_offset: self.params_offset,
+            workgroups: self.workgroups,
+            macs: self.macs,
+        }
+    }
+}
+
+/// A layer of the network and how it runs in this plan.
+pub(super) struct ChosenLayer {
+    /// The layer (`model::opm_layers`, `model::drm_layers`).
+    pub spec: LayerSpec,
+    /// Its kernel ([`selection::network_kernels`]).
+    pub kernel: LayerKernel,
+}
+
+impl ChosenLayer {
+    /// The layers of `specs` with the kernels `caps` chooses for them.
+    pub fn network(specs: Vec<LayerSpec>, caps: Capabilities) -> Vec<Self> {
+        let kernels = selection::network_kernels(&specs, caps);
+        specs
+            .into_iter()
+            .zip(kernels)
+            .map(|(spec, kernel)| Self { spec, kernel })
+            .collect()
+    }
 }

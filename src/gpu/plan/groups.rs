@@ -10,6 +10,7 @@ use crate::gpu::gpu_frame::RefinedTextures;
 use crate::gpu::kernels::{Kernels, PARAMS_BINDING_SIZE};
 use crate::gpu::resources::Resources;
 use crate::gpu::weights::DeviceWeights;
+use crate::model::{drm_layers, DrmLayer, LayerId};
 
 /// One of the two OPM band buffers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -87,7 +88,7 @@ pub(super) struct PlanBindGroups {
     winograd_output_a: wgpu::BindGroup,
     winograd_output_b: wgpu::BindGroup,
     opm_head: Vec<wgpu::BindGroup>,
-    drm: [Vec<wgpu::BindGroup>; 7],
+    drm: Vec<Vec<wgpu::BindGroup>>,
     downsample: Option<wgpu::BindGroup>,
     fuse: Vec<wgpu::BindGroup>,
 }
@@ -268,51 +269,49 @@ impl PlanBindGroups {
     }
 }
 
-/// Per DRM layer and row chunk: (input, output, extra) windows; `extra` is conv5's skip
-/// tensor (conv2's output, over conv5's output rows), else the position table as a filler.
+/// Per DRM layer and row chunk: (input, output, extra) windows; `extra` is the skip tensor of
+/// a layer that adds one (conv5: conv2's output, over conv5's output rows), else the position
+/// table as a filler.
 fn drm_groups(
     build: &GroupBuilder<'_>,
     kernels: &Kernels,
     weights: &DeviceWeights,
     layout: &BandLayout,
     buffers: &PlanBuffers,
-) -> [Vec<wgpu::BindGroup>; 7] {
+) -> Vec<Vec<wgpu::BindGroup>> {
     let windows = &layout.windows;
     let drm = &buffers.drm;
     let tensors = &windows.drm_tensors;
-    let outputs = [
-        &drm.conv1,
-        &drm.pre,
-        &drm.conv3,
-        &drm.low,
-        &drm.post,
-        &drm.up,
-        &drm.scale_shift,
-    ];
-    let names = ["conv1", "conv2", "conv3", "conv4", "conv5", "conv6", "head"];
-    std::array::from_fn(|layer| {
-        let (input, input_tensor) = match layer {
-            0 => (buffers.network_frame(), &windows.network_frame),
-            _ => (outputs[layer - 1], &tensors[layer - 1]),
-        };
-        windows.drm[layer]
-            .iter()
-            .enumerate()
-            .map(|(chunk, c)| {
-                let extra = match layer {
-                    4 => rows(&drm.pre, &tensors[1], &c.output),
-                    _ => buffers.position.as_entire_binding(),
-                };
-                let bindings = [
-                    rows(input, input_tensor, &c.input),
-                    rows(outputs[layer], &tensors[layer], &c.output),
-                    extra,
-                ];
-                let label = format!("dgor.bg.drm.{}.chunk{chunk}", names[layer]);
-                build.layer(&label, kernels, weights, bindings)
-            })
-            .collect()
-    })
+    drm_layers()
+        .iter()
+        .enumerate()
+        .map(|(l, spec)| {
+            let LayerId::Drm(layer) = spec.id else {
+                unreachable!("drm_layers lists the DRM")
+            };
+            let (input, input_tensor) = match l {
+                0 => (buffers.network_frame(), &windows.network_frame),
+                _ => (drm.output(DrmLayer::ALL[l - 1]), &tensors[l - 1]),
+            };
+            windows.drm[l]
+                .iter()
+                .enumerate()
+                .map(|(chunk, c)| {
+                    let extra = match spec.skip {
+                        Some(skip) => rows(drm.output(skip), &tensors[skip.index()], &c.output),
+                        None => buffers.position.as_entire_binding(),
+                    };
+                    let bindings = [
+                        rows(input, input_tensor, &c.input),
+                        rows(drm.output(layer), &tensors[l], &c.output),
+                        extra,
+                    ];
+                    let label = format!("dgor.bg.drm.{}.chunk{chunk}", layer.name());
+                    build.layer(&label, kernels, weights, bindings)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Fusion reads stats, the packed frame and K/B (and in half mode the half frame, binding 7)
@@ -331,7 +330,11 @@ fn fuse_group(
     let inputs = [
         buffers.stats.as_entire_binding(),
         rows(&buffers.frame, &windows.frame, &c.input),
-        rows(&buffers.drm.scale_shift, &windows.drm_tensors[6], &c.output),
+        rows(
+            buffers.drm.scale_shift(),
+            windows.drm_tensors.last().expect("the DRM has layers"),
+            &c.output,
+        ),
     ];
     entries.extend(
         inputs

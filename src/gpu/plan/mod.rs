@@ -19,7 +19,7 @@ mod windows;
 
 use crate::gpu::subgroups::Unsupported;
 use buffers::{Allocator, ParamsArena, PlanBuffers};
-use emit::Emitter;
+use emit::{ChosenLayer, Emitter};
 use groups::PlanBindGroups;
 use inputs::InputCache;
 use layout::{position_terms_offset, BandLayout, DeviceLimits, NetworkShape, OpmShape};
@@ -31,9 +31,11 @@ use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::storage::StorageWords;
 use super::kernels::{tiled, Kernel, Kernels};
 use super::resources::Resources;
+use super::selection::Capabilities;
 use super::weights::DeviceWeights;
 use crate::frame::{DepthKind, Size};
 use crate::gpu::refiner::Resolution;
+use crate::model::{drm_layers, opm_layers, LayerId};
 use crate::{Error, Result};
 
 /// How a frame is split and how big the plan may grow.
@@ -135,10 +137,8 @@ pub enum Step {
     Pack,
     /// Half mode: the packed canvas's 2×2 means.
     Downsample,
-    /// OPM layer `0..=6` (blocks 0–5, then the head).
-    Opm(usize),
-    /// DRM layer `0..=6` (conv1–conv6, then the head).
-    Drm(usize),
+    /// A layer of the OPM or the DRM.
+    Layer(LayerId),
     /// Fusion and crop.
     Fuse,
     /// Half mode: upsampling M, K and B, fusion and crop.
@@ -157,10 +157,7 @@ impl Step {
             Self::AlignFit(pass) => format!("depth alignment fit {pass}"),
             Self::Pack => "normalise and pad".into(),
             Self::Downsample => "downsample to half resolution".into(),
-            Self::Opm(6) => "opm.head".into(),
-            Self::Opm(layer) => format!("opm.blocks.{layer}"),
-            Self::Drm(6) => "drm.head".into(),
-            Self::Drm(layer) => format!("drm.conv{}", layer + 1),
+            Self::Layer(layer) => layer.prefix(),
             Self::Fuse => "fuse and crop".into(),
             Self::FuseUpsampled => "upsample, fuse and crop".into(),
         }
@@ -277,12 +274,18 @@ impl Plan {
         let conv_algorithm = options
             .conv
             .resolve(ctx.kernels.subgroups().broadcast_kernels())?;
+        let caps = Capabilities {
+            algorithm: conv_algorithm,
+            position_channels_per_axis: ctx.weights.config.position_channels_per_axis,
+        };
+        let opm = ChosenLayer::network(opm_layers(&ctx.weights.config), caps);
+        let drm = ChosenLayer::network(drm_layers(), caps);
         let device_limits = ctx.res.device().limits();
         let limits = DeviceLimits::of(&device_limits);
         let layout = BandLayout::new(
             size,
             options.half_resolution,
-            &network_shape(ctx.weights, conv_algorithm),
+            &network_shape(ctx.weights, &opm),
             limits,
             options.bands,
             crate::gpu::kernels::reduce::PIXELS_PER_WORKGROUP as u64,
@@ -295,7 +298,7 @@ impl Plan {
             ParamsArena::new(&device_limits),
             &layout,
             ctx.weights,
-            conv_algorithm,
+            (&opm, &drm),
         );
         let position_tables = emit.position_tables();
         let resample = emit.frame_inputs(depth_kind);
@@ -499,7 +502,7 @@ impl Plan {
             runs_drm: self
                 .dispatches
                 .iter()
-                .any(|d| matches!(d.step, Step::Drm(_))),
+                .any(|d| matches!(d.step, Step::Layer(LayerId::Drm(_)))),
             macs: self.macs(),
         }
     }
@@ -514,25 +517,22 @@ enum Recording<'a> {
     Timed(&'a wgpu::QuerySet),
 }
 
-/// What the band layout needs of the network in a plan running `conv`. Which layers can run
-/// as Winograd is decided where their weights are packed (gpu/weights.rs).
-fn network_shape(weights: &DeviceWeights, conv: ConvAlgorithm) -> NetworkShape {
+/// What the band layout needs of the network: the OPM's channel groups and which of its layers
+/// run as Winograd in this plan (`opm`, chosen by gpu/selection.rs), and the DRM's layers.
+fn network_shape(weights: &DeviceWeights, opm: &[ChosenLayer]) -> NetworkShape {
     let opm = weights
         .opm
         .iter()
-        .map(|slot| OpmShape {
+        .zip(opm)
+        .map(|(slot, layer)| OpmShape {
             cin_groups: slot.cin_groups,
             cout_groups: slot.cout_groups,
-            winograd: conv == ConvAlgorithm::Winograd && slot.winograd_weight_offset.is_some(),
+            winograd: layer.kernel.is_winograd(),
         })
         .collect();
-    let mut drm_cout_groups = [1; 7];
-    for (groups, slot) in drm_cout_groups.iter_mut().zip(&weights.drm) {
-        *groups = slot.cout_groups;
-    }
     NetworkShape {
         opm,
-        drm_cout_groups,
+        drm: drm_layers(),
         position_per_axis: weights.config.position_channels_per_axis,
     }
 }
@@ -551,7 +551,7 @@ fn write_position_terms(ctx: &PlanContext<'_>, buffers: &PlanBuffers, network: S
 /// K and B at every pixel of the network canvas, as the DRM head stores them (`[K, B, 0, 0]`,
 /// its padded channels zero): for weights whose head is constant, once per plan.
 fn write_constant_scale_shift(ctx: &PlanContext<'_>, buffers: &PlanBuffers, [k, b]: [f32; 2]) {
-    let buffer = &buffers.drm.scale_shift;
+    let buffer = buffers.drm.scale_shift();
     let pixels = (buffer.size() / 16) as usize;
     let values = vec![[k, b, 0.0, 0.0]; pixels];
     ctx.queue

@@ -28,8 +28,9 @@ class Refined:
         """Refined disparity in pixels."""
     @property
     def occlusion(self) -> npt.NDArray[np.float32]:
-        """Occlusion probability ``1 - W``: how little the stereo value was trusted
-        (1 where the coarse disparity was invalid)."""
+        """"Stereo not trusted", ``1 - W``: the share of the result not taken from the
+        stereo (1 where the coarse disparity was invalid); high at occlusions, not a
+        calibrated occlusion probability."""
     @property
     def inverse_depth(self) -> npt.NDArray[np.float32]:
         """Refined inverse depth, in disparity units."""

@@ -4,12 +4,16 @@
 //! its own rounding is far below the tolerances it is used to check.
 
 use crate::frame::{is_valid_sample, Frame, Refined};
-use crate::model::{canvas_size, LayerKind, ModelConfig, LEAKY_SLOPE};
+use crate::model::{canvas_size, DrmLayer, LayerKind, ModelConfig, LEAKY_SLOPE};
 use crate::preprocess::{
     depth_fit, frame_stats, inverse_depth, position_map, DepthFit, FrameStats,
 };
 use crate::weights::{FoldedLayer, Weights};
 use crate::Result;
+
+mod half;
+
+pub use half::refine_half;
 
 /// A channels-first tensor `[channels, height, width]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -100,43 +104,19 @@ pub fn refine(weights: &Weights, frame: &Frame<'_>) -> Result<Refined> {
 
 /// Runs the reference on one frame and keeps every intermediate.
 pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
-    frame.validate()?;
-    let stats = frame_stats(frame)?;
+    let Prepared {
+        stats,
+        fit,
+        image_normalized,
+        s,
+        d,
+    } = prepare(weights.config(), frame)?;
     let (h, w) = (frame.height, frame.width);
-    let canvas = canvas_size(frame.size());
-    let (hp, wp) = (canvas.height, canvas.width);
-    let config = weights.config();
+    let (hp, wp) = (s.height, s.width);
+    let position_map = position_tensor(weights.config(), hp, wp);
 
-    let fit = depth_fit(frame, &stats, config.depth_alignment);
-    let (image_normalized, s, d) = normalise_and_pad(config, frame, &stats, fit, hp, wp);
-    let n_pos = 2 * config.position_channels_per_axis;
-    let position_map = Tensor {
-        channels: n_pos,
-        height: hp,
-        width: wp,
-        data: position_map(hp, wp, config.position_channels_per_axis),
-    };
-
-    // §4.1 OPM.
-    let mut x = Tensor::concat(&[&image_normalized, &position_map, &d, &s]);
-    let (head, blocks) = weights.opm().split_last().expect("OPM has layers");
-    for layer in blocks {
-        x = apply(layer, &x);
-    }
-    let mask_logit = apply(head, &x);
-    let mask = map(&mask_logit, |v| 1.0 / (1.0 + (-v).exp()));
-
-    // §4.2 DRM.
-    let drm = weights.drm();
-    let x = Tensor::concat(&[&image_normalized, &mask, &d, &s]);
-    let drm_pre = apply(&drm[1], &apply(&drm[0], &x));
-    let drm_low = apply(&drm[3], &apply(&drm[2], &drm_pre));
-    let mut drm_post = apply(&drm[4], &drm_low);
-    for (p, skip) in drm_post.data.iter_mut().zip(&drm_pre.data) {
-        *p = leaky_relu(*p + *skip);
-    }
-    let drm_up = apply(&drm[5], &drm_post);
-    let kb = apply(&drm[6], &drm_up);
+    let net = network(weights, &image_normalized, &position_map, &d, &s);
+    let kb = &net.drm[DrmLayer::Head.index()];
     let scale = Tensor {
         channels: 1,
         height: hp,
@@ -158,7 +138,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         let dh = scale.data[p] as f64 * d.data[p] as f64 + shift.data[p] as f64;
         // a pixel without a stereo value is never trusted
         let m = if s.data[p] > 0.0 {
-            mask.data[p] as f64
+            net.mask.data[p] as f64
         } else {
             0.0
         };
@@ -189,19 +169,103 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         position_map,
         s,
         d,
-        mask_logit,
-        mask,
         stereo_weight,
-        drm_pre,
-        drm_low,
-        drm_post,
-        drm_up,
+        drm_pre: net.drm_output(DrmLayer::Conv2),
+        drm_low: net.drm_output(DrmLayer::Conv4),
+        drm_post: net.drm_output(DrmLayer::Conv5),
+        drm_up: net.drm_output(DrmLayer::Conv6),
+        mask_logit: net.mask_logit,
+        mask: net.mask,
         scale,
         shift,
         refined_inverse_depth_normalized,
         refined_disparity_normalized,
         refined,
     })
+}
+
+/// §2: a frame's statistics, depth fit and padded network inputs.
+struct Prepared {
+    stats: FrameStats,
+    fit: DepthFit,
+    image_normalized: Tensor,
+    s: Tensor,
+    d: Tensor,
+}
+
+/// §2 steps 1–4 on a validated frame.
+fn prepare(config: &ModelConfig, frame: &Frame<'_>) -> Result<Prepared> {
+    frame.validate()?;
+    let stats = frame_stats(frame)?;
+    let canvas = canvas_size(frame.size());
+    let fit = depth_fit(frame, &stats, config.depth_alignment);
+    let (image_normalized, s, d) =
+        normalise_and_pad(config, frame, &stats, fit, canvas.height, canvas.width);
+    Ok(Prepared {
+        stats,
+        fit,
+        image_normalized,
+        s,
+        d,
+    })
+}
+
+/// §3 the position map of an `hp×wp` canvas, `[2N, hp, wp]`.
+fn position_tensor(config: &ModelConfig, hp: usize, wp: usize) -> Tensor {
+    Tensor {
+        channels: 2 * config.position_channels_per_axis,
+        height: hp,
+        width: wp,
+        data: position_map(hp, wp, config.position_channels_per_axis),
+    }
+}
+
+/// What the network computes on a canvas: the OPM's logit and mask, each DRM layer's output.
+struct NetworkOutputs {
+    mask_logit: Tensor,
+    mask: Tensor,
+    /// In `model::drm_layers` order; the head's is K and B.
+    drm: Vec<Tensor>,
+}
+
+impl NetworkOutputs {
+    fn drm_output(&self, layer: DrmLayer) -> Tensor {
+        self.drm[layer.index()].clone()
+    }
+}
+
+/// §4.1 the OPM, then §4.2 the DRM, walking the layer lists (a layer with a skip adds that
+/// layer's output before its LeakyReLU: conv5 adds conv2's).
+fn network(
+    weights: &Weights,
+    image: &Tensor,
+    position_map: &Tensor,
+    d: &Tensor,
+    s: &Tensor,
+) -> NetworkOutputs {
+    let mut x = Tensor::concat(&[image, position_map, d, s]);
+    let (head, blocks) = weights.opm().split_last().expect("OPM has layers");
+    for layer in blocks {
+        x = apply(layer, &x);
+    }
+    let mask_logit = apply(head, &x);
+    let mask = map(&mask_logit, |v| 1.0 / (1.0 + (-v).exp()));
+    let mut x = Tensor::concat(&[image, &mask, d, s]);
+    let mut drm: Vec<Tensor> = Vec::with_capacity(weights.drm().len());
+    for layer in weights.drm() {
+        x = apply(layer, &x);
+        if let Some(skip) = layer.spec.skip {
+            for (p, skip) in x.data.iter_mut().zip(&drm[skip.index()].data) {
+                *p = leaky_relu(*p + *skip);
+            }
+        }
+        drm.push(x.clone());
+    }
+    NetworkOutputs {
+        mask_logit,
+        mask,
+        drm,
+    }
 }
 
 /// docs/MODEL.md §2 steps 1–4: the image, `s` and `d` normalised at the frame's size (`d`

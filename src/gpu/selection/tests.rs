@@ -1,0 +1,158 @@
+//! The kernel-selection table (layer × algorithm → kernels), checked against ARCHITECTURE.md,
+//! and the rules every choice keeps.
+
+use super::*;
+use crate::model::{drm_layers, opm_layers, ModelConfig};
+
+const ALGORITHMS: [ConvAlgorithm; 3] = [
+    ConvAlgorithm::Direct,
+    ConvAlgorithm::Tiled,
+    ConvAlgorithm::Winograd,
+];
+
+fn caps(algorithm: ConvAlgorithm, per_axis: usize) -> Capabilities {
+    Capabilities {
+        algorithm,
+        position_channels_per_axis: per_axis,
+    }
+}
+
+/// One table cell: the kernels, ` → ` between passes, and the layout of the packed weights.
+fn cell(kernel: &LayerKernel) -> String {
+    let names: Vec<String> = kernel.kernels().iter().map(|k| format!("{k:?}")).collect();
+    format!("{} ({:?})", names.join(" → "), kernel.weights)
+}
+
+/// The table in ARCHITECTURE.md: a row per layer, a column per resolved algorithm, with the
+/// default N = 4, then block 0 again with N = 2.
+fn table() -> String {
+    let mut rows = vec![
+        "| layer | `Direct` | `Tiled` | `Winograd` |".to_string(),
+        "|---|---|---|---|".to_string(),
+    ];
+    let mut add = |specs: &[LayerSpec], per_axis: usize, only_first: bool, note: &str| {
+        let columns: Vec<Vec<LayerKernel>> = ALGORITHMS
+            .iter()
+            .map(|&a| network_kernels(specs, caps(a, per_axis)))
+            .collect();
+        let count = if only_first { 1 } else { specs.len() };
+        for (l, spec) in specs.iter().enumerate().take(count) {
+            let cells: Vec<String> = columns.iter().map(|c| cell(&c[l])).collect();
+            rows.push(format!(
+                "| `{}`{note} | {} |",
+                spec.prefix,
+                cells.join(" | ")
+            ));
+        }
+    };
+    let default = ModelConfig::default();
+    add(&opm_layers(&default), 4, false, "");
+    let two = ModelConfig {
+        position_channels_per_axis: 2,
+        ..default
+    };
+    add(&opm_layers(&two), 2, true, " (N = 2)");
+    add(&drm_layers(), 4, false, "");
+    rows.join("\n") + "\n"
+}
+
+#[test]
+fn architecture_md_shows_the_selection_table() {
+    let doc = include_str!("../../../ARCHITECTURE.md");
+    let table = table();
+    assert!(
+        doc.contains(&table),
+        "ARCHITECTURE.md \"Kernel selection\" must hold this table:\n{table}"
+    );
+}
+
+#[test]
+fn every_chosen_weight_layout_is_packed() {
+    for per_axis in [0, 2, 4, 8] {
+        let config = ModelConfig {
+            position_channels_per_axis: per_axis,
+            ..ModelConfig::default()
+        };
+        for specs in [opm_layers(&config), drm_layers()] {
+            for algorithm in ALGORITHMS {
+                for (spec, kernel) in specs
+                    .iter()
+                    .zip(network_kernels(&specs, caps(algorithm, per_axis)))
+                {
+                    let packed = weight_layouts(spec, per_axis);
+                    assert!(
+                        packed.contains(&kernel.weights),
+                        "{} {algorithm:?}: {:?} not in {packed:?}",
+                        spec.prefix,
+                        kernel.weights
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn pixel_pairs_are_written_only_where_the_next_layer_reads_them() {
+    let specs = opm_layers(&ModelConfig::default());
+    for algorithm in ALGORITHMS {
+        let kernels = network_kernels(&specs, caps(algorithm, 4));
+        assert!(!kernels[0].pairs_in);
+        for pair in kernels.windows(2) {
+            assert_eq!(pair[0].pairs_out, pair[1].pairs_in);
+            assert!(!pair[1].pairs_in || pair[1].is_winograd());
+        }
+        for k in &kernels {
+            let names = k.kernels();
+            let paired_in = names.contains(&Kernel::WinogradInputPaired);
+            let paired_out = names.contains(&Kernel::WinogradOutputPaired)
+                || names.contains(&Kernel::Conv3x3Tiled16OpmInputPaired);
+            assert_eq!((paired_in, paired_out), (k.pairs_in, k.pairs_out));
+        }
+    }
+    // Winograd plans: block 0 (tiled) → 1 → 2 → 3 → 4 in pairs; block 5 runs tiled.
+    let winograd = network_kernels(&specs, caps(ConvAlgorithm::Winograd, 4));
+    let pairs: Vec<bool> = winograd.iter().map(|k| k.pairs_out).collect();
+    assert_eq!(pairs, [true, true, true, true, false, false, false]);
+    // With N = 2 block 0 runs direct and writes single pixels, which block 1's
+    // `winograd_input` reads.
+    let two = ModelConfig {
+        position_channels_per_axis: 2,
+        ..ModelConfig::default()
+    };
+    let kernels = network_kernels(&opm_layers(&two), caps(ConvAlgorithm::Winograd, 2));
+    assert_eq!(kernels[0].kernels(), [Kernel::Conv3x3OpmInput]);
+    assert_eq!(
+        kernels[1].kernels()[0],
+        Kernel::WinogradInput,
+        "{:?}",
+        kernels[1]
+    );
+    assert!(kernels[1].pairs_out && kernels[2].pairs_in);
+}
+
+#[test]
+fn direct_plans_use_no_subgroup_kernel() {
+    let subgroup_kernels = [
+        Kernel::Conv3x3Tiled16,
+        Kernel::Conv3x3Tiled16OpmInput,
+        Kernel::Conv3x3Tiled16OpmInputPaired,
+        Kernel::Conv3x3Tiled16Stride2,
+        Kernel::Conv3x3TiledHead,
+        Kernel::Deconv4x4Tiled,
+        Kernel::Deconv4x4Tiled12,
+        Kernel::WinogradInput,
+        Kernel::WinogradInputPaired,
+        Kernel::WinogradGemm32,
+        Kernel::WinogradGemm64,
+        Kernel::WinogradOutput,
+        Kernel::WinogradOutputPaired,
+    ];
+    let specs = opm_layers(&ModelConfig::default());
+    for specs in [specs, drm_layers()] {
+        for k in network_kernels(&specs, caps(ConvAlgorithm::Direct, 4)) {
+            assert_eq!(k.weights, WeightLayout::Direct);
+            assert!(k.kernels().iter().all(|k| !subgroup_kernels.contains(k)));
+        }
+    }
+}

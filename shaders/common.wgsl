@@ -1,8 +1,9 @@
-// Shared by every kernel of the engine: prepended to each shader file when its module is
-// assembled (src/gpu/kernels/mod.rs `shader!`), so nothing here is copied into a family's file.
-// The constants the host also uses are checked against it by the kernel tests.
+// Shared by every kernel of the engine: each shader file imports it (`#import common`, put in
+// place when the module is assembled: src/gpu/kernels/compose.rs), so nothing here is copied
+// into a family's file. The constants the host also uses are checked against it by the kernel
+// tests.
 
-// The layer parameters of conv3x3.wgsl, conv3x3_tiled.wgsl and deconv4x4.wgsl.
+// The layer parameters of the 3×3 and 4×4 convolutions (every family but Winograd's).
 // Keep in sync with `ConvParams` in src/gpu/kernels/direct.rs (checked by its naga test).
 struct ConvParams {
     in_width: u32,

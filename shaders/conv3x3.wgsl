@@ -12,8 +12,12 @@
 //                      4×4 pixels of its one output channel per invocation
 //   conv3x3_narrow     a stride-1 layer with one output channel group (the DRM head): 4×4
 //                      pixels × 4 channels per invocation
+// The two heads are one entry point: conv3x3_mask_head in the module the host assembles with
+// MASK_HEAD, conv3x3_narrow in the one without (with the first two).
+#import common
+#import row6
 
-// ConvParams: shaders/common.wgsl.
+// ConvParams: shaders/common.wgsl; Row6 and `row6`: shaders/row6.wgsl.
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
@@ -35,22 +39,22 @@ fn position_value(row: u32, col: u32, channel: u32) -> f32 {
 }
 
 // Channel group `g` of input pixel (row, col), or zero outside the tensor (zero padding).
-fn fetch(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
+fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
     if row < 0 || col < 0 || u32(row) >= params.in_height || u32(col) >= params.in_width {
         return vec4<f32>(0.0);
     }
     let r = u32(row);
     let c = u32(col);
-    let pixel = (r - params.in_row0) * params.in_width + c;
+    let at = (r - params.in_row0) * params.in_width + c;
     if source == SOURCE_TENSOR {
-        return input[pixel * params.cin_groups + g];
+        return input[at * params.cin_groups + g];
     }
     // Virtual OPM input: group 0 = r g b d, group 1 = s (M masked out), groups 2.. = position.
     if g == 0u {
-        return input[pixel * 2u];
+        return input[at * 2u];
     }
     if g == 1u {
-        return vec4<f32>(input[pixel * 2u + 1u].x, 0.0, 0.0, 0.0);
+        return vec4<f32>(input[at * 2u + 1u].x, 0.0, 0.0, 0.0);
     }
     let base = (g - 2u) * 4u;
     return vec4<f32>(
@@ -87,10 +91,10 @@ fn accumulate(source: u32, row: u32, col0: u32, og: u32) -> Block {
                 let w1 = weights[w + 1u];
                 let w2 = weights[w + 2u];
                 let w3 = weights[w + 3u];
-                b.p0 = mac(b.p0, fetch(source, iy, ix, g), w0, w1, w2, w3);
-                b.p1 = mac(b.p1, fetch(source, iy, ix + s, g), w0, w1, w2, w3);
-                b.p2 = mac(b.p2, fetch(source, iy, ix + 2 * s, g), w0, w1, w2, w3);
-                b.p3 = mac(b.p3, fetch(source, iy, ix + 3 * s, g), w0, w1, w2, w3);
+                b.p0 = mac(b.p0, pixel(source, iy, ix, g), w0, w1, w2, w3);
+                b.p1 = mac(b.p1, pixel(source, iy, ix + s, g), w0, w1, w2, w3);
+                b.p2 = mac(b.p2, pixel(source, iy, ix + 2 * s, g), w0, w1, w2, w3);
+                b.p3 = mac(b.p3, pixel(source, iy, ix + 3 * s, g), w0, w1, w2, w3);
             }
         }
     }
@@ -99,8 +103,8 @@ fn accumulate(source: u32, row: u32, col0: u32, og: u32) -> Block {
 
 fn store(row: u32, col: u32, og: u32, v: vec4<f32>) {
     if col < params.out_width {
-        let pixel = (row - params.out_buf_row0) * params.out_width + col;
-        output[pixel * params.cout_groups + og] = activate(v, params.leaky);
+        let at = (row - params.out_buf_row0) * params.out_width + col;
+        output[at * params.cout_groups + og] = activate(v, params.leaky);
     }
 }
 
@@ -128,6 +132,7 @@ fn conv3x3_opm_input(@builtin(global_invocation_id) id: vec3<u32>) {
     run(SOURCE_OPM_INPUT, id);
 }
 
+#ifdef MASK_HEAD
 fn store_mask(row: u32, col: u32, logit: f32) {
     if col < params.out_width {
         let slot = ((row - params.out_buf_row0) * params.out_width + col) * 2u + 1u;
@@ -140,30 +145,9 @@ fn store_mask(row: u32, col: u32, logit: f32) {
 
 // Output channel 0's weights of tap `tap` (ky·3 + kx) and input group g: component k of the
 // direct layout's k-th vec4 (`mac`'s w0 … w3 hold output channels 0–3 of input channel 4g + k).
-fn head_weights(tap: u32, g: u32) -> vec4<f32> {
+fn head_taps(tap: u32, g: u32) -> vec4<f32> {
     let w = params.weight_offset + (tap * params.cin_groups + g) * 4u;
     return vec4<f32>(weights[w].x, weights[w + 1u].x, weights[w + 2u].x, weights[w + 3u].x);
-}
-
-// Six neighbouring input pixels of one row (a row of the head's 6×6 patch).
-struct Row6 {
-    p0: vec4<f32>,
-    p1: vec4<f32>,
-    p2: vec4<f32>,
-    p3: vec4<f32>,
-    p4: vec4<f32>,
-    p5: vec4<f32>,
-}
-
-fn patch_row(row: i32, col: i32, g: u32) -> Row6 {
-    return Row6(
-        fetch(SOURCE_TENSOR, row, col, g),
-        fetch(SOURCE_TENSOR, row, col + 1, g),
-        fetch(SOURCE_TENSOR, row, col + 2, g),
-        fetch(SOURCE_TENSOR, row, col + 3, g),
-        fetch(SOURCE_TENSOR, row, col + 4, g),
-        fetch(SOURCE_TENSOR, row, col + 5, g),
-    );
 }
 
 // Adds one kernel row (taps w0, w1, w2) applied to patch row p to the 4 outputs of an output row.
@@ -176,84 +160,23 @@ fn head_row(acc: vec4<f32>, p: Row6, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>
     );
 }
 
-fn store_mask_row(row: u32, col0: u32, logits: vec4<f32>) {
+fn head_bias() -> vec4<f32> {
+    return vec4<f32>(weights[params.bias_offset].x);
+}
+
+fn store_head_row(row: u32, col0: u32, logits: vec4<f32>) {
     store_mask(row, col0, logits.x);
     store_mask(row, col0 + 1u, logits.y);
     store_mask(row, col0 + 2u, logits.z);
     store_mask(row, col0 + 3u, logits.w);
 }
-
-// The OPM head (one output channel): an invocation computes a 4×4 block of pixels from its 6×6
-// input patch, so each loaded pixel serves up to 9 taps (the generic kernel loads a pixel per
-// tap and output pixel: 72 loads per pixel for 16 input channels, against 9 weight and 9 pixel
-// loads here). Rows of the block past `out_rows` are computed and not stored.
-@compute @workgroup_size(8, 8, 1)
-fn conv3x3_mask_head(@builtin(global_invocation_id) id: vec3<u32>) {
-    let col0 = id.x * 4u;
-    let block_row = id.y * 4u;
-    if block_row >= params.out_rows || col0 >= params.out_width || id.z != 0u {
-        return;
-    }
-    let row = params.out_row0 + block_row;
-    let bias = weights[params.bias_offset].x;
-    var o0 = vec4<f32>(bias);
-    var o1 = vec4<f32>(bias);
-    var o2 = vec4<f32>(bias);
-    var o3 = vec4<f32>(bias);
-    let iy = i32(row) - 1;
-    let ix = i32(col0) - 1;
-    for (var g = 0u; g < params.cin_groups; g++) {
-        let w00 = head_weights(0u, g);
-        let w01 = head_weights(1u, g);
-        let w02 = head_weights(2u, g);
-        let w10 = head_weights(3u, g);
-        let w11 = head_weights(4u, g);
-        let w12 = head_weights(5u, g);
-        let w20 = head_weights(6u, g);
-        let w21 = head_weights(7u, g);
-        let w22 = head_weights(8u, g);
-        let r0 = patch_row(iy, ix, g);
-        o0 = head_row(o0, r0, w00, w01, w02);
-        let r1 = patch_row(iy + 1, ix, g);
-        o0 = head_row(o0, r1, w10, w11, w12);
-        o1 = head_row(o1, r1, w00, w01, w02);
-        let r2 = patch_row(iy + 2, ix, g);
-        o0 = head_row(o0, r2, w20, w21, w22);
-        o1 = head_row(o1, r2, w10, w11, w12);
-        o2 = head_row(o2, r2, w00, w01, w02);
-        let r3 = patch_row(iy + 3, ix, g);
-        o1 = head_row(o1, r3, w20, w21, w22);
-        o2 = head_row(o2, r3, w10, w11, w12);
-        o3 = head_row(o3, r3, w00, w01, w02);
-        let r4 = patch_row(iy + 4, ix, g);
-        o2 = head_row(o2, r4, w20, w21, w22);
-        o3 = head_row(o3, r4, w10, w11, w12);
-        let r5 = patch_row(iy + 5, ix, g);
-        o3 = head_row(o3, r5, w20, w21, w22);
-    }
-    store_mask_row(row, col0, o0);
-    if block_row + 1u < params.out_rows {
-        store_mask_row(row + 1u, col0, o1);
-    }
-    if block_row + 2u < params.out_rows {
-        store_mask_row(row + 2u, col0, o2);
-    }
-    if block_row + 3u < params.out_rows {
-        store_mask_row(row + 3u, col0, o3);
-    }
-}
-
+#else
 // The weights of one tap for output group 0 (direct layout: input channel 4g + k → vec4 k).
 struct TapW {
     w0: vec4<f32>,
     w1: vec4<f32>,
     w2: vec4<f32>,
     w3: vec4<f32>,
-}
-
-fn tap_weights(tap: u32, g: u32) -> TapW {
-    let w = params.weight_offset + (tap * params.cin_groups + g) * 4u;
-    return TapW(weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
 }
 
 // Four output pixels of one row, one channel group each.
@@ -264,13 +187,18 @@ struct Quad {
     c3: vec4<f32>,
 }
 
+fn head_taps(tap: u32, g: u32) -> TapW {
+    let w = params.weight_offset + (tap * params.cin_groups + g) * 4u;
+    return TapW(weights[w], weights[w + 1u], weights[w + 2u], weights[w + 3u]);
+}
+
 // One tap's contribution: `mac` from zero.
 fn tap_mac(x: vec4<f32>, k: TapW) -> vec4<f32> {
     return mac(vec4<f32>(0.0), x, k.w0, k.w1, k.w2, k.w3);
 }
 
 // Adds one kernel row (taps k0, k1, k2) applied to patch row p to an output row's 4 pixels.
-fn narrow_row(acc: Quad, p: Row6, k0: TapW, k1: TapW, k2: TapW) -> Quad {
+fn head_row(acc: Quad, p: Row6, k0: TapW, k1: TapW, k2: TapW) -> Quad {
     return Quad(
         acc.c0 + tap_mac(p.p0, k0) + tap_mac(p.p1, k1) + tap_mac(p.p2, k2),
         acc.c1 + tap_mac(p.p1, k0) + tap_mac(p.p2, k1) + tap_mac(p.p3, k2),
@@ -279,68 +207,80 @@ fn narrow_row(acc: Quad, p: Row6, k0: TapW, k1: TapW, k2: TapW) -> Quad {
     );
 }
 
-fn store_quad(row: u32, col0: u32, q: Quad) {
+fn head_bias() -> Quad {
+    let bias = weights[params.bias_offset];
+    return Quad(bias, bias, bias, bias);
+}
+
+fn store_head_row(row: u32, col0: u32, q: Quad) {
     store(row, col0, 0u, q.c0);
     store(row, col0 + 1u, 0u, q.c1);
     store(row, col0 + 2u, 0u, q.c2);
     store(row, col0 + 3u, 0u, q.c3);
 }
+#endif
 
-// A stride-1 layer with one output channel group (the DRM head, 2 channels): 4×4 px per
-// invocation from a 6×6 patch, as conv3x3_mask_head. Rows of the block past `out_rows` are
-// computed and not stored.
+// A head: an invocation computes a 4×4 block of pixels of one output channel group from its 6×6
+// input patch, so each loaded pixel serves up to 9 taps (the generic kernel loads a pixel per
+// tap and output pixel: for the OPM head 72 loads per pixel for 16 input channels, against 9
+// weight and 9 pixel loads here). Rows of the block past `out_rows` are computed and not
+// stored. With MASK_HEAD, the OPM head (one output channel, σ(logit) into the frame's M), else
+// a stride-1 layer of one output channel group (the DRM head, 2 channels).
 @compute @workgroup_size(8, 8, 1)
+#ifdef MASK_HEAD
+fn conv3x3_mask_head(@builtin(global_invocation_id) id: vec3<u32>) {
+#else
 fn conv3x3_narrow(@builtin(global_invocation_id) id: vec3<u32>) {
+#endif
     let col0 = id.x * 4u;
     let block_row = id.y * 4u;
     if block_row >= params.out_rows || col0 >= params.out_width || id.z != 0u {
         return;
     }
     let row = params.out_row0 + block_row;
-    let bias = weights[params.bias_offset];
-    var o0 = Quad(bias, bias, bias, bias);
+    var o0 = head_bias();
     var o1 = o0;
     var o2 = o0;
     var o3 = o0;
     let iy = i32(row) - 1;
     let ix = i32(col0) - 1;
     for (var g = 0u; g < params.cin_groups; g++) {
-        let k00 = tap_weights(0u, g);
-        let k01 = tap_weights(1u, g);
-        let k02 = tap_weights(2u, g);
-        let k10 = tap_weights(3u, g);
-        let k11 = tap_weights(4u, g);
-        let k12 = tap_weights(5u, g);
-        let k20 = tap_weights(6u, g);
-        let k21 = tap_weights(7u, g);
-        let k22 = tap_weights(8u, g);
-        let r0 = patch_row(iy, ix, g);
-        o0 = narrow_row(o0, r0, k00, k01, k02);
-        let r1 = patch_row(iy + 1, ix, g);
-        o0 = narrow_row(o0, r1, k10, k11, k12);
-        o1 = narrow_row(o1, r1, k00, k01, k02);
-        let r2 = patch_row(iy + 2, ix, g);
-        o0 = narrow_row(o0, r2, k20, k21, k22);
-        o1 = narrow_row(o1, r2, k10, k11, k12);
-        o2 = narrow_row(o2, r2, k00, k01, k02);
-        let r3 = patch_row(iy + 3, ix, g);
-        o1 = narrow_row(o1, r3, k20, k21, k22);
-        o2 = narrow_row(o2, r3, k10, k11, k12);
-        o3 = narrow_row(o3, r3, k00, k01, k02);
-        let r4 = patch_row(iy + 4, ix, g);
-        o2 = narrow_row(o2, r4, k20, k21, k22);
-        o3 = narrow_row(o3, r4, k10, k11, k12);
-        let r5 = patch_row(iy + 5, ix, g);
-        o3 = narrow_row(o3, r5, k20, k21, k22);
+        let w00 = head_taps(0u, g);
+        let w01 = head_taps(1u, g);
+        let w02 = head_taps(2u, g);
+        let w10 = head_taps(3u, g);
+        let w11 = head_taps(4u, g);
+        let w12 = head_taps(5u, g);
+        let w20 = head_taps(6u, g);
+        let w21 = head_taps(7u, g);
+        let w22 = head_taps(8u, g);
+        let r0 = row6(iy, ix, g);
+        o0 = head_row(o0, r0, w00, w01, w02);
+        let r1 = row6(iy + 1, ix, g);
+        o0 = head_row(o0, r1, w10, w11, w12);
+        o1 = head_row(o1, r1, w00, w01, w02);
+        let r2 = row6(iy + 2, ix, g);
+        o0 = head_row(o0, r2, w20, w21, w22);
+        o1 = head_row(o1, r2, w10, w11, w12);
+        o2 = head_row(o2, r2, w00, w01, w02);
+        let r3 = row6(iy + 3, ix, g);
+        o1 = head_row(o1, r3, w20, w21, w22);
+        o2 = head_row(o2, r3, w10, w11, w12);
+        o3 = head_row(o3, r3, w00, w01, w02);
+        let r4 = row6(iy + 4, ix, g);
+        o2 = head_row(o2, r4, w20, w21, w22);
+        o3 = head_row(o3, r4, w10, w11, w12);
+        let r5 = row6(iy + 5, ix, g);
+        o3 = head_row(o3, r5, w20, w21, w22);
     }
-    store_quad(row, col0, o0);
+    store_head_row(row, col0, o0);
     if block_row + 1u < params.out_rows {
-        store_quad(row + 1u, col0, o1);
+        store_head_row(row + 1u, col0, o1);
     }
     if block_row + 2u < params.out_rows {
-        store_quad(row + 2u, col0, o2);
+        store_head_row(row + 2u, col0, o2);
     }
     if block_row + 3u < params.out_rows {
-        store_quad(row + 3u, col0, o3);
+        store_head_row(row + 3u, col0, o3);
     }
 }

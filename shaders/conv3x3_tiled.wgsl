@@ -16,7 +16,9 @@
 //   conv3x3_tiled16_opm_input_paired   the same, writing its output in pixel pairs for a
 //       Winograd block 1 (`winograd_input_paired`, conv3x3_winograd.wgsl)
 //   conv3x3_tiled16_stride2      stride 2 (the DRM's conv1, conv3)
-//   conv3x3_tiled_head           the DRM head: 4×4 px × its 2 output channels (at the end)
+// The first three are one entry point assembled with the host's defines (none, OPM_INPUT,
+// OPM_INPUT and PIXEL_PAIRS); stride 2 is in the module without them. The DRM head is
+// conv3x3_tiled_head.wgsl.
 // Layers whose cout is not a multiple of 16 (the DRM's: 12) pad their last pairs with zero
 // weights (`pack_weights` packs an even number of pairs); the padding is neither biased nor
 // stored.
@@ -26,40 +28,17 @@
 // Weights: [pair][tap][g][lane 0..7] vec4, where lane l of output-channel pair `pair` is output
 // channel 8·pair + l and the vec4 holds input channels 4g … 4g+3 (src/gpu/kernels/tiled.rs
 // `pack_weights`). The bias is the direct layout's, per group.
+#import common
+#import storage
+#import tiled_input
+#import broadcast
+#import subgroup_entry
 
-// ConvParams: shaders/common.wgsl.
-
-@group(0) @binding(0) var<uniform> params: ConvParams;
-// weights (binding 1), input (2), output (3) and the extra tensor (4: the position buffer, whose
-// precomputed terms after the sine tables only conv3x3_tiled16_opm_input reads) come from
-// shaders/storage_f32.wgsl or storage_u64.wgsl, read and written through their accessors. The
-// taps' weights are read as texels of the weight texture (binding 5, shaders/weight_texels.wgsl),
-// the biases and block 0's position weights from binding 1.
-
-// Which source the current entry point reads its input channels from.
-const SOURCE_TENSOR: u32 = 0u;
-const SOURCE_OPM_INPUT: u32 = 1u;
-
-// Channel group `g` of input pixel (row, col), zero outside the tensor. The load always
-// happens (at a clamped address) so that no lane branches.
-fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
-    let inside = row >= i32(params.in_row0) && col >= 0 && row < i32(params.in_height)
-        && col < i32(params.in_width);
-    let r = select(0u, u32(row) - params.in_row0, inside);
-    let c = select(0u, u32(col), inside);
-    var v: vec4<f32>;
-    if source == SOURCE_TENSOR {
-        v = load_input((r * params.in_width + c) * params.cin_groups + g);
-    } else if g == 0u {
-        // The packed frame: group 0 = r g b d, group 1 = s (M masked out).
-        v = load_input((r * params.in_width + c) * 2u);
-    } else {
-        v = vec4<f32>(load_input_x((r * params.in_width + c) * 2u + 1u), 0.0, 0.0, 0.0);
-    }
-    return select(vec4<f32>(0.0), v, inside);
-}
-
-// Tap, spread, Pair, mac: shaders/broadcast.wgsl.
+// The uniform (binding 0) and `pixel`: shaders/tiled_input.wgsl. Weights (binding 1), input (2),
+// output (3) and the extra tensor (4: the position buffer, whose precomputed terms after the
+// sine tables only conv3x3_tiled16_opm_input reads) come from shaders/storage.wgsl, read and
+// written through its accessors. The taps' weights are read as texels of the weight texture
+// (binding 5), the biases from binding 1.
 
 // The pair's upper half is padding where cout is not a multiple of 8 (the DRM's layers).
 fn store(row: u32, col: u32, og: u32, p: Pair) {
@@ -181,93 +160,20 @@ struct Tile16 {
 }
 
 // One tap for a 2×2 tile × 16 channels: this lane's weight vec4 of pair a (`wa`) and pair b
-// (`wb`) spread over the subgroup, times the tile's 4 input pixels. Each broadcast weight vec4
-// (4 output channels, one input channel) goes to the 4 pixels at once, so that it and the 4
-// accumulators it feeds stay in registers; every accumulator adds input channels x, y, z, w in
-// `mac`'s order, so the sums are the same bits.
+// (`wb`) spread over the subgroup (`tap_pixels4`), times the tile's 4 input pixels: pair a's
+// 8 channels of the 4 pixels, then pair b's.
 fn tap16(t: Tile16, x00: vec4<f32>, x01: vec4<f32>, x10: vec4<f32>, x11: vec4<f32>, wa: vec4<f32>, wb: vec4<f32>) -> Tile16 {
-    var r = t;
-    let walox = lo4(wa.x);
-    r.a00.a.lo = fma(walox, vec4<f32>(x00.x), r.a00.a.lo);
-    r.a01.a.lo = fma(walox, vec4<f32>(x01.x), r.a01.a.lo);
-    r.a10.a.lo = fma(walox, vec4<f32>(x10.x), r.a10.a.lo);
-    r.a11.a.lo = fma(walox, vec4<f32>(x11.x), r.a11.a.lo);
-    let waloy = lo4(wa.y);
-    r.a00.a.lo = fma(waloy, vec4<f32>(x00.y), r.a00.a.lo);
-    r.a01.a.lo = fma(waloy, vec4<f32>(x01.y), r.a01.a.lo);
-    r.a10.a.lo = fma(waloy, vec4<f32>(x10.y), r.a10.a.lo);
-    r.a11.a.lo = fma(waloy, vec4<f32>(x11.y), r.a11.a.lo);
-    let waloz = lo4(wa.z);
-    r.a00.a.lo = fma(waloz, vec4<f32>(x00.z), r.a00.a.lo);
-    r.a01.a.lo = fma(waloz, vec4<f32>(x01.z), r.a01.a.lo);
-    r.a10.a.lo = fma(waloz, vec4<f32>(x10.z), r.a10.a.lo);
-    r.a11.a.lo = fma(waloz, vec4<f32>(x11.z), r.a11.a.lo);
-    let walow = lo4(wa.w);
-    r.a00.a.lo = fma(walow, vec4<f32>(x00.w), r.a00.a.lo);
-    r.a01.a.lo = fma(walow, vec4<f32>(x01.w), r.a01.a.lo);
-    r.a10.a.lo = fma(walow, vec4<f32>(x10.w), r.a10.a.lo);
-    r.a11.a.lo = fma(walow, vec4<f32>(x11.w), r.a11.a.lo);
-    let wahix = hi4(wa.x);
-    r.a00.a.hi = fma(wahix, vec4<f32>(x00.x), r.a00.a.hi);
-    r.a01.a.hi = fma(wahix, vec4<f32>(x01.x), r.a01.a.hi);
-    r.a10.a.hi = fma(wahix, vec4<f32>(x10.x), r.a10.a.hi);
-    r.a11.a.hi = fma(wahix, vec4<f32>(x11.x), r.a11.a.hi);
-    let wahiy = hi4(wa.y);
-    r.a00.a.hi = fma(wahiy, vec4<f32>(x00.y), r.a00.a.hi);
-    r.a01.a.hi = fma(wahiy, vec4<f32>(x01.y), r.a01.a.hi);
-    r.a10.a.hi = fma(wahiy, vec4<f32>(x10.y), r.a10.a.hi);
-    r.a11.a.hi = fma(wahiy, vec4<f32>(x11.y), r.a11.a.hi);
-    let wahiz = hi4(wa.z);
-    r.a00.a.hi = fma(wahiz, vec4<f32>(x00.z), r.a00.a.hi);
-    r.a01.a.hi = fma(wahiz, vec4<f32>(x01.z), r.a01.a.hi);
-    r.a10.a.hi = fma(wahiz, vec4<f32>(x10.z), r.a10.a.hi);
-    r.a11.a.hi = fma(wahiz, vec4<f32>(x11.z), r.a11.a.hi);
-    let wahiw = hi4(wa.w);
-    r.a00.a.hi = fma(wahiw, vec4<f32>(x00.w), r.a00.a.hi);
-    r.a01.a.hi = fma(wahiw, vec4<f32>(x01.w), r.a01.a.hi);
-    r.a10.a.hi = fma(wahiw, vec4<f32>(x10.w), r.a10.a.hi);
-    r.a11.a.hi = fma(wahiw, vec4<f32>(x11.w), r.a11.a.hi);
-    let wblox = lo4(wb.x);
-    r.a00.b.lo = fma(wblox, vec4<f32>(x00.x), r.a00.b.lo);
-    r.a01.b.lo = fma(wblox, vec4<f32>(x01.x), r.a01.b.lo);
-    r.a10.b.lo = fma(wblox, vec4<f32>(x10.x), r.a10.b.lo);
-    r.a11.b.lo = fma(wblox, vec4<f32>(x11.x), r.a11.b.lo);
-    let wbloy = lo4(wb.y);
-    r.a00.b.lo = fma(wbloy, vec4<f32>(x00.y), r.a00.b.lo);
-    r.a01.b.lo = fma(wbloy, vec4<f32>(x01.y), r.a01.b.lo);
-    r.a10.b.lo = fma(wbloy, vec4<f32>(x10.y), r.a10.b.lo);
-    r.a11.b.lo = fma(wbloy, vec4<f32>(x11.y), r.a11.b.lo);
-    let wbloz = lo4(wb.z);
-    r.a00.b.lo = fma(wbloz, vec4<f32>(x00.z), r.a00.b.lo);
-    r.a01.b.lo = fma(wbloz, vec4<f32>(x01.z), r.a01.b.lo);
-    r.a10.b.lo = fma(wbloz, vec4<f32>(x10.z), r.a10.b.lo);
-    r.a11.b.lo = fma(wbloz, vec4<f32>(x11.z), r.a11.b.lo);
-    let wblow = lo4(wb.w);
-    r.a00.b.lo = fma(wblow, vec4<f32>(x00.w), r.a00.b.lo);
-    r.a01.b.lo = fma(wblow, vec4<f32>(x01.w), r.a01.b.lo);
-    r.a10.b.lo = fma(wblow, vec4<f32>(x10.w), r.a10.b.lo);
-    r.a11.b.lo = fma(wblow, vec4<f32>(x11.w), r.a11.b.lo);
-    let wbhix = hi4(wb.x);
-    r.a00.b.hi = fma(wbhix, vec4<f32>(x00.x), r.a00.b.hi);
-    r.a01.b.hi = fma(wbhix, vec4<f32>(x01.x), r.a01.b.hi);
-    r.a10.b.hi = fma(wbhix, vec4<f32>(x10.x), r.a10.b.hi);
-    r.a11.b.hi = fma(wbhix, vec4<f32>(x11.x), r.a11.b.hi);
-    let wbhiy = hi4(wb.y);
-    r.a00.b.hi = fma(wbhiy, vec4<f32>(x00.y), r.a00.b.hi);
-    r.a01.b.hi = fma(wbhiy, vec4<f32>(x01.y), r.a01.b.hi);
-    r.a10.b.hi = fma(wbhiy, vec4<f32>(x10.y), r.a10.b.hi);
-    r.a11.b.hi = fma(wbhiy, vec4<f32>(x11.y), r.a11.b.hi);
-    let wbhiz = hi4(wb.z);
-    r.a00.b.hi = fma(wbhiz, vec4<f32>(x00.z), r.a00.b.hi);
-    r.a01.b.hi = fma(wbhiz, vec4<f32>(x01.z), r.a01.b.hi);
-    r.a10.b.hi = fma(wbhiz, vec4<f32>(x10.z), r.a10.b.hi);
-    r.a11.b.hi = fma(wbhiz, vec4<f32>(x11.z), r.a11.b.hi);
-    let wbhiw = hi4(wb.w);
-    r.a00.b.hi = fma(wbhiw, vec4<f32>(x00.w), r.a00.b.hi);
-    r.a01.b.hi = fma(wbhiw, vec4<f32>(x01.w), r.a01.b.hi);
-    r.a10.b.hi = fma(wbhiw, vec4<f32>(x10.w), r.a10.b.hi);
-    r.a11.b.hi = fma(wbhiw, vec4<f32>(x11.w), r.a11.b.hi);
-    return r;
+    let a = tap_pixels4(Pixels4(t.a00.a, t.a01.a, t.a10.a, t.a11.a), x00, x01, x10, x11, wa);
+    let b = tap_pixels4(Pixels4(t.a00.b, t.a01.b, t.a10.b, t.a11.b), x00, x01, x10, x11, wb);
+    return Tile16(Quad(a.p0, b.p0), Quad(a.p1, b.p1), Quad(a.p2, b.p2), Quad(a.p3, b.p3));
+}
+
+// One tap of `stereo_group`: this lane's weight of pair a (at `wa`) and pair b (at `wb`) spread
+// over the subgroup, times the tile's 4 stereo values.
+fn stereo_tap(t: Tile16, s00: f32, s01: f32, s10: f32, s11: f32, wa: u32, wb: u32) -> Tile16 {
+    let ta = spread1(load_weight_x(wa));
+    let tb = spread1(load_weight_x(wb));
+    return Tile16(mac1(t.a00, s00, ta, tb), mac1(t.a01, s01, ta, tb), mac1(t.a10, s10, ta, tb), mac1(t.a11, s11, ta, tb));
 }
 
 // OPM block 0's second input group, whose only channel is s (lanes M, 0, 0 have zero weights):
@@ -289,38 +195,17 @@ fn stereo_group(t: Tile16, y: i32, x: i32, wa: u32, wb: u32, tap_stride: u32) ->
     let s31 = pixel(SOURCE_OPM_INPUT, y + 3, x + 1, 1u).x;
     let s32 = pixel(SOURCE_OPM_INPUT, y + 3, x + 2, 1u).x;
     let s33 = pixel(SOURCE_OPM_INPUT, y + 3, x + 3, 1u).x;
-    var a00 = t.a00;
-    var a01 = t.a01;
-    var a10 = t.a10;
-    var a11 = t.a11;
-    var ta = spread1(load_weight_x(wa));
-    var tb = spread1(load_weight_x(wb));
-    a00 = mac1(a00, s00, ta, tb); a01 = mac1(a01, s01, ta, tb); a10 = mac1(a10, s10, ta, tb); a11 = mac1(a11, s11, ta, tb);
-    ta = spread1(load_weight_x(wa + tap_stride));
-    tb = spread1(load_weight_x(wb + tap_stride));
-    a00 = mac1(a00, s01, ta, tb); a01 = mac1(a01, s02, ta, tb); a10 = mac1(a10, s11, ta, tb); a11 = mac1(a11, s12, ta, tb);
-    ta = spread1(load_weight_x(wa + 2u * tap_stride));
-    tb = spread1(load_weight_x(wb + 2u * tap_stride));
-    a00 = mac1(a00, s02, ta, tb); a01 = mac1(a01, s03, ta, tb); a10 = mac1(a10, s12, ta, tb); a11 = mac1(a11, s13, ta, tb);
-    ta = spread1(load_weight_x(wa + 3u * tap_stride));
-    tb = spread1(load_weight_x(wb + 3u * tap_stride));
-    a00 = mac1(a00, s10, ta, tb); a01 = mac1(a01, s11, ta, tb); a10 = mac1(a10, s20, ta, tb); a11 = mac1(a11, s21, ta, tb);
-    ta = spread1(load_weight_x(wa + 4u * tap_stride));
-    tb = spread1(load_weight_x(wb + 4u * tap_stride));
-    a00 = mac1(a00, s11, ta, tb); a01 = mac1(a01, s12, ta, tb); a10 = mac1(a10, s21, ta, tb); a11 = mac1(a11, s22, ta, tb);
-    ta = spread1(load_weight_x(wa + 5u * tap_stride));
-    tb = spread1(load_weight_x(wb + 5u * tap_stride));
-    a00 = mac1(a00, s12, ta, tb); a01 = mac1(a01, s13, ta, tb); a10 = mac1(a10, s22, ta, tb); a11 = mac1(a11, s23, ta, tb);
-    ta = spread1(load_weight_x(wa + 6u * tap_stride));
-    tb = spread1(load_weight_x(wb + 6u * tap_stride));
-    a00 = mac1(a00, s20, ta, tb); a01 = mac1(a01, s21, ta, tb); a10 = mac1(a10, s30, ta, tb); a11 = mac1(a11, s31, ta, tb);
-    ta = spread1(load_weight_x(wa + 7u * tap_stride));
-    tb = spread1(load_weight_x(wb + 7u * tap_stride));
-    a00 = mac1(a00, s21, ta, tb); a01 = mac1(a01, s22, ta, tb); a10 = mac1(a10, s31, ta, tb); a11 = mac1(a11, s32, ta, tb);
-    ta = spread1(load_weight_x(wa + 8u * tap_stride));
-    tb = spread1(load_weight_x(wb + 8u * tap_stride));
-    a00 = mac1(a00, s22, ta, tb); a01 = mac1(a01, s23, ta, tb); a10 = mac1(a10, s32, ta, tb); a11 = mac1(a11, s33, ta, tb);
-    return Tile16(a00, a01, a10, a11);
+    var r = t;
+    r = stereo_tap(r, s00, s01, s10, s11, wa, wb);
+    r = stereo_tap(r, s01, s02, s11, s12, wa + tap_stride, wb + tap_stride);
+    r = stereo_tap(r, s02, s03, s12, s13, wa + 2u * tap_stride, wb + 2u * tap_stride);
+    r = stereo_tap(r, s10, s11, s20, s21, wa + 3u * tap_stride, wb + 3u * tap_stride);
+    r = stereo_tap(r, s11, s12, s21, s22, wa + 4u * tap_stride, wb + 4u * tap_stride);
+    r = stereo_tap(r, s12, s13, s22, s23, wa + 5u * tap_stride, wb + 5u * tap_stride);
+    r = stereo_tap(r, s20, s21, s30, s31, wa + 6u * tap_stride, wb + 6u * tap_stride);
+    r = stereo_tap(r, s21, s22, s31, s32, wa + 7u * tap_stride, wb + 7u * tap_stride);
+    r = stereo_tap(r, s22, s23, s32, s33, wa + 8u * tap_stride, wb + 8u * tap_stride);
+    return r;
 }
 
 // The accumulators `a` plus a pixel's row term and column term (their sum first, as the terms
@@ -416,7 +301,10 @@ struct Tile16At {
 // input load feeds the FMAs of both (measured 1.3–1.5× faster than one pair per invocation).
 // The entry point stores the tile (`store16` or `store16_paired`: one view of the output
 // binding per entry point).
-fn run16(source: u32, wg: vec3<u32>, local: u32, lane: u32) -> Tile16At {
+fn run16(source: u32, inv: SubgroupInvocation) -> Tile16At {
+    let wg = inv.wg;
+    let local = inv.local;
+    let lane = inv.lane;
     let pair = wg.z * 2u;
     let og = pair * 2u;
     let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
@@ -486,7 +374,10 @@ fn store16_paired(row: u32, col: u32, og: u32, t: Tile16) {
 
 // As `run16` for a stride-2 layer (the DRM's conv1 and conv3): the 2×2 output tile reads a
 // 5×5 input patch per input group (25 loads for 36 pixel-taps).
-fn run16_stride2(wg: vec3<u32>, local: u32, lane: u32) {
+fn run16_stride2(inv: SubgroupInvocation) {
+    let wg = inv.wg;
+    let local = inv.local;
+    let lane = inv.lane;
     let pair = wg.z * 2u;
     let og = pair * 2u;
     let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
@@ -515,195 +406,36 @@ fn run16_stride2(wg: vec3<u32>, local: u32, lane: u32) {
     store16(row, col, og, t);
 }
 
-@compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled16(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    let r = run16(SOURCE_TENSOR, wg, local, lane);
-    store16(r.row, r.col, r.og, r.t);
-}
+// The source the stride-1 entry point reads: OPM block 0's packed frame where the host defines
+// OPM_INPUT, else the input tensor.
+#ifdef OPM_INPUT
+const INPUT_SOURCE: u32 = SOURCE_OPM_INPUT;
+#else
+const INPUT_SOURCE: u32 = SOURCE_TENSOR;
+#endif
 
+// The stride-1 layer, writing single pixels, or pixel pairs where the host defines PIXEL_PAIRS
+// (with OPM_INPUT: block 0 before a Winograd block 1).
 @compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled16_opm_input(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    let r = run16(SOURCE_OPM_INPUT, wg, local, lane);
-    store16(r.row, r.col, r.og, r.t);
-}
-
-@compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled16_opm_input_paired(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    let r = run16(SOURCE_OPM_INPUT, wg, local, lane);
+#ifdef PIXEL_PAIRS
+fn conv3x3_tiled16_opm_input_paired(inv: SubgroupInvocation) {
+    let r = run16(INPUT_SOURCE, inv);
     store16_paired(r.row, r.col, r.og, r.t);
 }
+#else
+#ifdef OPM_INPUT
+fn conv3x3_tiled16_opm_input(inv: SubgroupInvocation) {
+#else
+fn conv3x3_tiled16(inv: SubgroupInvocation) {
+#endif
+    let r = run16(INPUT_SOURCE, inv);
+    store16(r.row, r.col, r.og, r.t);
+}
+#endif
 
+#ifndef OPM_INPUT
 @compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled16_stride2(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    run16_stride2(wg, local, lane);
+fn conv3x3_tiled16_stride2(inv: SubgroupInvocation) {
+    run16_stride2(inv);
 }
-
-// The DRM head (2 output channels, K and B): 4×4 px per invocation from a 6×6 input patch per
-// input group, as conv3x3.wgsl's `conv3x3_narrow`, but with the group's weights spread over the
-// subgroup: its 18 weight vec4 (9 taps × 2 output channels, each holding input channels
-// 4g … 4g+3) are padded to HEAD_WEIGHTS_PER_GROUP, and each of 8 lanes loads 3 texels where the
-// direct kernel loads all 36 of its 4-channel layout per lane (per lane and component on
-// lavapipe). Only the two real output channels are computed. Weights: [g][tap·2 + o] vec4
-// (src/gpu/kernels/tiled.rs `pack_head_weights`); the bias is the direct layout's.
-
-// Weight vec4 per input group in the head's layout (`tiled::HEAD_WEIGHTS_PER_GROUP`).
-const HEAD_WEIGHTS_PER_GROUP: u32 = 24u;
-
-// One tap's weights for K (`k`) and B (`b`), input channels x, y, z, w.
-struct HeadTap {
-    k: vec4<f32>,
-    b: vec4<f32>,
-}
-
-struct HeadWeights {
-    t0: HeadTap,
-    t1: HeadTap,
-    t2: HeadTap,
-    t3: HeadTap,
-    t4: HeadTap,
-    t5: HeadTap,
-    t6: HeadTap,
-    t7: HeadTap,
-    t8: HeadTap,
-}
-
-// The 9 taps of one input group, from the group's weights at `w` (this lane's first vec4).
-fn head_weights(w: u32) -> HeadWeights {
-    let a = load_weight_texel(w);
-    let b = load_weight_texel(w + 8u);
-    let c = load_weight_texel(w + 16u);
-    return HeadWeights(
-        HeadTap(subgroupBroadcast(a, 0u), subgroupBroadcast(a, 1u)),
-        HeadTap(subgroupBroadcast(a, 2u), subgroupBroadcast(a, 3u)),
-        HeadTap(subgroupBroadcast(a, 4u), subgroupBroadcast(a, 5u)),
-        HeadTap(subgroupBroadcast(a, 6u), subgroupBroadcast(a, 7u)),
-        HeadTap(subgroupBroadcast(b, 0u), subgroupBroadcast(b, 1u)),
-        HeadTap(subgroupBroadcast(b, 2u), subgroupBroadcast(b, 3u)),
-        HeadTap(subgroupBroadcast(b, 4u), subgroupBroadcast(b, 5u)),
-        HeadTap(subgroupBroadcast(b, 6u), subgroupBroadcast(b, 7u)),
-        HeadTap(subgroupBroadcast(c, 0u), subgroupBroadcast(c, 1u)),
-    );
-}
-
-// One tap on one pixel: K and B plus the pixel's 4 input channels times the tap's weights.
-fn head_mac(acc: vec2<f32>, x: vec4<f32>, t: HeadTap) -> vec2<f32> {
-    let k = fma(t.k.w, x.w, fma(t.k.z, x.z, fma(t.k.y, x.y, fma(t.k.x, x.x, acc.x))));
-    let b = fma(t.b.w, x.w, fma(t.b.z, x.z, fma(t.b.y, x.y, fma(t.b.x, x.x, acc.y))));
-    return vec2<f32>(k, b);
-}
-
-// Six input pixels of one patch row.
-struct Row6 {
-    p0: vec4<f32>,
-    p1: vec4<f32>,
-    p2: vec4<f32>,
-    p3: vec4<f32>,
-    p4: vec4<f32>,
-    p5: vec4<f32>,
-}
-
-fn row6(row: i32, col: i32, g: u32) -> Row6 {
-    return Row6(
-        pixel(SOURCE_TENSOR, row, col, g),
-        pixel(SOURCE_TENSOR, row, col + 1, g),
-        pixel(SOURCE_TENSOR, row, col + 2, g),
-        pixel(SOURCE_TENSOR, row, col + 3, g),
-        pixel(SOURCE_TENSOR, row, col + 4, g),
-        pixel(SOURCE_TENSOR, row, col + 5, g),
-    );
-}
-
-// K and B of four output pixels of one row.
-struct HeadQuad {
-    c0: vec2<f32>,
-    c1: vec2<f32>,
-    c2: vec2<f32>,
-    c3: vec2<f32>,
-}
-
-// One kernel row (taps t0, t1, t2) applied to patch row p, added to an output row's 4 pixels.
-fn head_row(acc: HeadQuad, p: Row6, t0: HeadTap, t1: HeadTap, t2: HeadTap) -> HeadQuad {
-    return HeadQuad(
-        head_mac(head_mac(head_mac(acc.c0, p.p0, t0), p.p1, t1), p.p2, t2),
-        head_mac(head_mac(head_mac(acc.c1, p.p1, t0), p.p2, t1), p.p3, t2),
-        head_mac(head_mac(head_mac(acc.c2, p.p2, t0), p.p3, t1), p.p4, t2),
-        head_mac(head_mac(head_mac(acc.c3, p.p3, t0), p.p4, t1), p.p5, t2),
-    );
-}
-
-fn store_head_pixel(row: u32, col: u32, v: vec2<f32>) {
-    if row < params.out_row0 + params.out_rows && col < params.out_width {
-        let i = (row - params.out_buf_row0) * params.out_width + col;
-        store_output(i, activate(vec4<f32>(v, 0.0, 0.0), params.leaky));
-    }
-}
-
-fn store_head_row(row: u32, col: u32, q: HeadQuad) {
-    store_head_pixel(row, col, q.c0);
-    store_head_pixel(row, col + 1u, q.c1);
-    store_head_pixel(row, col + 2u, q.c2);
-    store_head_pixel(row, col + 3u, q.c3);
-}
-
-// 64 invocations as 8 × 8 blocks of 4×4 px (subgroup builtins need a 1-D workgroup); every
-// invocation runs the loop, so the broadcasts see all lanes, and stores only its pixels inside
-// the dispatch's rows and the tensor.
-@compute @workgroup_size(64, 1, 1)
-fn conv3x3_tiled_head(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-) {
-    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 4u;
-    let col = (wg.x * 8u + local % 8u) * 4u;
-    let bias = load_weight(params.bias_offset).xy;
-    var o0 = HeadQuad(bias, bias, bias, bias);
-    var o1 = o0;
-    var o2 = o0;
-    var o3 = o0;
-    let y = i32(row) - 1;
-    let x = i32(col) - 1;
-    var w = params.weight_offset + (lane & 7u);
-    for (var g = 0u; g < params.cin_groups; g++) {
-        let k = head_weights(w);
-        let r0 = row6(y, x, g);
-        o0 = head_row(o0, r0, k.t0, k.t1, k.t2);
-        let r1 = row6(y + 1, x, g);
-        o0 = head_row(o0, r1, k.t3, k.t4, k.t5);
-        o1 = head_row(o1, r1, k.t0, k.t1, k.t2);
-        let r2 = row6(y + 2, x, g);
-        o0 = head_row(o0, r2, k.t6, k.t7, k.t8);
-        o1 = head_row(o1, r2, k.t3, k.t4, k.t5);
-        o2 = head_row(o2, r2, k.t0, k.t1, k.t2);
-        let r3 = row6(y + 3, x, g);
-        o1 = head_row(o1, r3, k.t6, k.t7, k.t8);
-        o2 = head_row(o2, r3, k.t3, k.t4, k.t5);
-        o3 = head_row(o3, r3, k.t0, k.t1, k.t2);
-        let r4 = row6(y + 4, x, g);
-        o2 = head_row(o2, r4, k.t6, k.t7, k.t8);
-        o3 = head_row(o3, r4, k.t3, k.t4, k.t5);
-        let r5 = row6(y + 5, x, g);
-        o3 = head_row(o3, r5, k.t6, k.t7, k.t8);
-        w += HEAD_WEIGHTS_PER_GROUP;
-    }
-    store_head_row(row, col, o0);
-    store_head_row(row + 1u, col, o1);
-    store_head_row(row + 2u, col, o2);
-    store_head_row(row + 3u, col, o3);
-}
+#endif

@@ -7,6 +7,7 @@
 // out_row0 + out_rows; its input binding starts at row in_row0, its output and skip bindings
 // at row out_buf_row0 (row windows of large tensors, ARCHITECTURE.md "Bands"). One invocation
 // computes one output pixel × 4 output channels.
+#import common
 
 // ConvParams: shaders/common.wgsl.
 

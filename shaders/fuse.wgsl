@@ -2,6 +2,7 @@
 // d̂ = K·d + B, ŝ = M·s + (1 − M)·d̂; writes μS·ŝ, 1 − M and μS·d̂ into three H×W R32Float
 // textures the host can sample. A dispatch writes frame rows row0 .. row_end and binds the
 // packed frame and K/B from canvas row row0 on (ARCHITECTURE.md "Bands": row windows).
+#import common
 
 // Keep in sync with `FuseParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct FuseParams {

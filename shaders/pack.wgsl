@@ -7,6 +7,7 @@
 // The left image is any float-sampled texture (Rgba8Unorm, Rgba16Float, Rgba32Float …); the
 // maps come from f32 storage buffers (`pack_frame_buffers`) or R32Float textures
 // (`pack_frame_textures`).
+#import common
 
 // Keep in sync with `PackParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct PackParams {

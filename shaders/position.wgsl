@@ -1,5 +1,6 @@
 // The sine position tables (docs/MODEL.md §2 step 5): the map is separable, so only its row
 // values [Hp][N] and column values [Wp][N] are stored; conv3x3_opm_input combines them.
+#import common
 
 // Keep in sync with `PositionParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct PositionParams {

@@ -12,6 +12,7 @@
 // 1), 1 = fitted, 2 = given up (no alignment). pack.wgsl applies it. Keep the constants below in
 // sync with src/preprocess.rs (the kernel tests check them; tests/gpu_vs_cpu.rs compares the
 // aligned outputs with the CPU reference's f64 fit).
+#import common
 
 // Keep in sync with `ReduceParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct ReduceParams {

@@ -2,6 +2,7 @@
 // `downsample_frame` box-filters the packed full-resolution canvas 2×2 into the network's
 // half-resolution canvas; `fuse_upsampled` samples M, K and B bilinearly back up and fuses them
 // with the full-resolution s and d (the fusion and crop of fuse.wgsl).
+#import common
 
 // Keep in sync with `ResampleParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct ResampleParams {

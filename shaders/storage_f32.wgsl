@@ -1,8 +1,8 @@
 // The storage bindings 1–4 of a convolution family (weights, input, output, and the extra
 // tensor: block 0's position tables or the DRM's skip input) as vec4<f32>, and the accessors the
-// family reads and writes them through. shaders/storage_u64.wgsl declares the
-// same bytes as 64-bit words; src/gpu/kernels/storage.rs picks one when the module is assembled
-// (ARCHITECTURE.md "Kernels").
+// family reads and writes them through. shaders/storage_u64.wgsl declares the same bytes as
+// 64-bit words; shaders/storage.wgsl imports one or the other, as the host's define says
+// (src/gpu/kernels/storage.rs; ARCHITECTURE.md "Kernels").
 
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;

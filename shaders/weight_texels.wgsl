@@ -4,7 +4,7 @@
 // storage-buffer read is a bounds-checked sequence per lane and component; the Winograd GEMMs
 // took 0.85–0.91 of their time reading their weights this way (docs/PERFORMANCE.md, "Weights as
 // texels").
-// Prepended after the storage prelude to the families that read storage through one.
+// Imported by shaders/storage.wgsl, after the storage bindings.
 
 @group(0) @binding(5) var weight_texels: texture_storage_2d<rgba32float, read>;
 

@@ -7,8 +7,8 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 /// deconv4x4.wgsl.
 pub const FAMILY: Family = Family {
     file: "deconv4x4.wgsl",
-    source: shader!("deconv4x4.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4,

@@ -9,25 +9,35 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 use crate::model::LayerKind;
 use crate::weights::FoldedLayer;
 
-/// deconv4x4_tiled.wgsl (needs subgroups of at least 8 lanes).
+/// deconv4x4_tiled.wgsl (needs subgroups of at least 8 lanes): 8 output channels per
+/// invocation.
 pub const FAMILY: Family = Family {
     file: "deconv4x4_tiled.wgsl",
-    source: shader!(broadcast storage "f32" "deconv4x4_tiled.wgsl"),
-    source_u64: Some(shader!(broadcast storage "u64" "deconv4x4_tiled.wgsl")),
+    defines: &[],
+    storage: true,
     needs_subgroups: true,
-    entry_points: &[
-        EntryPoint {
-            kernel: Kernel::Deconv4x4Tiled,
-            name: "deconv4x4_tiled",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
-            kernel: Kernel::Deconv4x4Tiled12,
-            name: "deconv4x4_tiled12",
-            layout: LayoutKind::Layer,
-        },
-    ],
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Deconv4x4Tiled,
+        name: "deconv4x4_tiled",
+        layout: LayoutKind::Layer,
+    }],
 };
+
+/// deconv4x4_tiled.wgsl with `CHANNELS_12`: a layer of 3 output channel groups.
+pub const CHANNELS_12: Family = Family {
+    file: "deconv4x4_tiled.wgsl",
+    defines: &["CHANNELS_12"],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Deconv4x4Tiled12,
+        name: "deconv4x4_tiled12",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// Every variant of deconv4x4_tiled.wgsl.
+pub const FAMILIES: &[Family] = &[FAMILY, CHANNELS_12];
 
 /// The entry point for a layer of `cout_groups`: all 12 channels in one invocation for 3
 /// groups, a pair (8 channels) per invocation otherwise.

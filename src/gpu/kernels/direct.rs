@@ -9,11 +9,11 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 use crate::model::LayerKind;
 use crate::weights::FoldedLayer;
 
-/// conv3x3.wgsl.
+/// conv3x3.wgsl: the generic layer, block 0 and the DRM head (`conv3x3_narrow`).
 pub const FAMILY: Family = Family {
     file: "conv3x3.wgsl",
-    source: shader!("conv3x3.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {
@@ -27,17 +27,28 @@ pub const FAMILY: Family = Family {
             layout: LayoutKind::Layer,
         },
         EntryPoint {
-            kernel: Kernel::Conv3x3MaskHead,
-            name: "conv3x3_mask_head",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
             kernel: Kernel::Conv3x3Narrow,
             name: "conv3x3_narrow",
             layout: LayoutKind::Layer,
         },
     ],
 };
+
+/// conv3x3.wgsl with `MASK_HEAD`: the OPM head.
+pub const MASK_HEAD: Family = Family {
+    file: "conv3x3.wgsl",
+    defines: &["MASK_HEAD"],
+    storage: false,
+    needs_subgroups: false,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Conv3x3MaskHead,
+        name: "conv3x3_mask_head",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// Every variant of conv3x3.wgsl.
+pub const FAMILIES: &[Family] = &[FAMILY, MASK_HEAD];
 
 /// Workgroups of a conv3x3 dispatch: 4 px × 4 channels per invocation, 8×8 invocations.
 pub fn workgroups(out_width: usize, rows: usize, cout_groups: u32) -> [u32; 3] {

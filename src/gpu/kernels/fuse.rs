@@ -8,8 +8,8 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 /// fuse.wgsl.
 pub const FAMILY: Family = Family {
     file: "fuse.wgsl",
-    source: shader!("fuse.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Fuse,

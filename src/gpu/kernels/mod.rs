@@ -1,65 +1,15 @@
 //! The compiled kernels: one module per kernel family, one pipeline table, built once per
 //! Refiner.
 //!
-//! A family module owns its WGSL source (assembled at compile time from shaders/common.wgsl and
-//! the family's file by [`shader!`]), its entry points (its [`Family`] row), its uniform struct,
-//! its workgroup maths and, for convolutions, its weight packing and the rule for which layers
-//! it can run. Adding a variant touches its family's module and the [`Kernel`] enum.
+//! A family module owns its shader variants (its [`Family`] rows: a file of shaders/, the
+//! defines it is assembled with, its entry points), its uniform struct, its workgroup maths
+//! and, for convolutions, its weight packing and the rule for which layers it can run. A
+//! module's WGSL is assembled by [`compose`] from the embedded file and what it `#import`s
+//! (shaders/common.wgsl in every one), with the row's defines and, for the families that read
+//! storage through shaders/storage.wgsl, `STORAGE_U64` where the kernels use 64-bit words
+//! ([`StorageWords`]). Adding a variant is a row in its family's module and a [`Kernel`].
 
-/// A shader module's source: shaders/common.wgsl (the shared uniform struct, LeakyReLU,
-/// validity, fusion maths), then the family's own file, both embedded at compile time;
-/// `shader!(broadcast "file")` puts shaders/broadcast.wgsl (subgroup-shared weights) between
-/// them, for the families that need subgroups anyway; `shader!(storage "f32" "file")` puts
-/// shaders/storage_f32.wgsl there (or storage_u64.wgsl for `"u64"`): the family's storage
-/// bindings 1–4 and their accessors ([`storage::StorageWords`]), followed by
-/// shaders/weight_texels.wgsl (the weights again as texture texels, binding 5);
-/// `shader!(broadcast storage "f32" "file")` both, the storage preludes first.
-macro_rules! shader {
-    ($file:literal) => {
-        concat!(
-            include_str!("../../../shaders/common.wgsl"),
-            "\n",
-            include_str!(concat!("../../../shaders/", $file))
-        )
-    };
-    // A subgroup family: shaders/broadcast.wgsl (weights spread over a subgroup) as well.
-    (broadcast $file:literal) => {
-        concat!(
-            include_str!("../../../shaders/common.wgsl"),
-            "\n",
-            include_str!("../../../shaders/broadcast.wgsl"),
-            "\n",
-            include_str!(concat!("../../../shaders/", $file))
-        )
-    };
-    // A subgroup family whose storage bindings come from a storage prelude.
-    (broadcast storage $words:literal $file:literal) => {
-        concat!(
-            include_str!("../../../shaders/common.wgsl"),
-            "\n",
-            include_str!(concat!("../../../shaders/storage_", $words, ".wgsl")),
-            "\n",
-            include_str!("../../../shaders/weight_texels.wgsl"),
-            "\n",
-            include_str!("../../../shaders/broadcast.wgsl"),
-            "\n",
-            include_str!(concat!("../../../shaders/", $file))
-        )
-    };
-    // A family whose storage bindings 1–4 come from a storage prelude.
-    (storage $words:literal $file:literal) => {
-        concat!(
-            include_str!("../../../shaders/common.wgsl"),
-            "\n",
-            include_str!(concat!("../../../shaders/storage_", $words, ".wgsl")),
-            "\n",
-            include_str!("../../../shaders/weight_texels.wgsl"),
-            "\n",
-            include_str!(concat!("../../../shaders/", $file))
-        )
-    };
-}
-
+pub mod compose;
 pub mod deconv;
 pub mod deconv_tiled;
 pub mod direct;
@@ -109,7 +59,7 @@ pub enum Kernel {
     Conv3x3,
     /// conv3x3.wgsl `conv3x3_opm_input`.
     Conv3x3OpmInput,
-    /// conv3x3.wgsl `conv3x3_mask_head`.
+    /// conv3x3.wgsl `conv3x3_mask_head` (assembled with `MASK_HEAD`).
     Conv3x3MaskHead,
     /// conv3x3.wgsl `conv3x3_narrow` (stride 1, one output channel group: the DRM head).
     Conv3x3Narrow,
@@ -120,35 +70,35 @@ pub enum Kernel {
     /// conv3x3_tiled.wgsl `conv3x3_tiled16` (16 output channels per invocation; needs subgroups
     /// of at least 8 lanes).
     Conv3x3Tiled16,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input`.
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input` (assembled with `OPM_INPUT`).
     Conv3x3Tiled16OpmInput,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input_paired` (the same, writing its output in
-    /// pixel pairs for a Winograd block 1).
+    /// conv3x3_tiled.wgsl `conv3x3_tiled16_opm_input_paired` (assembled with `OPM_INPUT` and
+    /// `PIXEL_PAIRS`: the same, writing its output in pixel pairs for a Winograd block 1).
     Conv3x3Tiled16OpmInputPaired,
     /// conv3x3_tiled.wgsl `conv3x3_tiled16_stride2` (the DRM's 12-channel stride-2 layers).
     Conv3x3Tiled16Stride2,
-    /// conv3x3_tiled.wgsl `conv3x3_tiled_head` (stride 1, 2 output channels: the DRM head).
+    /// conv3x3_tiled_head.wgsl `conv3x3_tiled_head` (stride 1, 2 output channels: the DRM head).
     Conv3x3TiledHead,
     /// deconv4x4_tiled.wgsl `deconv4x4_tiled` (8 output channels per invocation; needs
     /// subgroups of at least 8 lanes).
     Deconv4x4Tiled,
-    /// deconv4x4_tiled.wgsl `deconv4x4_tiled12` (a layer of 3 output channel groups, all 12
-    /// channels per invocation: the DRM's conv5).
+    /// deconv4x4_tiled.wgsl `deconv4x4_tiled12` (assembled with `CHANNELS_12`: a layer of 3
+    /// output channel groups, all 12 channels per invocation: the DRM's conv5).
     Deconv4x4Tiled12,
-    /// conv3x3_winograd.wgsl `winograd_input` (input tiles to the transformed domain).
+    /// winograd_input.wgsl `winograd_input` (input tiles to the transformed domain).
     WinogradInput,
-    /// conv3x3_winograd.wgsl `winograd_input_paired` (the same, reading a tensor in pixel
-    /// pairs: the output of a Winograd layer or of the tiled block 0).
+    /// winograd_input.wgsl `winograd_input_paired` (assembled with `PIXEL_PAIRS`: the same,
+    /// reading a tensor in pixel pairs, the output of a Winograd layer or of the tiled block 0).
     WinogradInputPaired,
-    /// conv3x3_winograd.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
+    /// winograd_gemm.wgsl `winograd_gemm32` (needs subgroups of at least 8 lanes).
     WinogradGemm32,
-    /// conv3x3_winograd.wgsl `winograd_gemm64` (64 output channels per invocation; layers with
+    /// winograd_gemm.wgsl `winograd_gemm64` (64 output channels per invocation; layers with
     /// `cout` a multiple of 64).
     WinogradGemm64,
-    /// conv3x3_winograd.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
+    /// winograd_output.wgsl `winograd_output` (back to pixels, bias, LeakyReLU).
     WinogradOutput,
-    /// conv3x3_winograd.wgsl `winograd_output_paired` (the same, writing the tensor in pixel
-    /// pairs for a Winograd layer next).
+    /// winograd_output.wgsl `winograd_output_paired` (assembled with `PIXEL_PAIRS`: the same,
+    /// writing the tensor in pixel pairs for a Winograd layer next).
     WinogradOutputPaired,
     /// resample.wgsl `downsample_frame` (half-resolution mode).
     DownsampleFrame,
@@ -222,45 +172,91 @@ pub struct EntryPoint {
     pub layout: LayoutKind,
 }
 
-/// One kernel family: a WGSL module and the pipelines built from it.
+/// One shader variant of a kernel family: a WGSL module and the pipelines built from it.
 #[derive(Clone, Copy, Debug)]
 pub struct Family {
-    /// The shader file in shaders/, also the module's label (`dgor.shader.<file>`).
+    /// The shader file in shaders/ the module is assembled from ([`compose`]).
     pub file: &'static str,
-    /// The assembled source (shaders/common.wgsl + the file).
-    pub source: &'static str,
-    /// The source with shaders/storage_u64.wgsl where `source` has storage_f32.wgsl, for a
-    /// family that reads its storage through those preludes ([`StorageWords::U64`]); `None`
-    /// for the others, which compile `source` whatever the word size.
-    pub source_u64: Option<&'static str>,
+    /// The defines it is assembled with (the variant: `PIXEL_PAIRS`, `MASK_HEAD`, …); empty
+    /// for a file's only module.
+    pub defines: &'static [&'static str],
+    /// The file reads its storage through shaders/storage.wgsl, so the module is assembled with
+    /// `STORAGE_U64` where the kernels use [`StorageWords::U64`]; the other families compile
+    /// the same source whatever the word size.
+    pub storage: bool,
     /// The module uses subgroup operations (compiled only where [`supports_tiled`] holds).
     pub needs_subgroups: bool,
     /// Its pipelines.
     pub entry_points: &'static [EntryPoint],
 }
 
-/// Every family of the engine, in compilation order.
-pub const FAMILIES: [Family; 10] = [
-    reduce::FAMILY,
-    pack::FAMILY,
-    position::FAMILY,
-    direct::FAMILY,
-    deconv::FAMILY,
-    fuse::FAMILY,
-    resample::FAMILY,
-    tiled::FAMILY,
-    deconv_tiled::FAMILY,
-    winograd::FAMILY,
+/// The define that selects shaders/storage_u64.wgsl in shaders/storage.wgsl.
+const STORAGE_U64: &str = "STORAGE_U64";
+
+impl Family {
+    /// The defines of the module for `words` (never `Auto`): the row's, and `STORAGE_U64` for a
+    /// storage family on 64-bit words.
+    pub fn defines(&self, words: StorageWords) -> Vec<&'static str> {
+        let u64 = self.storage && words == StorageWords::U64;
+        let storage = u64.then_some(STORAGE_U64);
+        self.defines.iter().copied().chain(storage).collect()
+    }
+
+    /// The assembled WGSL of the module for `words`.
+    pub fn source(&self, words: StorageWords) -> String {
+        compose::compose(self.file.trim_end_matches(".wgsl"), &self.defines(words))
+    }
+
+    /// The module's label: `dgor.shader.<file>` and its defines in lower case, dot-separated
+    /// (`dgor.shader.winograd_output.pixel_pairs.storage_u64`).
+    pub fn label(&self, words: StorageWords) -> String {
+        let name = self.file.trim_end_matches(".wgsl");
+        let defines = self.defines(words);
+        let variant = defines.iter().map(|d| format!(".{}", d.to_lowercase()));
+        format!("dgor.shader.{name}{}", variant.collect::<String>())
+    }
+
+    /// The word sizes the module is assembled for: both for a storage family, else one.
+    #[cfg(test)]
+    pub fn word_sizes(&self) -> &'static [StorageWords] {
+        match self.storage {
+            true => &[StorageWords::F32, StorageWords::U64],
+            false => &[StorageWords::F32],
+        }
+    }
+}
+
+/// Every shader variant of the engine, family module by family module, in compilation order.
+pub const FAMILIES: [&[Family]; 10] = [
+    &[reduce::FAMILY],
+    &[pack::FAMILY],
+    &[position::FAMILY],
+    direct::FAMILIES,
+    &[deconv::FAMILY],
+    &[fuse::FAMILY],
+    &[resample::FAMILY],
+    tiled::FAMILIES,
+    deconv_tiled::FAMILIES,
+    winograd::FAMILIES,
 ];
 
-/// Shader sources, embedded so the binary needs no files at run time.
+/// Every row of [`FAMILIES`].
+pub fn families() -> impl Iterator<Item = &'static Family> {
+    FAMILIES.iter().flat_map(|rows| rows.iter())
+}
+
+/// Shader sources, assembled from the files embedded at compile time, so the binary needs no
+/// files at run time.
 pub mod source {
-    /// Every assembled shader of the engine with its file name, for validation tests (the
-    /// profiling side's FMA-peak kernel is `bench::FMA_PEAK_SOURCE`).
+    /// Every module the engine can compile, labelled, for validation tests: each family row for
+    /// each word size it is assembled for (the profiling side's FMA-peak kernel is
+    /// `bench::FMA_PEAK_SOURCE`).
     #[cfg(test)]
-    pub fn all() -> impl Iterator<Item = (&'static str, &'static str)> {
-        super::FAMILIES.iter().flat_map(|f| {
-            std::iter::once((f.file, f.source)).chain(f.source_u64.map(|u64| (f.file, u64)))
+    pub fn all() -> impl Iterator<Item = (String, String)> {
+        super::families().flat_map(|f| {
+            f.word_sizes()
+                .iter()
+                .map(|&words| (f.label(words), f.source(words)))
         })
     }
 }
@@ -371,7 +367,7 @@ pub struct Kernels {
     storage_words: StorageWords,
 }
 
-/// True when `device` can run the subgroup families (conv3x3_tiled.wgsl, conv3x3_winograd.wgsl,
+/// True when `device` can run the subgroup families (conv3x3_tiled*.wgsl, winograd_*.wgsl,
 /// deconv4x4_tiled.wgsl): subgroup operations whose every subgroup has at least 8 lanes, as the
 /// adapter reports and the probe measures ([`Subgroups`]).
 pub fn supports_tiled(device: &wgpu::Device, queue: &wgpu::Queue) -> bool {
@@ -457,24 +453,20 @@ fn pipeline(
 }
 
 impl Kernels {
-    /// Compiles every family the device supports (the slow part of creating a Refiner), the
-    /// storage-prelude families with `storage_words` (resolved: never `Auto`), the subgroup
-    /// families only where `subgroups` allows them.
+    /// Assembles and compiles every family row the device supports (the slow part of creating
+    /// a Refiner), the storage families with `storage_words` (resolved: never `Auto`), the
+    /// subgroup families only where `subgroups` allows them.
     pub fn new(device: &wgpu::Device, storage_words: StorageWords, subgroups: Subgroups) -> Self {
         let layouts = Layouts::new(device);
         let pipeline_layouts = pipeline_layouts(device, &layouts);
         let tiled = subgroups.broadcast_kernels().is_ok();
         let mut pipelines: Vec<Option<wgpu::ComputePipeline>> =
             (0..Kernel::COUNT).map(|_| None).collect();
-        for family in FAMILIES.iter().filter(|f| tiled || !f.needs_subgroups) {
-            let name = family.file.trim_end_matches(".wgsl");
-            let (source, label) = match (storage_words, family.source_u64) {
-                (StorageWords::U64, Some(u64)) => (u64, format!("dgor.shader.{name}.u64")),
-                _ => (family.source, format!("dgor.shader.{name}")),
-            };
+        for family in families().filter(|f| tiled || !f.needs_subgroups) {
+            let source = family.source(storage_words);
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&label),
-                source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
+                label: Some(&family.label(storage_words)),
+                source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)),
             });
             for entry in family.entry_points {
                 let layout = &pipeline_layouts[entry.layout as usize];

@@ -8,8 +8,8 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 /// pack.wgsl, reading the maps from buffers or textures.
 pub const FAMILY: Family = Family {
     file: "pack.wgsl",
-    source: shader!("pack.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

@@ -8,8 +8,8 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 /// position.wgsl.
 pub const FAMILY: Family = Family {
     file: "position.wgsl",
-    source: shader!("position.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Position,

@@ -9,8 +9,8 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 /// reduce.wgsl; pass 1 reads the maps from buffers or textures, pass 2 is one workgroup.
 pub const FAMILY: Family = Family {
     file: "reduce.wgsl",
-    source: shader!("reduce.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

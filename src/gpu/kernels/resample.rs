@@ -8,8 +8,8 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 /// resample.wgsl.
 pub const FAMILY: Family = Family {
     file: "resample.wgsl",
-    source: shader!("resample.wgsl"),
-    source_u64: None,
+    defines: &[],
+    storage: false,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

@@ -1,4 +1,4 @@
-//! Every assembled shader validates with naga, every uniform struct matches its Rust mirror, and
+//! Every assembled shader variant validates with naga, every uniform struct matches its Rust mirror, and
 //! the constants the host and a shader share agree (moved here from tests/shaders.rs, so that
 //! the kernels can stay private to the engine).
 
@@ -10,8 +10,9 @@ use super::pack::PackParams;
 use super::position::PositionParams;
 use super::reduce::ReduceParams;
 use super::resample::ResampleParams;
+use super::storage::StorageWords;
 use super::winograd::WinogradParams;
-use super::{source, LayoutKind, FAMILIES, PARAMS_BINDING_SIZE};
+use super::{families, source, Family, LayoutKind, PARAMS_BINDING_SIZE};
 
 fn parse(name: &str, src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -25,27 +26,63 @@ fn parse(name: &str, src: &str) -> naga::Module {
     module
 }
 
+/// A family row's module on 32-bit storage words, with its label.
+fn module(family: &Family) -> (String, naga::Module) {
+    let label = family.label(StorageWords::F32);
+    let module = parse(&label, &family.source(StorageWords::F32));
+    (label, module)
+}
+
 #[test]
-fn all_shaders_validate() {
-    for (name, src) in source::all() {
-        let module = parse(name, src);
-        assert!(!module.entry_points.is_empty(), "{name} has no entry point");
+fn every_assembled_variant_validates() {
+    let mut labels = Vec::new();
+    for (label, src) in source::all() {
+        let module = parse(&label, &src);
+        assert!(
+            !module.entry_points.is_empty(),
+            "{label} has no entry point"
+        );
+        assert!(!src.contains("\n#"), "{label} kept a directive");
+        labels.push(label);
+    }
+    // Each row and word size is its own module, with its own label.
+    let count = labels.len();
+    labels.sort();
+    labels.dedup();
+    assert_eq!(labels.len(), count, "two variants share a label");
+    let storage_rows = families().filter(|f| f.storage).count();
+    assert_eq!(count, families().count() + storage_rows);
+}
+
+#[test]
+fn every_entry_point_of_the_table_exists_in_its_variants() {
+    for family in families() {
+        for &words in family.word_sizes() {
+            let label = family.label(words);
+            let module = parse(&label, &family.source(words));
+            for entry in family.entry_points {
+                assert!(
+                    module.entry_points.iter().any(|e| e.name == entry.name),
+                    "{label} has no entry point {} ({:?})",
+                    entry.name,
+                    entry.kernel
+                );
+            }
+        }
     }
 }
 
 #[test]
-fn every_entry_point_of_the_table_exists_in_its_shader() {
-    for family in FAMILIES {
-        let module = parse(family.file, family.source);
-        for entry in family.entry_points {
-            assert!(
-                module.entry_points.iter().any(|e| e.name == entry.name),
-                "{} has no entry point {} ({:?})",
-                family.file,
-                entry.name,
-                entry.kernel
-            );
-        }
+fn the_storage_define_chooses_the_word_size() {
+    for family in families().filter(|f| f.storage) {
+        let f32 = family.source(StorageWords::F32);
+        let u64 = family.source(StorageWords::U64);
+        assert!(
+            f32.contains("array<vec4<f32>>") && !f32.contains("array<vec2<u64>>"),
+            "{}",
+            family.file
+        );
+        assert!(u64.contains("array<vec2<u64>>"), "{}", family.file);
     }
 }
 
@@ -79,6 +116,13 @@ fn check_layout(file: &str, src: &str, struct_name: &str, size: usize, members: 
     );
 }
 
+/// `check_layout` on a family row's module.
+fn check_family(family: &Family, struct_name: &str, size: usize, members: &[(&str, usize)]) {
+    let label = family.label(StorageWords::F32);
+    let source = family.source(StorageWords::F32);
+    check_layout(&label, &source, struct_name, size, members);
+}
+
 /// Rust pads with one `[u32; count]`; WGSL spells it as scalars `_pad0`, `_pad1`, ….
 fn expand_pad(
     mut members: Vec<(&'static str, usize)>,
@@ -106,63 +150,42 @@ fn uniform_structs_match_rust() {
     let (size, members) = layout!(ConvParams; in_width, in_height, in_row0, cin_groups, out_width,
         out_rows, out_row0, cout_groups, out_buf_row0, stride, leaky, weight_offset, bias_offset,
         pos_per_axis, pos_cols_offset, skip);
-    for family in [
-        super::direct::FAMILY,
-        super::deconv::FAMILY,
-        super::tiled::FAMILY,
-        super::deconv_tiled::FAMILY,
-    ] {
-        check_layout(family.file, family.source, "ConvParams", size, &members);
+    let conv = [
+        super::direct::FAMILIES,
+        &[super::deconv::FAMILY],
+        super::tiled::FAMILIES,
+        super::deconv_tiled::FAMILIES,
+    ];
+    for family in conv.iter().flat_map(|rows| rows.iter()) {
+        check_family(family, "ConvParams", size, &members);
     }
 
     let (size, members) = layout!(WinogradParams; in_width, in_height, in_row0, in_row_end,
         cin_groups, out_width, out_rows, out_row0, tile_count, cout_groups, out_buf_row0, tiles_x,
         leaky, weight_offset, bias_offset, tiles_padded);
-    let winograd = super::winograd::FAMILY;
-    check_layout(
-        winograd.file,
-        winograd.source,
-        "WinogradParams",
-        size,
-        &members,
-    );
+    for family in super::winograd::FAMILIES {
+        check_family(family, "WinogradParams", size, &members);
+    }
 
     let (size, members) = layout!(ResampleParams; width, height, canvas_width, half_width,
         half_height, half_canvas_width, half_canvas_height, _pad);
-    let resample = super::resample::FAMILY;
-    check_layout(
-        resample.file,
-        resample.source,
-        "ResampleParams",
-        size,
-        &members,
-    );
+    check_family(&super::resample::FAMILY, "ResampleParams", size, &members);
 
     let (size, members) = layout!(ReduceParams; pixel_count, depth_is_inverse,
         pixels_per_workgroup, partial_count, width, _pad);
-    let reduce = super::reduce::FAMILY;
     let members = expand_pad(members, "_pad", 3);
-    check_layout(reduce.file, reduce.source, "ReduceParams", size, &members);
+    check_family(&super::reduce::FAMILY, "ReduceParams", size, &members);
 
     let (size, members) = layout!(PackParams; width, height, canvas_width, row_end,
         depth_is_inverse, row0, _pad, mean, std_dev);
-    let pack = super::pack::FAMILY;
     let members = expand_pad(members, "_pad", 2);
-    check_layout(pack.file, pack.source, "PackParams", size, &members);
+    check_family(&super::pack::FAMILY, "PackParams", size, &members);
 
     let (size, members) = layout!(PositionParams; canvas_height, canvas_width, per_axis, _pad);
-    let position = super::position::FAMILY;
-    check_layout(
-        position.file,
-        position.source,
-        "PositionParams",
-        size,
-        &members,
-    );
+    check_family(&super::position::FAMILY, "PositionParams", size, &members);
 
     let (size, members) = layout!(FuseParams; width, row_end, canvas_width, row0);
-    let fuse = super::fuse::FAMILY;
-    check_layout(fuse.file, fuse.source, "FuseParams", size, &members);
+    check_family(&super::fuse::FAMILY, "FuseParams", size, &members);
 
     // Every struct fits the binding size the bind groups use.
     for s in [
@@ -192,8 +215,7 @@ fn constant(module: &naga::Module, file: &str, name: &str) -> f64 {
 
 #[test]
 fn constants_shared_with_the_host_agree() {
-    let winograd = super::winograd::FAMILY;
-    let module = parse(winograd.file, winograd.source);
+    let (label, gemm) = module(&super::winograd::GEMM);
     for (name, host) in [
         ("GEMM_TILES", super::winograd::GEMM_TILES),
         ("TILE", super::winograd::TILE),
@@ -203,15 +225,13 @@ fn constants_shared_with_the_host_agree() {
             crate::gpu::weights::WEIGHT_TEXELS_PER_ROW,
         ),
     ] {
-        let shader = constant(&module, winograd.file, name);
-        assert_eq!(shader, host as f64, "{name} in {}", winograd.file);
+        let shader = constant(&gemm, &label, name);
+        assert_eq!(shader, host as f64, "{name} in {label}");
     }
-    let tiled = super::tiled::FAMILY;
-    let module = parse(tiled.file, tiled.source);
-    let shader = constant(&module, tiled.file, "HEAD_WEIGHTS_PER_GROUP");
+    let (label, head) = module(&super::tiled::HEAD);
+    let shader = constant(&head, &label, "HEAD_WEIGHTS_PER_GROUP");
     assert_eq!(shader, super::tiled::HEAD_WEIGHTS_PER_GROUP as f64);
-    let reduce = super::reduce::FAMILY;
-    let module = parse(reduce.file, reduce.source);
+    let (_, reduce) = module(&super::reduce::FAMILY);
     for (name, host) in [
         ("ALIGN_CAUCHY_WIDTH", crate::preprocess::ALIGN_CAUCHY_WIDTH),
         ("ALIGN_SIGMA_FLOOR", crate::preprocess::ALIGN_SIGMA_FLOOR),
@@ -221,19 +241,19 @@ fn constants_shared_with_the_host_agree() {
         ),
         ("ALIGN_MIN_VARIANCE", crate::preprocess::ALIGN_MIN_VARIANCE),
     ] {
-        let wgsl = constant(&module, reduce.file, name);
+        let wgsl = constant(&reduce, "reduce.wgsl", name);
         assert!(
             (wgsl - host).abs() <= 1e-6 * host.abs(),
             "{name}: {wgsl} in reduce.wgsl, {host} on the host"
         );
     }
-    for (file, src) in source::all() {
-        let module = parse(file, src);
-        let slope = constant(&module, file, "LEAKY_SLOPE");
+    for (label, src) in source::all() {
+        let module = parse(&label, &src);
+        let slope = constant(&module, &label, "LEAKY_SLOPE");
         assert_eq!(
             slope,
             crate::model::LEAKY_SLOPE as f64,
-            "{file}: LeakyReLU slope"
+            "{label}: LeakyReLU slope"
         );
     }
 }
@@ -259,7 +279,7 @@ fn every_layout_kind_indexes_its_own_pipeline_layout() {
     for (i, kind) in LayoutKind::ALL.iter().enumerate() {
         assert_eq!(*kind as usize, i, "{kind:?}");
     }
-    for family in FAMILIES {
+    for family in families() {
         for entry in family.entry_points {
             assert!(LayoutKind::ALL.contains(&entry.layout), "{}", entry.name);
         }

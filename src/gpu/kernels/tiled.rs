@@ -1,19 +1,20 @@
 //! The register-tiled 3×3 convolution (conv3x3_tiled.wgsl): 2×2 pixels × 16 output channels
 //! (two pairs of 8) per invocation, weights shared through subgroup broadcasts (ARCHITECTURE.md
 //! "Kernels"). Runs the OPM layers that are not Winograd, and the DRM's 3×3 layers (stride 1
-//! and 2), in `Tiled` and `Winograd` plans; the DRM head on its own entry point, 4×4 pixels ×
-//! its 2 channels.
+//! and 2), in `Tiled` and `Winograd` plans; the DRM head on its own kernel
+//! (conv3x3_tiled_head.wgsl), 4×4 pixels × its 2 channels.
 
 use super::pack::LaneMap;
 use super::{EntryPoint, Family, Kernel, LayoutKind};
 use crate::model::{LayerKind, LayerSpec};
 use crate::weights::FoldedLayer;
 
-/// conv3x3_tiled.wgsl (needs subgroups of at least 8 lanes).
+/// conv3x3_tiled.wgsl (needs subgroups of at least 8 lanes): the generic stride-1 and
+/// stride-2 layers.
 pub const FAMILY: Family = Family {
     file: "conv3x3_tiled.wgsl",
-    source: shader!(broadcast storage "f32" "conv3x3_tiled.wgsl"),
-    source_u64: Some(shader!(broadcast storage "u64" "conv3x3_tiled.wgsl")),
+    defines: &[],
+    storage: true,
     needs_subgroups: true,
     entry_points: &[
         EntryPoint {
@@ -22,27 +23,54 @@ pub const FAMILY: Family = Family {
             layout: LayoutKind::Layer,
         },
         EntryPoint {
-            kernel: Kernel::Conv3x3Tiled16OpmInput,
-            name: "conv3x3_tiled16_opm_input",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
-            kernel: Kernel::Conv3x3Tiled16OpmInputPaired,
-            name: "conv3x3_tiled16_opm_input_paired",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
             kernel: Kernel::Conv3x3Tiled16Stride2,
             name: "conv3x3_tiled16_stride2",
             layout: LayoutKind::Layer,
         },
-        EntryPoint {
-            kernel: Kernel::Conv3x3TiledHead,
-            name: "conv3x3_tiled_head",
-            layout: LayoutKind::Layer,
-        },
     ],
 };
+
+/// conv3x3_tiled.wgsl with `OPM_INPUT`: OPM block 0, reading the packed frame.
+pub const OPM_INPUT: Family = Family {
+    file: "conv3x3_tiled.wgsl",
+    defines: &["OPM_INPUT"],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Conv3x3Tiled16OpmInput,
+        name: "conv3x3_tiled16_opm_input",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// conv3x3_tiled.wgsl with `OPM_INPUT` and `PIXEL_PAIRS`: block 0 writing pixel pairs.
+pub const OPM_INPUT_PAIRED: Family = Family {
+    file: "conv3x3_tiled.wgsl",
+    defines: &["OPM_INPUT", "PIXEL_PAIRS"],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Conv3x3Tiled16OpmInputPaired,
+        name: "conv3x3_tiled16_opm_input_paired",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// conv3x3_tiled_head.wgsl: the DRM head.
+pub const HEAD: Family = Family {
+    file: "conv3x3_tiled_head.wgsl",
+    defines: &[],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Conv3x3TiledHead,
+        name: "conv3x3_tiled_head",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// Every variant of the tiled family.
+pub const FAMILIES: &[Family] = &[FAMILY, OPM_INPUT, OPM_INPUT_PAIRED, HEAD];
 
 /// True when the tiled kernel runs OPM layer `layer`: a 3×3 layer whose `cout` is a multiple
 /// of [`OUT_CHANNELS`] (its weights are then packed for it too). The DRM's 3×3 layers run it

@@ -1,6 +1,7 @@
-//! Winograd F(6×6, 3×3) (conv3x3_winograd.wgsl) for the OPM's wide stride-1 layers, in three
-//! passes per chunk of tile rows: input transform, 64 GEMMs, output transform (ARCHITECTURE.md
-//! "Kernels"). `U = G·g·Gᵀ` is computed here on the host in f64.
+//! Winograd F(6×6, 3×3) for the OPM's wide stride-1 layers, in three passes per chunk of tile
+//! rows, one shader file each: input transform (winograd_input.wgsl), 64 GEMMs
+//! (winograd_gemm.wgsl), output transform (winograd_output.wgsl), sharing
+//! winograd_common.wgsl (ARCHITECTURE.md "Kernels"). `U = G·g·Gᵀ` is computed here on the host in f64.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -9,23 +10,39 @@ use super::{EntryPoint, Family, Kernel, LayoutKind};
 use crate::model::{LayerKind, LayerSpec};
 use crate::weights::FoldedLayer;
 
-/// conv3x3_winograd.wgsl (the GEMM needs subgroups of at least 8 lanes).
-pub const FAMILY: Family = Family {
-    file: "conv3x3_winograd.wgsl",
-    source: shader!(storage "f32" "conv3x3_winograd.wgsl"),
-    source_u64: Some(shader!(storage "u64" "conv3x3_winograd.wgsl")),
+/// winograd_input.wgsl: the input transform from single pixels.
+pub const INPUT: Family = Family {
+    file: "winograd_input.wgsl",
+    defines: &[],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::WinogradInput,
+        name: "winograd_input",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// winograd_input.wgsl with `PIXEL_PAIRS`: the input transform from pixel pairs.
+pub const INPUT_PAIRED: Family = Family {
+    file: "winograd_input.wgsl",
+    defines: &["PIXEL_PAIRS"],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::WinogradInputPaired,
+        name: "winograd_input_paired",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// winograd_gemm.wgsl: the GEMMs (need subgroups of at least 8 lanes).
+pub const GEMM: Family = Family {
+    file: "winograd_gemm.wgsl",
+    defines: &[],
+    storage: true,
     needs_subgroups: true,
     entry_points: &[
-        EntryPoint {
-            kernel: Kernel::WinogradInput,
-            name: "winograd_input",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
-            kernel: Kernel::WinogradInputPaired,
-            name: "winograd_input_paired",
-            layout: LayoutKind::Layer,
-        },
         EntryPoint {
             kernel: Kernel::WinogradGemm32,
             name: "winograd_gemm32",
@@ -36,18 +53,38 @@ pub const FAMILY: Family = Family {
             name: "winograd_gemm64",
             layout: LayoutKind::Layer,
         },
-        EntryPoint {
-            kernel: Kernel::WinogradOutput,
-            name: "winograd_output",
-            layout: LayoutKind::Layer,
-        },
-        EntryPoint {
-            kernel: Kernel::WinogradOutputPaired,
-            name: "winograd_output_paired",
-            layout: LayoutKind::Layer,
-        },
     ],
 };
+
+/// winograd_output.wgsl: the output transform into single pixels.
+pub const OUTPUT: Family = Family {
+    file: "winograd_output.wgsl",
+    defines: &[],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::WinogradOutput,
+        name: "winograd_output",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// winograd_output.wgsl with `PIXEL_PAIRS`: the output transform into pixel pairs.
+pub const OUTPUT_PAIRED: Family = Family {
+    file: "winograd_output.wgsl",
+    defines: &["PIXEL_PAIRS"],
+    storage: true,
+    needs_subgroups: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::WinogradOutputPaired,
+        name: "winograd_output_paired",
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// Every variant of the Winograd passes (compiled only with subgroups: the three passes run
+/// together).
+pub const FAMILIES: &[Family] = &[INPUT, INPUT_PAIRED, GEMM, OUTPUT, OUTPUT_PAIRED];
 
 /// Output pixels per side of a tile (`TILE` in the shader, checked by the kernel tests).
 pub const TILE: usize = 6;

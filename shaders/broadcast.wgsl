@@ -32,51 +32,35 @@ struct Pixels4 {
     p3: Pair,
 }
 
+// One half of four pixels' accumulators: output channels 0–3 or 4–7 of each one's Pair.
+struct Half4 {
+    p0: vec4<f32>,
+    p1: vec4<f32>,
+    p2: vec4<f32>,
+    p3: vec4<f32>,
+}
+
+// One input channel of the four pixels (x0 … x3) times its broadcast weights `s` (that input
+// channel's, for the half's 4 output channels), added to their accumulators.
+fn mac_channel(a: Half4, s: vec4<f32>, x0: f32, x1: f32, x2: f32, x3: f32) -> Half4 {
+    return Half4(fma(s, vec4<f32>(x0), a.p0), fma(s, vec4<f32>(x1), a.p1), fma(s, vec4<f32>(x2), a.p2), fma(s, vec4<f32>(x3), a.p3));
+}
+
+// One tap on a half of four pixels x0 … x3: their input channels x, y, z, w in that order,
+// each times its broadcast weights (`wx` … `ww`: `lo4` or `hi4` of one component of this lane's
+// weight vec4), each broadcast vec4 going to the four pixels at once.
+fn tap_half(a: Half4, x0: vec4<f32>, x1: vec4<f32>, x2: vec4<f32>, x3: vec4<f32>, wx: vec4<f32>, wy: vec4<f32>, wz: vec4<f32>, ww: vec4<f32>) -> Half4 {
+    let rx = mac_channel(a, wx, x0.x, x1.x, x2.x, x3.x);
+    let ry = mac_channel(rx, wy, x0.y, x1.y, x2.y, x3.y);
+    let rz = mac_channel(ry, wz, x0.z, x1.z, x2.z, x3.z);
+    return mac_channel(rz, ww, x0.w, x1.w, x2.w, x3.w);
+}
+
 // One tap on four pixels x0 … x3: this lane's weight vec4 `w` (input channels x, y, z, w of
-// output channel `lane`) spread over the subgroup one input channel and half pair at a time,
-// each broadcast vec4 going to the four pixels at once, so that it and the 4 accumulators it
-// feeds stay in registers. Every accumulator adds input channels x, y, z, w in that order.
+// output channel `lane`) spread over the subgroup one input channel and half pair at a time
+// (`tap_half`). Every accumulator adds input channels x, y, z, w in that order.
 fn tap_pixels4(a: Pixels4, x0: vec4<f32>, x1: vec4<f32>, x2: vec4<f32>, x3: vec4<f32>, w: vec4<f32>) -> Pixels4 {
-    var r = a;
-    let lox = lo4(w.x);
-    r.p0.lo = fma(lox, vec4<f32>(x0.x), r.p0.lo);
-    r.p1.lo = fma(lox, vec4<f32>(x1.x), r.p1.lo);
-    r.p2.lo = fma(lox, vec4<f32>(x2.x), r.p2.lo);
-    r.p3.lo = fma(lox, vec4<f32>(x3.x), r.p3.lo);
-    let loy = lo4(w.y);
-    r.p0.lo = fma(loy, vec4<f32>(x0.y), r.p0.lo);
-    r.p1.lo = fma(loy, vec4<f32>(x1.y), r.p1.lo);
-    r.p2.lo = fma(loy, vec4<f32>(x2.y), r.p2.lo);
-    r.p3.lo = fma(loy, vec4<f32>(x3.y), r.p3.lo);
-    let loz = lo4(w.z);
-    r.p0.lo = fma(loz, vec4<f32>(x0.z), r.p0.lo);
-    r.p1.lo = fma(loz, vec4<f32>(x1.z), r.p1.lo);
-    r.p2.lo = fma(loz, vec4<f32>(x2.z), r.p2.lo);
-    r.p3.lo = fma(loz, vec4<f32>(x3.z), r.p3.lo);
-    let low = lo4(w.w);
-    r.p0.lo = fma(low, vec4<f32>(x0.w), r.p0.lo);
-    r.p1.lo = fma(low, vec4<f32>(x1.w), r.p1.lo);
-    r.p2.lo = fma(low, vec4<f32>(x2.w), r.p2.lo);
-    r.p3.lo = fma(low, vec4<f32>(x3.w), r.p3.lo);
-    let hix = hi4(w.x);
-    r.p0.hi = fma(hix, vec4<f32>(x0.x), r.p0.hi);
-    r.p1.hi = fma(hix, vec4<f32>(x1.x), r.p1.hi);
-    r.p2.hi = fma(hix, vec4<f32>(x2.x), r.p2.hi);
-    r.p3.hi = fma(hix, vec4<f32>(x3.x), r.p3.hi);
-    let hiy = hi4(w.y);
-    r.p0.hi = fma(hiy, vec4<f32>(x0.y), r.p0.hi);
-    r.p1.hi = fma(hiy, vec4<f32>(x1.y), r.p1.hi);
-    r.p2.hi = fma(hiy, vec4<f32>(x2.y), r.p2.hi);
-    r.p3.hi = fma(hiy, vec4<f32>(x3.y), r.p3.hi);
-    let hiz = hi4(w.z);
-    r.p0.hi = fma(hiz, vec4<f32>(x0.z), r.p0.hi);
-    r.p1.hi = fma(hiz, vec4<f32>(x1.z), r.p1.hi);
-    r.p2.hi = fma(hiz, vec4<f32>(x2.z), r.p2.hi);
-    r.p3.hi = fma(hiz, vec4<f32>(x3.z), r.p3.hi);
-    let hiw = hi4(w.w);
-    r.p0.hi = fma(hiw, vec4<f32>(x0.w), r.p0.hi);
-    r.p1.hi = fma(hiw, vec4<f32>(x1.w), r.p1.hi);
-    r.p2.hi = fma(hiw, vec4<f32>(x2.w), r.p2.hi);
-    r.p3.hi = fma(hiw, vec4<f32>(x3.w), r.p3.hi);
-    return r;
+    let lo = tap_half(Half4(a.p0.lo, a.p1.lo, a.p2.lo, a.p3.lo), x0, x1, x2, x3, lo4(w.x), lo4(w.y), lo4(w.z), lo4(w.w));
+    let hi = tap_half(Half4(a.p0.hi, a.p1.hi, a.p2.hi, a.p3.hi), x0, x1, x2, x3, hi4(w.x), hi4(w.y), hi4(w.z), hi4(w.w));
+    return Pixels4(Pair(lo.p0, hi.p0), Pair(lo.p1, hi.p1), Pair(lo.p2, hi.p2), Pair(lo.p3, hi.p3));
 }

@@ -15,9 +15,10 @@
 // The two heads are one entry point: conv3x3_mask_head in the module the host assembles with
 // MASK_HEAD, conv3x3_narrow in the one without (with the first two).
 #import common
-#import row6
+#import head_block
 
-// ConvParams: shaders/common.wgsl; Row6 and `row6`: shaders/row6.wgsl.
+// ConvParams: shaders/common.wgsl; HeadKernel, HeadBlock and `head_block`:
+// shaders/head_block.wgsl (Row6 and `row6`: shaders/row6.wgsl).
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
@@ -160,6 +161,9 @@ fn head_row(acc: vec4<f32>, p: Row6, w0: vec4<f32>, w1: vec4<f32>, w2: vec4<f32>
     );
 }
 
+alias HeadTap = vec4<f32>;
+alias HeadRow = vec4<f32>;
+
 fn head_bias() -> vec4<f32> {
     return vec4<f32>(weights[params.bias_offset].x);
 }
@@ -207,6 +211,9 @@ fn head_row(acc: Quad, p: Row6, k0: TapW, k1: TapW, k2: TapW) -> Quad {
     );
 }
 
+alias HeadTap = TapW;
+alias HeadRow = Quad;
+
 fn head_bias() -> Quad {
     let bias = weights[params.bias_offset];
     return Quad(bias, bias, bias, bias);
@@ -219,6 +226,21 @@ fn store_head_row(row: u32, col0: u32, q: Quad) {
     store(row, col0 + 3u, 0u, q.c3);
 }
 #endif
+
+// Input group g's 9 taps.
+fn head_kernel(g: u32) -> HeadKernel {
+    return HeadKernel(
+        head_taps(0u, g),
+        head_taps(1u, g),
+        head_taps(2u, g),
+        head_taps(3u, g),
+        head_taps(4u, g),
+        head_taps(5u, g),
+        head_taps(6u, g),
+        head_taps(7u, g),
+        head_taps(8u, g),
+    );
+}
 
 // A head: an invocation computes a 4×4 block of pixels of one output channel group from its 6×6
 // input patch, so each loaded pixel serves up to 9 taps (the generic kernel loads a pixel per
@@ -238,49 +260,21 @@ fn conv3x3_narrow(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let row = params.out_row0 + block_row;
-    var o0 = head_bias();
-    var o1 = o0;
-    var o2 = o0;
-    var o3 = o0;
+    let bias = head_bias();
+    var o = HeadBlock(bias, bias, bias, bias);
     let iy = i32(row) - 1;
     let ix = i32(col0) - 1;
     for (var g = 0u; g < params.cin_groups; g++) {
-        let w00 = head_taps(0u, g);
-        let w01 = head_taps(1u, g);
-        let w02 = head_taps(2u, g);
-        let w10 = head_taps(3u, g);
-        let w11 = head_taps(4u, g);
-        let w12 = head_taps(5u, g);
-        let w20 = head_taps(6u, g);
-        let w21 = head_taps(7u, g);
-        let w22 = head_taps(8u, g);
-        let r0 = row6(iy, ix, g);
-        o0 = head_row(o0, r0, w00, w01, w02);
-        let r1 = row6(iy + 1, ix, g);
-        o0 = head_row(o0, r1, w10, w11, w12);
-        o1 = head_row(o1, r1, w00, w01, w02);
-        let r2 = row6(iy + 2, ix, g);
-        o0 = head_row(o0, r2, w20, w21, w22);
-        o1 = head_row(o1, r2, w10, w11, w12);
-        o2 = head_row(o2, r2, w00, w01, w02);
-        let r3 = row6(iy + 3, ix, g);
-        o1 = head_row(o1, r3, w20, w21, w22);
-        o2 = head_row(o2, r3, w10, w11, w12);
-        o3 = head_row(o3, r3, w00, w01, w02);
-        let r4 = row6(iy + 4, ix, g);
-        o2 = head_row(o2, r4, w20, w21, w22);
-        o3 = head_row(o3, r4, w10, w11, w12);
-        let r5 = row6(iy + 5, ix, g);
-        o3 = head_row(o3, r5, w20, w21, w22);
+        o = head_block(o, iy, ix, g, head_kernel(g));
     }
-    store_head_row(row, col0, o0);
+    store_head_row(row, col0, o.o0);
     if block_row + 1u < params.out_rows {
-        store_head_row(row + 1u, col0, o1);
+        store_head_row(row + 1u, col0, o.o1);
     }
     if block_row + 2u < params.out_rows {
-        store_head_row(row + 2u, col0, o2);
+        store_head_row(row + 2u, col0, o.o2);
     }
     if block_row + 3u < params.out_rows {
-        store_head_row(row + 3u, col0, o3);
+        store_head_row(row + 3u, col0, o.o3);
     }
 }

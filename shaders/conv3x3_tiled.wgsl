@@ -60,42 +60,18 @@ fn pair_bias(og: u32) -> Pair {
 // The 4×4 input patch of a stride-1 2×2 output tile (row y + r, column x + c as `xrc`), one
 // channel group.
 struct Patch4 {
-    x00: vec4<f32>,
-    x01: vec4<f32>,
-    x02: vec4<f32>,
-    x03: vec4<f32>,
-    x10: vec4<f32>,
-    x11: vec4<f32>,
-    x12: vec4<f32>,
-    x13: vec4<f32>,
-    x20: vec4<f32>,
-    x21: vec4<f32>,
-    x22: vec4<f32>,
-    x23: vec4<f32>,
-    x30: vec4<f32>,
-    x31: vec4<f32>,
-    x32: vec4<f32>,
-    x33: vec4<f32>,
+    x00: vec4<f32>, x01: vec4<f32>, x02: vec4<f32>, x03: vec4<f32>,
+    x10: vec4<f32>, x11: vec4<f32>, x12: vec4<f32>, x13: vec4<f32>,
+    x20: vec4<f32>, x21: vec4<f32>, x22: vec4<f32>, x23: vec4<f32>,
+    x30: vec4<f32>, x31: vec4<f32>, x32: vec4<f32>, x33: vec4<f32>,
 }
 
 fn patch4(source: u32, y: i32, x: i32, g: u32) -> Patch4 {
     return Patch4(
-        pixel(source, y, x, g),
-        pixel(source, y, x + 1, g),
-        pixel(source, y, x + 2, g),
-        pixel(source, y, x + 3, g),
-        pixel(source, y + 1, x, g),
-        pixel(source, y + 1, x + 1, g),
-        pixel(source, y + 1, x + 2, g),
-        pixel(source, y + 1, x + 3, g),
-        pixel(source, y + 2, x, g),
-        pixel(source, y + 2, x + 1, g),
-        pixel(source, y + 2, x + 2, g),
-        pixel(source, y + 2, x + 3, g),
-        pixel(source, y + 3, x, g),
-        pixel(source, y + 3, x + 1, g),
-        pixel(source, y + 3, x + 2, g),
-        pixel(source, y + 3, x + 3, g),
+        pixel(source, y, x, g), pixel(source, y, x + 1, g), pixel(source, y, x + 2, g), pixel(source, y, x + 3, g),
+        pixel(source, y + 1, x, g), pixel(source, y + 1, x + 1, g), pixel(source, y + 1, x + 2, g), pixel(source, y + 1, x + 3, g),
+        pixel(source, y + 2, x, g), pixel(source, y + 2, x + 1, g), pixel(source, y + 2, x + 2, g), pixel(source, y + 2, x + 3, g),
+        pixel(source, y + 3, x, g), pixel(source, y + 3, x + 1, g), pixel(source, y + 3, x + 2, g), pixel(source, y + 3, x + 3, g),
     );
 }
 
@@ -103,29 +79,15 @@ fn patch4(source: u32, y: i32, x: i32, g: u32) -> Patch4 {
 // 4×4 (`q`) and its fifth column and row.
 struct Patch5 {
     q: Patch4,
-    x04: vec4<f32>,
-    x14: vec4<f32>,
-    x24: vec4<f32>,
-    x34: vec4<f32>,
-    x40: vec4<f32>,
-    x41: vec4<f32>,
-    x42: vec4<f32>,
-    x43: vec4<f32>,
-    x44: vec4<f32>,
+    x04: vec4<f32>, x14: vec4<f32>, x24: vec4<f32>, x34: vec4<f32>,
+    x40: vec4<f32>, x41: vec4<f32>, x42: vec4<f32>, x43: vec4<f32>, x44: vec4<f32>,
 }
 
-fn patch5(y: i32, x: i32, g: u32) -> Patch5 {
+fn patch5(source: u32, y: i32, x: i32, g: u32) -> Patch5 {
     return Patch5(
-        patch4(SOURCE_TENSOR, y, x, g),
-        pixel(SOURCE_TENSOR, y, x + 4, g),
-        pixel(SOURCE_TENSOR, y + 1, x + 4, g),
-        pixel(SOURCE_TENSOR, y + 2, x + 4, g),
-        pixel(SOURCE_TENSOR, y + 3, x + 4, g),
-        pixel(SOURCE_TENSOR, y + 4, x, g),
-        pixel(SOURCE_TENSOR, y + 4, x + 1, g),
-        pixel(SOURCE_TENSOR, y + 4, x + 2, g),
-        pixel(SOURCE_TENSOR, y + 4, x + 3, g),
-        pixel(SOURCE_TENSOR, y + 4, x + 4, g),
+        patch4(source, y, x, g),
+        pixel(source, y, x + 4, g), pixel(source, y + 1, x + 4, g), pixel(source, y + 2, x + 4, g), pixel(source, y + 3, x + 4, g),
+        pixel(source, y + 4, x, g), pixel(source, y + 4, x + 1, g), pixel(source, y + 4, x + 2, g), pixel(source, y + 4, x + 3, g), pixel(source, y + 4, x + 4, g),
     );
 }
 
@@ -228,6 +190,31 @@ fn term(i: u32) -> Quad {
     return Quad(Pair(load_extra(i), load_extra(i + 1u)), Pair(load_extra(i + 2u), load_extra(i + 3u)));
 }
 
+// One axis's terms for the tile (row terms: lines i0, i1 = its rows, e0, e1 = which column taps
+// its columns have; column terms: lines = its columns, edges = its rows), from `first`, the axis's
+// first term: `i<a>e<b>` for line i<a> and edge e<b>. The two edges differ only at the canvas's
+// first or last line, so the second two loads happen only there, in a branch the other lanes skip.
+struct AxisTerms {
+    i0e0: Quad,
+    i1e0: Quad,
+    i0e1: Quad,
+    i1e1: Quad,
+}
+
+fn axis_terms(first: u32, i0: u32, i1: u32, e0: u32, e1: u32, og: u32) -> AxisTerms {
+    let groups = params.cout_groups;
+    var r = AxisTerms();
+    r.i0e0 = term(first + (i0 * 3u + e0) * groups + og);
+    r.i1e0 = term(first + (i1 * 3u + e0) * groups + og);
+    r.i0e1 = r.i0e0;
+    r.i1e1 = r.i1e0;
+    if e1 != e0 {
+        r.i0e1 = term(first + (i0 * 3u + e1) * groups + og);
+        r.i1e1 = term(first + (i1 * 3u + e1) * groups + og);
+    }
+    return r;
+}
+
 // Block 0's position channels convolved over the 2×2 tile at (row, col), added to its
 // accumulators. The map is separable, so at each pixel this is a row term (by the row, and which
 // column taps exist: `edge`) plus a column term, precomputed per plan after the position
@@ -249,43 +236,43 @@ fn add_position_terms(t: Tile16, row: u32, col: u32, og: u32) -> Tile16 {
     let ec1 = edge(c1, w);
     let row_terms = (h + w) * params.pos_per_axis / 4u;
     let col_terms = row_terms + h * 3u * groups;
-    let rt00 = term(row_terms + (r0 * 3u + ec0) * groups + og);
-    let rt10 = term(row_terms + (r1 * 3u + ec0) * groups + og);
-    var rt01 = rt00;
-    var rt11 = rt10;
-    if ec1 != ec0 {
-        rt01 = term(row_terms + (r0 * 3u + ec1) * groups + og);
-        rt11 = term(row_terms + (r1 * 3u + ec1) * groups + og);
-    }
-    let ct00 = term(col_terms + (c0 * 3u + er0) * groups + og);
-    let ct01 = term(col_terms + (c1 * 3u + er0) * groups + og);
-    var ct10 = ct00;
-    var ct11 = ct01;
-    if er1 != er0 {
-        ct10 = term(col_terms + (c0 * 3u + er1) * groups + og);
-        ct11 = term(col_terms + (c1 * 3u + er1) * groups + og);
-    }
+    let rt = axis_terms(row_terms, r0, r1, ec0, ec1, og);
+    let ct = axis_terms(col_terms, c0, c1, er0, er1, og);
     return Tile16(
-        add_terms(t.a00, rt00, ct00),
-        add_terms(t.a01, rt01, ct01),
-        add_terms(t.a10, rt10, ct10),
-        add_terms(t.a11, rt11, ct11),
+        add_terms(t.a00, rt.i0e0, ct.i0e0),
+        add_terms(t.a01, rt.i0e1, ct.i1e0),
+        add_terms(t.a10, rt.i1e0, ct.i0e1),
+        add_terms(t.a11, rt.i1e1, ct.i1e1),
     );
 }
 
+// One kernel row on the 2×2 tile: its taps k, k + 1, k + 2 (this lane's weight texels of pair a
+// at `wa`, `wa + tap_stride`, `wa + 2·tap_stride`, of pair b from `wb`), tap k + j reading input
+// pixel `a<j>` for the tile's top-left output pixel, `b<j>` top-right, `c<j>` bottom-left and
+// `d<j>` bottom-right.
+fn kernel_row(
+    t: Tile16,
+    a0: vec4<f32>, a1: vec4<f32>, a2: vec4<f32>,
+    b0: vec4<f32>, b1: vec4<f32>, b2: vec4<f32>,
+    c0: vec4<f32>, c1: vec4<f32>, c2: vec4<f32>,
+    d0: vec4<f32>, d1: vec4<f32>, d2: vec4<f32>,
+    wa: u32,
+    wb: u32,
+    tap_stride: u32,
+) -> Tile16 {
+    let r = tap16(t, a0, b0, c0, d0, load_weight_texel(wa), load_weight_texel(wb));
+    let s = tap16(r, a1, b1, c1, d1, load_weight_texel(wa + tap_stride), load_weight_texel(wb + tap_stride));
+    return tap16(s, a2, b2, c2, d2, load_weight_texel(wa + 2u * tap_stride), load_weight_texel(wb + 2u * tap_stride));
+}
+
 // One input group `g` of `run16`: the 2×2 tile's 4×4 input patch times the group's 9 taps
-// (this lane's weight vec4 of pair a at `wa`, of pair b at `wb`).
+// (this lane's weight vec4 of pair a at `wa`, of pair b at `wb`), kernel row by kernel row.
 fn group16(t: Tile16, source: u32, y: i32, x: i32, g: u32, wa: u32, wb: u32, tap_stride: u32) -> Tile16 {
     let p = patch4(source, y, x, g);
-    var r = tap16(t, p.x00, p.x01, p.x10, p.x11, load_weight_texel(wa), load_weight_texel(wb));
-    r = tap16(r, p.x01, p.x02, p.x11, p.x12, load_weight_texel(wa + tap_stride), load_weight_texel(wb + tap_stride));
-    r = tap16(r, p.x02, p.x03, p.x12, p.x13, load_weight_texel(wa + 2u * tap_stride), load_weight_texel(wb + 2u * tap_stride));
-    r = tap16(r, p.x10, p.x11, p.x20, p.x21, load_weight_texel(wa + 3u * tap_stride), load_weight_texel(wb + 3u * tap_stride));
-    r = tap16(r, p.x11, p.x12, p.x21, p.x22, load_weight_texel(wa + 4u * tap_stride), load_weight_texel(wb + 4u * tap_stride));
-    r = tap16(r, p.x12, p.x13, p.x22, p.x23, load_weight_texel(wa + 5u * tap_stride), load_weight_texel(wb + 5u * tap_stride));
-    r = tap16(r, p.x20, p.x21, p.x30, p.x31, load_weight_texel(wa + 6u * tap_stride), load_weight_texel(wb + 6u * tap_stride));
-    r = tap16(r, p.x21, p.x22, p.x31, p.x32, load_weight_texel(wa + 7u * tap_stride), load_weight_texel(wb + 7u * tap_stride));
-    return tap16(r, p.x22, p.x23, p.x32, p.x33, load_weight_texel(wa + 8u * tap_stride), load_weight_texel(wb + 8u * tap_stride));
+    let row_stride = 3u * tap_stride;
+    let r0 = kernel_row(t, p.x00, p.x01, p.x02, p.x01, p.x02, p.x03, p.x10, p.x11, p.x12, p.x11, p.x12, p.x13, wa, wb, tap_stride);
+    let r1 = kernel_row(r0, p.x10, p.x11, p.x12, p.x11, p.x12, p.x13, p.x20, p.x21, p.x22, p.x21, p.x22, p.x23, wa + row_stride, wb + row_stride, tap_stride);
+    return kernel_row(r1, p.x20, p.x21, p.x22, p.x21, p.x22, p.x23, p.x30, p.x31, p.x32, p.x31, p.x32, p.x33, wa + 2u * row_stride, wb + 2u * row_stride, tap_stride);
 }
 
 // A 2×2 tile of 16 channels and where it goes: rows `row`, `row + 1`, columns `col`, `col + 1`
@@ -297,42 +284,50 @@ struct Tile16At {
     og: u32,
 }
 
+// The tile of invocation `inv` (a workgroup is 8 × 8 tiles of one pair of output-channel pairs,
+// `wg.z`), its accumulators at the bias.
+fn tile16_at(inv: SubgroupInvocation) -> Tile16At {
+    let og = inv.wg.z * 4u;
+    let row = params.out_row0 + (inv.wg.y * 8u + inv.local / 8u) * 2u;
+    let col = (inv.wg.x * 8u + inv.local % 8u) * 2u;
+    let bias = Quad(pair_bias(og), pair_bias(og + 2u));
+    return Tile16At(Tile16(bias, bias, bias, bias), row, col, og);
+}
+
+// This lane's weight texel of input group 0, tap 0 of the pair of output groups og, og + 1; its
+// taps are `tap_stride` = cin_groups · 8 apart, the next pair's 9 taps later.
+fn pair_weights(og: u32, lane: u32, tap_stride: u32) -> u32 {
+    return params.weight_offset + (og / 2u) * 9u * tap_stride + (lane & 7u);
+}
+
 // A stride-1 layer: 2×2 px × two output-channel pairs (16 channels) per invocation, so every
 // input load feeds the FMAs of both (measured 1.3–1.5× faster than one pair per invocation).
 // The entry point stores the tile (`store16` or `store16_paired`: one view of the output
 // binding per entry point).
 fn run16(source: u32, inv: SubgroupInvocation) -> Tile16At {
-    let wg = inv.wg;
-    let local = inv.local;
-    let lane = inv.lane;
-    let pair = wg.z * 2u;
-    let og = pair * 2u;
-    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
-    let col = (wg.x * 8u + local % 8u) * 2u;
-    let bias = Quad(pair_bias(og), pair_bias(og + 2u));
-    var t = Tile16(bias, bias, bias, bias);
-    let y = i32(row) - 1;
-    let x = i32(col) - 1;
+    var r = tile16_at(inv);
+    let y = i32(r.row) - 1;
+    let x = i32(r.col) - 1;
     let tap_stride = params.cin_groups * 8u;
-    var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
+    var wa = pair_weights(r.og, inv.lane, tap_stride);
     var wb = wa + 9u * tap_stride;
     if source == SOURCE_OPM_INPUT {
         // OPM block 0: the frame's first group (r g b d), at a constant g so that `pixel` folds
         // to its one load; its second (s alone) in `stereo_group`; its position groups from the
         // precomputed terms.
-        t = group16(t, SOURCE_OPM_INPUT, y, x, 0u, wa, wb, tap_stride);
-        t = stereo_group(t, y, x, wa + 8u, wb + 8u, tap_stride);
+        r.t = group16(r.t, SOURCE_OPM_INPUT, y, x, 0u, wa, wb, tap_stride);
+        r.t = stereo_group(r.t, y, x, wa + 8u, wb + 8u, tap_stride);
         if params.pos_per_axis > 0u {
-            t = add_position_terms(t, row, col, og);
+            r.t = add_position_terms(r.t, r.row, r.col, r.og);
         }
     } else {
         for (var g = 0u; g < params.cin_groups; g++) {
-            t = group16(t, SOURCE_TENSOR, y, x, g, wa, wb, tap_stride);
+            r.t = group16(r.t, SOURCE_TENSOR, y, x, g, wa, wb, tap_stride);
             wa += 8u;
             wb += 8u;
         }
     }
-    return Tile16At(t, row, col, og);
+    return r;
 }
 
 // The 2×2 tile's 16 channels from output group `og` on; the second pair's upper half is
@@ -375,35 +370,24 @@ fn store16_paired(row: u32, col: u32, og: u32, t: Tile16) {
 // As `run16` for a stride-2 layer (the DRM's conv1 and conv3): the 2×2 output tile reads a
 // 5×5 input patch per input group (25 loads for 36 pixel-taps).
 fn run16_stride2(inv: SubgroupInvocation) {
-    let wg = inv.wg;
-    let local = inv.local;
-    let lane = inv.lane;
-    let pair = wg.z * 2u;
-    let og = pair * 2u;
-    let row = params.out_row0 + (wg.y * 8u + local / 8u) * 2u;
-    let col = (wg.x * 8u + local % 8u) * 2u;
-    let bias = Quad(pair_bias(og), pair_bias(og + 2u));
-    var t = Tile16(bias, bias, bias, bias);
-    let y = 2 * i32(row) - 1;
-    let x = 2 * i32(col) - 1;
+    let at = tile16_at(inv);
+    var t = at.t;
+    let y = 2 * i32(at.row) - 1;
+    let x = 2 * i32(at.col) - 1;
     let tap_stride = params.cin_groups * 8u;
-    var wa = params.weight_offset + pair * 9u * tap_stride + (lane & 7u);
+    var wa = pair_weights(at.og, inv.lane, tap_stride);
     var wb = wa + 9u * tap_stride;
     for (var g = 0u; g < params.cin_groups; g++) {
-        let p = patch5(y, x, g);
-        t = tap16(t, p.q.x00, p.q.x02, p.q.x20, p.q.x22, load_weight_texel(wa), load_weight_texel(wb));
-        t = tap16(t, p.q.x01, p.q.x03, p.q.x21, p.q.x23, load_weight_texel(wa + tap_stride), load_weight_texel(wb + tap_stride));
-        t = tap16(t, p.q.x02, p.x04, p.q.x22, p.x24, load_weight_texel(wa + 2u * tap_stride), load_weight_texel(wb + 2u * tap_stride));
-        t = tap16(t, p.q.x10, p.q.x12, p.q.x30, p.q.x32, load_weight_texel(wa + 3u * tap_stride), load_weight_texel(wb + 3u * tap_stride));
-        t = tap16(t, p.q.x11, p.q.x13, p.q.x31, p.q.x33, load_weight_texel(wa + 4u * tap_stride), load_weight_texel(wb + 4u * tap_stride));
-        t = tap16(t, p.q.x12, p.x14, p.q.x32, p.x34, load_weight_texel(wa + 5u * tap_stride), load_weight_texel(wb + 5u * tap_stride));
-        t = tap16(t, p.q.x20, p.q.x22, p.x40, p.x42, load_weight_texel(wa + 6u * tap_stride), load_weight_texel(wb + 6u * tap_stride));
-        t = tap16(t, p.q.x21, p.q.x23, p.x41, p.x43, load_weight_texel(wa + 7u * tap_stride), load_weight_texel(wb + 7u * tap_stride));
-        t = tap16(t, p.q.x22, p.x24, p.x42, p.x44, load_weight_texel(wa + 8u * tap_stride), load_weight_texel(wb + 8u * tap_stride));
+        let p = patch5(SOURCE_TENSOR, y, x, g);
+        // Output pixel (r, c) of the tile reads input (2r + ky, 2c + kx) through tap (ky, kx).
+        let row_stride = 3u * tap_stride;
+        t = kernel_row(t, p.q.x00, p.q.x01, p.q.x02, p.q.x02, p.q.x03, p.x04, p.q.x20, p.q.x21, p.q.x22, p.q.x22, p.q.x23, p.x24, wa, wb, tap_stride);
+        t = kernel_row(t, p.q.x10, p.q.x11, p.q.x12, p.q.x12, p.q.x13, p.x14, p.q.x30, p.q.x31, p.q.x32, p.q.x32, p.q.x33, p.x34, wa + row_stride, wb + row_stride, tap_stride);
+        t = kernel_row(t, p.q.x20, p.q.x21, p.q.x22, p.q.x22, p.q.x23, p.x24, p.x40, p.x41, p.x42, p.x42, p.x43, p.x44, wa + 2u * row_stride, wb + 2u * row_stride, tap_stride);
         wa += 8u;
         wb += 8u;
     }
-    store16(row, col, og, t);
+    store16(at.row, at.col, at.og, t);
 }
 
 // The source the stride-1 entry point reads: OPM block 0's packed frame where the host defines

@@ -10,11 +10,12 @@
 #import common
 #import storage
 #import tiled_input
-#import row6
+#import head_block
 #import subgroup_entry
 
 // The uniform (binding 0) and `pixel`: shaders/tiled_input.wgsl; the storage bindings and their
-// accessors: shaders/storage.wgsl; Row6 and `row6`: shaders/row6.wgsl.
+// accessors: shaders/storage.wgsl; HeadKernel, HeadBlock and `head_block`:
+// shaders/head_block.wgsl (Row6 and `row6`: shaders/row6.wgsl).
 
 // Weight vec4 per input group in the head's layout (`tiled::HEAD_WEIGHTS_PER_GROUP`).
 const HEAD_WEIGHTS_PER_GROUP: u32 = 24u;
@@ -25,24 +26,12 @@ struct HeadTap {
     b: vec4<f32>,
 }
 
-struct HeadWeights {
-    t0: HeadTap,
-    t1: HeadTap,
-    t2: HeadTap,
-    t3: HeadTap,
-    t4: HeadTap,
-    t5: HeadTap,
-    t6: HeadTap,
-    t7: HeadTap,
-    t8: HeadTap,
-}
-
 // The 9 taps of one input group, from the group's weights at `w` (this lane's first vec4).
-fn head_weights(w: u32) -> HeadWeights {
+fn head_weights(w: u32) -> HeadKernel {
     let a = load_weight_texel(w);
     let b = load_weight_texel(w + 8u);
     let c = load_weight_texel(w + 16u);
-    return HeadWeights(
+    return HeadKernel(
         HeadTap(subgroupBroadcast(a, 0u), subgroupBroadcast(a, 1u)),
         HeadTap(subgroupBroadcast(a, 2u), subgroupBroadcast(a, 3u)),
         HeadTap(subgroupBroadcast(a, 4u), subgroupBroadcast(a, 5u)),
@@ -69,6 +58,8 @@ struct HeadQuad {
     c2: vec2<f32>,
     c3: vec2<f32>,
 }
+
+alias HeadRow = HeadQuad;
 
 // One kernel row (taps t0, t1, t2) applied to patch row p, added to an output row's 4 pixels.
 fn head_row(acc: HeadQuad, p: Row6, t0: HeadTap, t1: HeadTap, t2: HeadTap) -> HeadQuad {
@@ -102,37 +93,17 @@ fn conv3x3_tiled_head(inv: SubgroupInvocation) {
     let row = params.out_row0 + (inv.wg.y * 8u + inv.local / 8u) * 4u;
     let col = (inv.wg.x * 8u + inv.local % 8u) * 4u;
     let bias = load_weight(params.bias_offset).xy;
-    var o0 = HeadQuad(bias, bias, bias, bias);
-    var o1 = o0;
-    var o2 = o0;
-    var o3 = o0;
+    let start = HeadQuad(bias, bias, bias, bias);
+    var o = HeadBlock(start, start, start, start);
     let y = i32(row) - 1;
     let x = i32(col) - 1;
     var w = params.weight_offset + (inv.lane & 7u);
     for (var g = 0u; g < params.cin_groups; g++) {
-        let k = head_weights(w);
-        let r0 = row6(y, x, g);
-        o0 = head_row(o0, r0, k.t0, k.t1, k.t2);
-        let r1 = row6(y + 1, x, g);
-        o0 = head_row(o0, r1, k.t3, k.t4, k.t5);
-        o1 = head_row(o1, r1, k.t0, k.t1, k.t2);
-        let r2 = row6(y + 2, x, g);
-        o0 = head_row(o0, r2, k.t6, k.t7, k.t8);
-        o1 = head_row(o1, r2, k.t3, k.t4, k.t5);
-        o2 = head_row(o2, r2, k.t0, k.t1, k.t2);
-        let r3 = row6(y + 3, x, g);
-        o1 = head_row(o1, r3, k.t6, k.t7, k.t8);
-        o2 = head_row(o2, r3, k.t3, k.t4, k.t5);
-        o3 = head_row(o3, r3, k.t0, k.t1, k.t2);
-        let r4 = row6(y + 4, x, g);
-        o2 = head_row(o2, r4, k.t6, k.t7, k.t8);
-        o3 = head_row(o3, r4, k.t3, k.t4, k.t5);
-        let r5 = row6(y + 5, x, g);
-        o3 = head_row(o3, r5, k.t6, k.t7, k.t8);
+        o = head_block(o, y, x, g, head_weights(w));
         w += HEAD_WEIGHTS_PER_GROUP;
     }
-    store_head_row(row, col, o0);
-    store_head_row(row + 1u, col, o1);
-    store_head_row(row + 2u, col, o2);
-    store_head_row(row + 3u, col, o3);
+    store_head_row(row, col, o.o0);
+    store_head_row(row + 1u, col, o.o1);
+    store_head_row(row + 2u, col, o.o2);
+    store_head_row(row + 3u, col, o.o3);
 }

@@ -28,8 +28,8 @@
 
 // The uniform (binding 0) and `pixel`: shaders/tiled_input.wgsl. Weights (binding 1), input (2),
 // output (3) and the extra tensor (4: the skip input, added before the activation) come from
-// shaders/storage.wgsl, read and written through its accessors. Pair, Pixels4, `tap_pixels4`:
-// shaders/broadcast.wgsl; Row6 and `row6`: shaders/row6.wgsl.
+// shaders/storage.wgsl, read and written through its accessors. Pair, Pixels4, Half4,
+// `tap_pixels4`, `tap_half`: shaders/broadcast.wgsl; Row6 and `row6`: shaders/row6.wgsl.
 
 // The 3×6 input patch of the four blocks (rows y, y + 1, y + 2 from column x), one channel
 // group: row r, column c is `r<r>.p<c>`.
@@ -88,28 +88,8 @@ fn phase_bias(og: u32) -> Blocks12 {
 fn tap(a: Blocks12, x0: vec4<f32>, x1: vec4<f32>, x2: vec4<f32>, x3: vec4<f32>, w: u32, tap_stride: u32) -> Blocks12 {
     let wb = load_weight_texel(w + 16u * tap_stride);
     let p = tap_pixels4(Pixels4(a.p0.p, a.p1.p, a.p2.p, a.p3.p), x0, x1, x2, x3, load_weight_texel(w));
-    var r = Blocks12(Trio(p.p0, a.p0.ex), Trio(p.p1, a.p1.ex), Trio(p.p2, a.p2.ex), Trio(p.p3, a.p3.ex));
-    let exx = lo4(wb.x);
-    r.p0.ex = fma(exx, vec4<f32>(x0.x), r.p0.ex);
-    r.p1.ex = fma(exx, vec4<f32>(x1.x), r.p1.ex);
-    r.p2.ex = fma(exx, vec4<f32>(x2.x), r.p2.ex);
-    r.p3.ex = fma(exx, vec4<f32>(x3.x), r.p3.ex);
-    let exy = lo4(wb.y);
-    r.p0.ex = fma(exy, vec4<f32>(x0.y), r.p0.ex);
-    r.p1.ex = fma(exy, vec4<f32>(x1.y), r.p1.ex);
-    r.p2.ex = fma(exy, vec4<f32>(x2.y), r.p2.ex);
-    r.p3.ex = fma(exy, vec4<f32>(x3.y), r.p3.ex);
-    let exz = lo4(wb.z);
-    r.p0.ex = fma(exz, vec4<f32>(x0.z), r.p0.ex);
-    r.p1.ex = fma(exz, vec4<f32>(x1.z), r.p1.ex);
-    r.p2.ex = fma(exz, vec4<f32>(x2.z), r.p2.ex);
-    r.p3.ex = fma(exz, vec4<f32>(x3.z), r.p3.ex);
-    let exw = lo4(wb.w);
-    r.p0.ex = fma(exw, vec4<f32>(x0.w), r.p0.ex);
-    r.p1.ex = fma(exw, vec4<f32>(x1.w), r.p1.ex);
-    r.p2.ex = fma(exw, vec4<f32>(x2.w), r.p2.ex);
-    r.p3.ex = fma(exw, vec4<f32>(x3.w), r.p3.ex);
-    return r;
+    let ex = tap_half(Half4(a.p0.ex, a.p1.ex, a.p2.ex, a.p3.ex), x0, x1, x2, x3, lo4(wb.x), lo4(wb.y), lo4(wb.z), lo4(wb.w));
+    return Blocks12(Trio(p.p0, ex.p0), Trio(p.p1, ex.p1), Trio(p.p2, ex.p2), Trio(p.p3, ex.p3));
 }
 
 fn store_pixel(row: u32, col: u32, og: u32, t: Trio) {

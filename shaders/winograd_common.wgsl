@@ -92,3 +92,20 @@ struct Eight {
     v6: vec4<f32>,
     v7: vec4<f32>,
 }
+
+// What a transform invocation works on: channel group `group` of tile `tile` of the chunk
+// (neighbouring invocations take neighbouring groups of one tile, so their accesses are
+// contiguous), whose output origin is (row, col); `live` is false past the chunk's tiles.
+struct TileGroup {
+    tile: u32,
+    group: u32,
+    row: u32,
+    col: u32,
+    live: bool,
+}
+
+// Invocation `i` of a transform over `groups` channel groups per tile.
+fn tile_group(i: u32, groups: u32) -> TileGroup {
+    let t = i / groups;
+    return TileGroup(t, i % groups, params.out_row0 + (t / params.tiles_x) * TILE, (t % params.tiles_x) * TILE, t < params.tile_count);
+}

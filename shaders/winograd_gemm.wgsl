@@ -130,29 +130,45 @@ fn live_groups(t0: u32, groups: u32) -> u32 {
     return select(0u, groups, subgroupAny(t0 < params.tile_count));
 }
 
+// Where a GEMM invocation works: the lowest of its tiles (t0, t0 + 64, t0 + 128, t0 + 192), its
+// ξ, this lane's first weight vec4 of 32-channel block `block`, the first V vec4 of its tiles and
+// the step between them, and how many input groups it runs (`live_groups`).
+struct GemmInvocation {
+    t0: u32,
+    xi: u32,
+    w: u32,
+    v: u32,
+    step: u32,
+    steps: u32,
+}
+
+// The invocation `inv` of workgroup (block, ξ, tile block of 256), for weight block `block`.
+fn gemm_invocation(inv: SubgroupInvocation, block: u32) -> GemmInvocation {
+    let t0 = inv.wg.z * GEMM_TILES + inv.local;
+    let xi = inv.wg.y;
+    let groups = params.cin_groups;
+    let w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (inv.lane & 7u) * 4u;
+    return GemmInvocation(t0, xi, w, m_index(xi, t0, 0u, groups), 64u * groups * XI_UNIT, live_groups(t0, groups));
+}
+
 // workgroup (32-channel block, ξ, tile block of 256); invocation = tiles t, t + 64, t + 128,
 // t + 192 × 32 output channels: 128 accumulators and 8 loads per 512 FMAs (measured ~18 % faster
 // than 2 tiles × 32 on lavapipe although the accumulators spill). The channel blocks of one
 // (ξ, tile block) are adjacent workgroups, so their V stays in cache.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_gemm32(inv: SubgroupInvocation) {
-    let t0 = inv.wg.z * GEMM_TILES + inv.local;
-    let xi = inv.wg.y;
     let block = inv.wg.x;
-    let groups = params.cin_groups;
+    let at = gemm_invocation(inv, block);
     var a = zero_acc32();
-    var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (inv.lane & 7u) * 4u;
-    var v = m_index(xi, t0, 0u, groups);
-    let step = 64u * groups * XI_UNIT;
-    let steps = live_groups(t0, groups);
-    for (var g = 0u; g < steps; g++) {
-        let x = load_tiles(v, step);
-        a = gemm_block(a, x, w);
+    var w = at.w;
+    var v = at.v;
+    for (var g = 0u; g < at.steps; g++) {
+        a = gemm_block(a, load_tiles(v, at.step), w);
         w += 32u;
         v += XI_UNIT;
     }
-    if steps > 0u {
-        store_acc32(xi, block, t0, a);
+    if at.steps > 0u {
+        store_acc32(at.xi, block, at.t0, a);
     }
 }
 
@@ -165,28 +181,23 @@ fn winograd_gemm32(inv: SubgroupInvocation) {
 // run in winograd_gemm32's order, so outputs are the same bits. Layers: cout a multiple of 64.
 @compute @workgroup_size(64, 1, 1)
 fn winograd_gemm64(inv: SubgroupInvocation) {
-    let t0 = inv.wg.z * GEMM_TILES + inv.local;
-    let xi = inv.wg.y;
     let block = 2u * inv.wg.x;
-    let groups = params.cin_groups;
+    let at = gemm_invocation(inv, block);
+    // From one 32-channel weight block to the next.
+    let next = XI_COUNT * params.cin_groups * 32u;
     var a = zero_acc32();
     var b = zero_acc32();
-    var w = params.weight_offset + ((block * XI_COUNT + xi) * groups) * 32u + (inv.lane & 7u) * 4u;
-    // From one 32-channel weight block to the next.
-    let next = XI_COUNT * groups * 32u;
-    var v = m_index(xi, t0, 0u, groups);
-    let step = 64u * groups * XI_UNIT;
-    let steps = live_groups(t0, groups);
-    for (var g = 0u; g < steps; g++) {
-        let x = load_tiles(v, step);
+    var w = at.w;
+    var v = at.v;
+    for (var g = 0u; g < at.steps; g++) {
+        let x = load_tiles(v, at.step);
         a = gemm_block(a, x, w);
         b = gemm_block(b, x, w + next);
         w += 32u;
         v += XI_UNIT;
     }
-    if steps > 0u {
-        store_acc32(xi, block, t0, a);
-        store_acc32(xi, block + 1u, t0, b);
+    if at.steps > 0u {
+        store_acc32(at.xi, block, at.t0, a);
+        store_acc32(at.xi, block + 1u, at.t0, b);
     }
 }
-

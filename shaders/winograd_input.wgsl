@@ -160,12 +160,8 @@ fn winograd_input_paired(@builtin(global_invocation_id) id: vec3<u32>) {
 #else
 fn winograd_input(@builtin(global_invocation_id) id: vec3<u32>) {
 #endif
-    let g = id.x % params.cin_groups;
-    let t = id.x / params.cin_groups;
-    if t >= params.tile_count {
-        return;
+    let at = tile_group(id.x, params.cin_groups);
+    if at.live {
+        store_v(at.tile, at.group, patch_rows(i32(at.row) - 1, i32(at.col) - 1, at.group));
     }
-    let y = i32(params.out_row0 + (t / params.tiles_x) * TILE) - 1;
-    let x = i32((t % params.tiles_x) * TILE) - 1;
-    store_v(t, g, patch_rows(y, x, g));
 }

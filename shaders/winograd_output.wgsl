@@ -152,12 +152,9 @@ fn winograd_output_paired(@builtin(global_invocation_id) id: vec3<u32>) {
 #else
 fn winograd_output(@builtin(global_invocation_id) id: vec3<u32>) {
 #endif
-    let og = id.x % params.cout_groups;
-    let t = id.x / params.cout_groups;
-    if t >= params.tile_count {
-        return;
+    let at = tile_group(id.x, params.cout_groups);
+    if at.live {
+        let bias = load_weight(params.bias_offset + at.group);
+        store_tile(at.row, at.col, at.group, output_tile(at.tile, at.group), bias);
     }
-    let bias = load_weight(params.bias_offset + og);
-    let o = output_tile(t, og);
-    store_tile(params.out_row0 + (t / params.tiles_x) * TILE, (t % params.tiles_x) * TILE, og, o, bias);
 }

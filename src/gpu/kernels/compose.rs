@@ -36,6 +36,7 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../../shaders/deconv4x4_tiled.wgsl"),
     ),
     ("fuse", include_str!("../../../shaders/fuse.wgsl")),
+    ("head_block", include_str!("../../../shaders/head_block.wgsl")),
     ("pack", include_str!("../../../shaders/pack.wgsl")),
     ("position", include_str!("../../../shaders/position.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),

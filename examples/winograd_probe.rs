@@ -1,13 +1,14 @@
-//! Times entry points of a Winograd-family WGSL file (shaders/conv3x3_winograd.wgsl, or an older
-//! copy of it) on one 640×512 chunk of OPM block 2's shape: 3103 tiles of 6×6 pixels, 128 input
-//! and 128 output channels. `--against OTHER.wgsl` compiles a second file and alternates the two
-//! files' dispatches in one process (the order swapping every rep), printing the median of the
-//! per-dispatch-pair ratios OTHER / FILE and their range: on a host whose speed drifts, this
-//! compares a kernel change better than separate runs. Or run two files in alternation:
+//! Times entry points of a Winograd pass's WGSL file (shaders/winograd_input.wgsl,
+//! winograd_gemm.wgsl or winograd_output.wgsl, or an older copy of one) on one 640×512 chunk of
+//! OPM block 2's shape: 3103 tiles of 6×6 pixels, 128 input and 128 output channels.
+//! `--against OTHER.wgsl` compiles a second file and alternates the two files' dispatches in one
+//! process (the order swapping every rep), printing the median of the per-dispatch-pair ratios
+//! OTHER / FILE and their range: on a host whose speed drifts, this compares a kernel change
+//! better than separate runs. Or run two files in alternation:
 //!
-//!     git show 8f8a96b:shaders/conv3x3_winograd.wgsl > /tmp/before.wgsl
+//!     git show HEAD~1:shaders/winograd_gemm.wgsl > /tmp/before.wgsl
 //!     cargo run --release --example winograd_probe -- /tmp/before.wgsl winograd_gemm64@2x64x13
-//!     cargo run --release --example winograd_probe -- shaders/conv3x3_winograd.wgsl winograd_gemm64@2x64x13
+//!     cargo run --release --example winograd_probe -- shaders/winograd_gemm.wgsl winograd_gemm64@2x64x13
 //!
 //! ENTRIES is a comma-separated list of `name@XxYxZ` (the workgroup grid: for the GEMMs, output
 //! blocks × 64 ξ × tile blocks of 256; a Z of 0 takes the chunk's tile blocks) or `name` (one
@@ -17,12 +18,21 @@
 //! entry is dispatched `--reps` times (default 7) per round, `--rounds` rounds (default 3), and
 //! the median and fastest dispatch of each round are printed, the fastest also per tile.
 //! The buffers hold small integers, not a layer's data: what is timed is the kernel's memory and
-//! arithmetic pattern. `--words u64` puts shaders/storage_u64.wgsl before the file instead of
-//! storage_f32.wgsl (needs `Features::SHADER_INT64`; files older than those preludes declare
-//! their own bindings and get neither). Binding 5 is the weights again as the texels of a
-//! read-only storage texture, as the engine binds it (shaders/weight_texels.wgsl, prepended to
-//! files that do not declare binding 5 themselves). Set `MESA_SHADER_CACHE_DIR` to a scratch
-//! directory on lavapipe so that probe shaders stay out of the engine's cache.
+//! arithmetic pattern.
+//!
+//! A file with `#import` lines is assembled as the engine assembles it
+//! (`dgor_gpu::low_level::compose_source`): its imports come from this checkout's shaders/,
+//! `--define NAME` (repeatable) adds a define (`--define PIXEL_PAIRS` for
+//! `winograd_input_paired` and `winograd_output_paired`), and `--words u64` defines
+//! `STORAGE_U64` (shaders/storage_u64.wgsl instead of storage_f32.wgsl; needs
+//! `Features::SHADER_INT64`). A copy from before the preprocessor (such as
+//! `git show 71ee6cd:shaders/conv3x3_winograd.wgsl`, which held all three passes) gets
+//! shaders/common.wgsl, the storage prelude for `--words` and shaders/weight_texels.wgsl put
+//! before it, as the engine then did; copies older than those preludes declare their own
+//! bindings and get neither (those from before the weight texels get the storage prelude
+//! alone). Binding 5 is the weights again as the texels of a read-only storage texture, as the
+//! engine binds it. Set `MESA_SHADER_CACHE_DIR` to a scratch directory on lavapipe so that
+//! probe shaders stay out of the engine's cache.
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -74,18 +84,35 @@ fn bind(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
     }
 }
 
-/// `path` with what the engine would put before it: shaders/common.wgsl, the storage prelude
-/// for `words` (src/gpu/kernels/storage.rs) and shaders/weight_texels.wgsl, no preludes for
-/// older copies, which declare their bindings themselves (and the copies from before the
-/// weight texels, which get the storage prelude alone).
-fn probe_source(path: &str, words: &str) -> Result<String, String> {
+/// `path` as the engine would compile it: assembled with `defines` (and `STORAGE_U64` for
+/// `--words u64`) where it has `#import`s, else with the preludes an older copy needs (the
+/// crate docs above).
+fn probe_source(path: &str, words: &str, defines: &[&str]) -> Result<String, String> {
     let shader = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-    let common = include_str!("../shaders/common.wgsl");
-    let prelude = match words {
-        _ if shader.contains("@binding(1)") => "",
-        "f32" => include_str!("../shaders/storage_f32.wgsl"),
-        "u64" => include_str!("../shaders/storage_u64.wgsl"),
+    let storage_u64 = match words {
+        "f32" => false,
+        "u64" => true,
         other => return Err(format!("--words {other:?}: want f32 or u64")),
+    };
+    if shader
+        .lines()
+        .any(|l| l.trim_start().starts_with("#import"))
+    {
+        let name = std::path::Path::new(path)
+            .file_stem()
+            .map_or(path.into(), |s| s.to_string_lossy());
+        let mut defines = defines.to_vec();
+        if storage_u64 {
+            defines.push("STORAGE_U64");
+        }
+        return dgor_gpu::low_level::compose_source(&name, &shader, &defines)
+            .map_err(|e| format!("{path}: {e}"));
+    }
+    let common = include_str!("../shaders/common.wgsl");
+    let prelude = match storage_u64 {
+        _ if shader.contains("@binding(1)") => "",
+        false => include_str!("../shaders/storage_f32.wgsl"),
+        true => include_str!("../shaders/storage_u64.wgsl"),
     };
     let texels = match prelude.is_empty() || shader.contains("@binding(5)") {
         true => "",
@@ -114,7 +141,7 @@ fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage =
         "usage: winograd_probe FILE.wgsl ENTRIES [--rounds N] [--reps N] [--words f32|u64] \
-                 [--tile-rows N] [--against OTHER.wgsl]";
+                 [--define NAME]... [--tile-rows N] [--against OTHER.wgsl]";
     let (Some(path), Some(entries)) = (args.first(), args.get(1)) else {
         return Err(usage.to_string());
     };
@@ -136,9 +163,19 @@ fn main() -> Result<(), String> {
             .map(|i| args.get(i + 1).map_or("", String::as_str))
     };
     let words = value("--words").unwrap_or("f32");
-    let mut sources = vec![probe_source(path, words)?];
+    let defines: Vec<&str> = args
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| *a == "--define")
+        .map(|(i, _)| {
+            args.get(i + 1)
+                .map(String::as_str)
+                .ok_or("--define needs a NAME")
+        })
+        .collect::<Result<_, _>>()?;
+    let mut sources = vec![probe_source(path, words, &defines)?];
     if let Some(other) = value("--against") {
-        sources.push(probe_source(other, words)?);
+        sources.push(probe_source(other, words, &defines)?);
     }
 
     let instance =
@@ -158,7 +195,7 @@ fn main() -> Result<(), String> {
     let rows = tile_rows * TILE + 2;
     let tile_count = TILES_X * tile_rows;
     let tiles_padded = tile_count.next_multiple_of(GEMM_TILES);
-    // WinogradParams, field by field (shaders/conv3x3_winograd.wgsl).
+    // WinogradParams, field by field (shaders/winograd_common.wgsl).
     let params: [u32; 16] = [
         WIDTH,
         512,

@@ -14,7 +14,7 @@
 //       adds the position channels' precomputed terms (`add_position_terms`) instead of
 //       convolving them
 //   conv3x3_tiled16_opm_input_paired   the same, writing its output in pixel pairs for a
-//       Winograd block 1 (`winograd_input_paired`, conv3x3_winograd.wgsl)
+//       Winograd block 1 (`winograd_input_paired`, winograd_input.wgsl)
 //   conv3x3_tiled16_stride2      stride 2 (the DRM's conv1, conv3)
 // The first three are one entry point assembled with the host's defines (none, OPM_INPUT,
 // OPM_INPUT and PIXEL_PAIRS); stride 2 is in the module without them. The DRM head is

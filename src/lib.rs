@@ -155,8 +155,12 @@ pub use weights::Weights;
 ///
 /// Plans, kernels, packing and band layouts are private to the engine. This module exposes the
 /// few facts about them that tests check against: whether the device runs the subgroup kernels,
-/// the Winograd scratch bound of the memory model, and the readback helper.
+/// the Winograd scratch bound of the memory model, and the readback helper; and the shader
+/// preprocessor, for tools that compile a copy of a shader file as the engine would.
 pub mod low_level {
+    /// Assembles a WGSL source's `#import`s (from the embedded shaders/) and the `#ifdef`
+    /// branches its defines select (ARCHITECTURE.md "Layout", shaders/*.wgsl).
+    pub use crate::gpu::kernels::compose::{compose_source, ComposeError};
     /// True when the device can run the tiled and Winograd kernels (subgroups of ≥ 8 lanes,
     /// reported and measured).
     pub use crate::gpu::kernels::supports_tiled;

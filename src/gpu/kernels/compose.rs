@@ -36,7 +36,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../../shaders/deconv4x4_tiled.wgsl"),
     ),
     ("fuse", include_str!("../../../shaders/fuse.wgsl")),
-    ("head_block", include_str!("../../../shaders/head_block.wgsl")),
+    (
+        "head_block",
+        include_str!("../../../shaders/head_block.wgsl"),
+    ),
     ("pack", include_str!("../../../shaders/pack.wgsl")),
     ("position", include_str!("../../../shaders/position.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),
@@ -143,9 +146,8 @@ pub fn compose(name: &str, defines: &[&str]) -> String {
     compose_with(FILES, name, defines).unwrap_or_else(|e| panic!("shaders/{name}.wgsl: {e}"))
 }
 
-/// `root` (a source named `name`, not necessarily embedded) assembled with `defines`, its
-/// imports resolved from the embedded files.
-#[cfg(test)]
+/// `root` (a source named `name`, not necessarily embedded: a tool's copy of a shader file)
+/// assembled with `defines`, its imports resolved from the embedded files.
 pub fn compose_source(name: &str, root: &str, defines: &[&str]) -> Result<String, ComposeError> {
     let mut state = State::new(FILES, defines);
     state.imported.insert(name.to_string());

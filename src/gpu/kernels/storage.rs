@@ -5,8 +5,8 @@
 
 use crate::{Error, Result};
 
-/// The word size of the subgroup kernels' storage accesses (conv3x3_tiled.wgsl,
-/// deconv4x4_tiled.wgsl, conv3x3_winograd.wgsl; the direct kernels always use `vec4<f32>`). The
+/// The word size of the subgroup kernels' storage accesses (conv3x3_tiled(_head).wgsl,
+/// deconv4x4_tiled.wgsl, winograd_*.wgsl; the direct kernels always use `vec4<f32>`). The
 /// buffers, their layout and every result are the same either way (the 64-bit words are the
 /// vec4's bytes, bitcast back exactly); what changes is the code the driver generates for each
 /// access.

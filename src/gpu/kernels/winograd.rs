@@ -154,7 +154,7 @@ pub fn workgroups(tile_count: usize, cin_groups: u32, cout_groups: u32) -> [[u32
 
 /// Parameters of one chunk of a Winograd F(6×6, 3×3) layer: the same tensors as
 /// [`super::direct::ConvParams`] plus the chunk's tile grid; keep in sync with `WinogradParams`
-/// in shaders/conv3x3_winograd.wgsl (checked by the kernel tests).
+/// in shaders/winograd_common.wgsl (checked by the kernel tests).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct WinogradParams {
@@ -192,7 +192,7 @@ pub struct WinogradParams {
     pub tiles_padded: u32,
 }
 
-/// Output channels per block of the Winograd GEMM (conv3x3_winograd.wgsl `winograd_gemm32`;
+/// Output channels per block of the Winograd GEMM (winograd_gemm.wgsl `winograd_gemm32`;
 /// `winograd_gemm64` takes two blocks) and of its transformed weights.
 pub const OUT_CHANNELS: usize = 32;
 
@@ -213,7 +213,7 @@ pub const G: [[f64; 3]; POINTS] = [
     [0.0, 0.0, 1.0],
 ];
 
-/// The input transform Bᵀ (8×8) conv3x3_winograd.wgsl `input_line` applies.
+/// The input transform Bᵀ (8×8) winograd_input.wgsl `input_line` applies.
 #[cfg_attr(not(test), allow(dead_code))] // what the shader applies; the tests check it
 pub const BT: [[f64; POINTS]; POINTS] = [
     [1.0, 0.0, -5.25, 0.0, 5.25, 0.0, -1.0, 0.0],
@@ -226,7 +226,7 @@ pub const BT: [[f64; POINTS]; POINTS] = [
     [0.0, -1.0, 0.0, 5.25, 0.0, -5.25, 0.0, 1.0],
 ];
 
-/// The output transform Aᵀ (6×8) conv3x3_winograd.wgsl `output_line` applies.
+/// The output transform Aᵀ (6×8) winograd_output.wgsl `output_line` applies.
 #[cfg_attr(not(test), allow(dead_code))] // what the shader applies; the tests check it
 pub const AT: [[f64; POINTS]; TILE] = [
     [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
@@ -255,7 +255,7 @@ pub fn transform_kernel(g: &[f64; 9]) -> [f64; XI_COUNT] {
     u
 }
 
-/// Transformed weights for conv3x3_winograd.wgsl: `[block][ξ][g][lane 0..7][k 0..3] →
+/// Transformed weights for winograd_gemm.wgsl: `[block][ξ][g][lane 0..7][k 0..3] →
 /// vec4(output channels 32·block + 16·(k / 2) + 8·(lane % 2) + 4·(k % 2) …)` of input lane
 /// `4g + lane / 2`. Only for stride-1 3×3 layers with `cout` a multiple of 32.
 // `xi` indexes the innermost array of `u` inside the closure; an iterator would obscure the layout.

@@ -46,7 +46,7 @@ pub enum WeightLayout {
     TiledHead,
     /// deconv4x4_tiled.wgsl's (`deconv_tiled::pack_weights`).
     DeconvTiled,
-    /// conv3x3_winograd.wgsl's transformed weights (`winograd::pack_weights`).
+    /// winograd_gemm.wgsl's transformed weights (`winograd::pack_weights`).
     Winograd,
 }
 

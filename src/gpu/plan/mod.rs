@@ -70,8 +70,9 @@ pub enum ConvAlgorithm {
     /// DRM's transposed convolutions with deconv4x4_tiled.wgsl (four 2×2 output blocks × 8
     /// channels). Needs `Features::SUBGROUP` with subgroups of ≥ 8 lanes.
     Tiled,
-    /// conv3x3_winograd.wgsl for the OPM's stride-1 layers whose channels allow it (blocks 1–4:
-    /// `cout` a multiple of 32), Winograd F(6×6, 3×3) in three passes; the other layers run
+    /// Winograd F(6×6, 3×3) in three passes (winograd_input.wgsl, winograd_gemm.wgsl,
+    /// winograd_output.wgsl) for the OPM's stride-1 layers whose channels allow it (blocks 1–4:
+    /// `cout` a multiple of 32); the other layers run
     /// [`ConvAlgorithm::Tiled`]. A fifth of the multiplies; same device needs as `Tiled`.
     Winograd,
 }

@@ -42,7 +42,13 @@
 //!   `max_texture_dimension_2d`): wgpu's defaults cap a storage binding at 128 MiB, which makes
 //!   large frames run in more, smaller bands, and the weight texture needs 2-D textures of a few
 //!   thousand rows. Build against [`wgpu`] as re-exported here, so the types match; it is
-//!   compiled with the Vulkan, Metal and DX12 backends (not GL).
+//!   compiled with the Vulkan, Metal and DX12 backends (not GL). The half-precision kernels on
+//!   cooperative matrices (in development; not yet run by the Refiner) will need
+//!   [`COOPERATIVE_MATRIX_FEATURES`], whose `EXPERIMENTAL_COOPERATIVE_MATRIX` is experimental in
+//!   wgpu 30: a host opts in by requesting it with `experimental_features: unsafe {
+//!   wgpu::ExperimentalFeatures::enabled() }` in its `DeviceDescriptor`, where
+//!   [`gpu::cooperative_matrix_requestable`] holds ([`gpu::cooperative_matrix_unavailable`]
+//!   says why it may not).
 //! - **The frame.** [`GpuFrame`] takes the left image as an `Rgba8Unorm` texture view and each
 //!   map as an `R32Float` texture view or an f32 storage buffer ([`GpuMap`]), where the host
 //!   already has them. [`Refiner::encode`] records the whole refinement into the host's command
@@ -146,7 +152,7 @@ pub use gpu::lavapipe;
 pub use gpu::{
     create_device, AdapterSelection, BandOptions, ConvAlgorithm, GpuContext, GpuFrame, GpuMap,
     OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution, StorageWords,
-    OPTIONAL_FEATURES,
+    COOPERATIVE_MATRIX_FEATURES, OPTIONAL_FEATURES,
 };
 pub use model::{DepthAlignment, ModelConfig};
 pub use weights::Weights;
@@ -166,6 +172,14 @@ pub mod low_level {
     pub use crate::gpu::readback::read_f32;
     /// The subgroup facts the kernel choice uses, and why the subgroup kernels cannot run.
     pub use crate::gpu::{Measured, Subgroups, Unsupported, BROADCAST_LANES};
+    /// The cooperative-matrix 3×3 convolution prototype (shaders/conv3x3_coop.wgsl): its source
+    /// at tile edge 8 or 16, uniform struct, weight packing and workgroup count.
+    pub mod coop {
+        pub use crate::gpu::coop::{
+            pack_weights, runnable_edges, source, Conv3x3CoopParams, ENTRY_POINT, MAX_CIN,
+            TILE_EDGES,
+        };
+    }
 }
 
 /// The wgpu this crate is built against, so hosts can match its version.

@@ -533,6 +533,25 @@ fn bench_and_devices_print_json() {
             a["features"].is_array() && a["cooperative_matrix_shapes"].is_array(),
             "{a}"
         );
+        // Each shape with its types and scope; whether the CLI's device requests them, and why not.
+        let shapes = a["cooperative_matrices"]
+            .as_array()
+            .expect("cooperative_matrices");
+        assert_eq!(
+            shapes.len(),
+            a["cooperative_matrix_shapes"].as_array().unwrap().len(),
+            "{a}"
+        );
+        for shape in shapes {
+            assert!(shape["m"].is_u64() && shape["a"].is_string(), "{a}");
+            assert_eq!(shape["scope"], "subgroup", "{a}");
+        }
+        assert!(a["shader_f16"].is_boolean(), "{a}");
+        assert_eq!(
+            a["cooperative_matrix_requested"].as_bool(),
+            Some(a["cooperative_matrix_unavailable"].is_null()),
+            "{a}"
+        );
     }
     let (code, stdout, stderr) =
         run(dgor().args(["bench", "--size", "16x8", "--frames", "2", "--json"]));

@@ -1,7 +1,10 @@
-//! `dgor-gpu devices`: the adapters, their limits, and which one a selection would pick.
+//! `dgor-gpu devices`: the adapters, their limits and features (cooperative-matrix shapes among
+//! them), and which one a selection would pick.
 
-use dgor_gpu::gpu::AdapterSelection;
-use dgor_gpu::gpu::{list_adapters, pick_adapter, ADAPTER_ENV};
+use dgor_gpu::gpu::{
+    cooperative_matrix_requestable, cooperative_matrix_unavailable, cooperative_tile_edges,
+    list_adapters, pick_adapter, AdapterSelection, ADAPTER_ENV,
+};
 
 use crate::args::DevicesArgs;
 use crate::common::Failure;
@@ -36,33 +39,60 @@ fn feature_names(features: wgpu::Features) -> Vec<&'static str> {
     .collect()
 }
 
-/// A cooperative-matrix shape as `M×N×K A·B→C`, e.g. `16×16×16 f16·f16→f32`.
+/// A cooperative-matrix component type as WGSL names it.
+fn scalar(t: wgpu::wgt::CooperativeScalarType) -> String {
+    format!("{t:?}").to_lowercase()
+}
+
+/// A cooperative-matrix shape as `M×N×K A·B→C`, e.g. `16×16×16 f16·f16→f32` (wgpu requires
+/// A = B and C = result, and lists subgroup-scope shapes only).
 fn coop_shape(p: &wgpu::wgt::CooperativeMatrixProperties) -> String {
-    let t = |t: wgpu::wgt::CooperativeScalarType| format!("{t:?}").to_lowercase();
     format!(
         "{}×{}×{} {}·{}→{}",
         p.m_size,
         p.n_size,
         p.k_size,
-        t(p.ab_type),
-        t(p.ab_type),
-        t(p.cr_type)
+        scalar(p.ab_type),
+        scalar(p.ab_type),
+        scalar(p.cr_type)
     )
 }
 
 /// The cooperative-matrix shapes the adapter offers (none without the feature).
-fn coop_shapes(adapter: &wgpu::Adapter) -> Vec<String> {
+fn coop_shapes(adapter: &wgpu::Adapter) -> Vec<wgpu::wgt::CooperativeMatrixProperties> {
     if !adapter
         .features()
         .contains(wgpu::Features::EXPERIMENTAL_COOPERATIVE_MATRIX)
     {
         return Vec::new();
     }
-    adapter
-        .cooperative_matrix_properties()
-        .iter()
-        .map(coop_shape)
-        .collect()
+    adapter.cooperative_matrix_properties()
+}
+
+fn coop_shape_json(p: &wgpu::wgt::CooperativeMatrixProperties) -> serde_json::Value {
+    serde_json::json!({
+        "shape": coop_shape(p),
+        "m": p.m_size,
+        "n": p.n_size,
+        "k": p.k_size,
+        "a": scalar(p.ab_type),
+        "b": scalar(p.ab_type),
+        "c": scalar(p.cr_type),
+        "result": scalar(p.cr_type),
+        "scope": "subgroup",
+        "saturating_accumulation": p.saturating_accumulation,
+    })
+}
+
+/// Whether the CLI's device gets cooperative matrices on this adapter, and why not.
+fn coop_request(adapter: &wgpu::Adapter) -> String {
+    match cooperative_matrix_unavailable(adapter) {
+        None => format!(
+            "requested (tile edges {:?})",
+            cooperative_tile_edges(adapter)
+        ),
+        Some(why) => format!("not requested: {why}"),
+    }
 }
 
 fn adapter_json(index: usize, adapter: &wgpu::Adapter, picked: bool) -> serde_json::Value {
@@ -79,7 +109,12 @@ fn adapter_json(index: usize, adapter: &wgpu::Adapter, picked: bool) -> serde_js
         "subgroup_min_size": info.subgroup_min_size,
         "subgroup_max_size": info.subgroup_max_size,
         "features": feature_names(adapter.features()),
-        "cooperative_matrix_shapes": coop_shapes(adapter),
+        "shader_f16": adapter.features().contains(wgpu::Features::SHADER_F16),
+        "cooperative_matrix_shapes": coop_shapes(adapter).iter().map(coop_shape).collect::<Vec<_>>(),
+        "cooperative_matrices": coop_shapes(adapter).iter().map(coop_shape_json).collect::<Vec<_>>(),
+        "cooperative_matrix_tile_edges": cooperative_tile_edges(adapter),
+        "cooperative_matrix_requested": cooperative_matrix_requestable(adapter),
+        "cooperative_matrix_unavailable": cooperative_matrix_unavailable(adapter),
         "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
         "max_buffer_size": l.max_buffer_size,
     })
@@ -122,17 +157,26 @@ pub fn devices(args: &DevicesArgs) -> Result<(), Failure> {
             bytes(l.max_buffer_size),
             l.max_storage_buffers_per_shader_stage
         );
-        let shapes = coop_shapes(adapter);
         println!(
-            "      subgroups {}–{} lanes; features: {}; cooperative matrices: {}",
+            "      subgroups {}–{} lanes; features: {}",
             info.subgroup_min_size,
             info.subgroup_max_size,
             feature_names(adapter.features()).join(" "),
+        );
+        let shapes: Vec<_> = coop_shapes(adapter).iter().map(coop_shape).collect();
+        println!(
+            "      shader f16: {}; cooperative matrices (subgroup scope): {}; {}",
+            if adapter.features().contains(wgpu::Features::SHADER_F16) {
+                "offered"
+            } else {
+                "not offered"
+            },
             if shapes.is_empty() {
                 "none".to_string()
             } else {
                 shapes.join(", ")
-            }
+            },
+            coop_request(adapter)
         );
         println!(
             "      workgroup size ≤ {}×{}×{} ({} invocations), {} workgroups per dimension, {} workgroup memory",

@@ -32,8 +32,17 @@ target=${CARGO_TARGET_DIR:-$repo/target}
 mkdir -p "$target"
 target=$(cd "$target" && pwd -P)
 
-run_tmp=$(mktemp -d "${TMPDIR:-/tmp}/dgor-mesa26.XXXXXX")
-chmod 1777 "$run_tmp"
+# The run's /tmp, named by this shell's pid; those of runs that were killed (no trap ran) go
+# when the next run starts.
+runs=$dir.runs
+mkdir -p "$runs"
+for stale in "$runs"/run-*; do
+  [ -d "$stale" ] || continue
+  kill -0 "${stale##*-}" 2>/dev/null || rm -rf --one-file-system "$stale"
+done
+run_tmp=$runs/run-$$
+rm -rf --one-file-system "$run_tmp"
+mkdir -m 1777 "$run_tmp"
 cleanup() { rm -rf --one-file-system "$run_tmp"; }
 trap cleanup EXIT
 

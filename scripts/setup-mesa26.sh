@@ -48,20 +48,27 @@ keyring=/usr/share/keyrings/debian-archive-keyring.gpg
 [ -f "$keyring" ] || keyring=
 
 # The build happens in a staging directory that becomes the chroot only when complete, so a
-# killed build never leaves a half-installed chroot that looks ready. Its /proc mount lives in a
-# private mount namespace (unshare), so it vanishes with the build whatever kills it.
+# killed build never leaves a half-installed chroot that looks ready. debootstrap and apt run in
+# a private mount namespace (unshare), so the file systems they mount there (/proc, /sys)
+# vanish with them whatever kills them.
 staging=$dir.staging
+unmount_below() {
+  # Mounts a build from before that namespace left behind: deepest first.
+  findmnt -rn -o TARGET | awk -v root="$1/" 'index($0, root) == 1' | sort -r |
+    while IFS= read -r m; do $SUDO umount -l "$m"; done
+}
 if [ -e "$staging" ]; then
-  # An earlier build died: nothing is mounted there (the namespace died with it), but refuse to
-  # delete across file systems all the same.
+  # An earlier build died. Never delete across file systems: a mount that is still there stays.
+  unmount_below "$staging"
   $SUDO rm -rf --one-file-system "$staging"
 fi
 if [ -e "$dir" ]; then
+  unmount_below "$dir"
   $SUDO rm -rf --one-file-system "$dir"
 fi
 start=$(date +%s)
 echo "setup-mesa26.sh: debootstrap trixie from $mirror into $dir…" >&2
-$SUDO debootstrap --variant=minbase ${keyring:+--keyring="$keyring"} trixie "$staging" "$mirror" \
+$SUDO unshare --mount --propagation private debootstrap --variant=minbase ${keyring:+--keyring="$keyring"} trixie "$staging" "$mirror" \
   >"$dir.log" 2>&1 || {
   echo "setup-mesa26.sh: debootstrap failed; its log: $dir.log" >&2
   tail -n 20 "$dir.log" >&2

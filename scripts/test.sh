@@ -13,6 +13,8 @@
 #                       on the direct kernels)
 #   DGOR_SKIP_C=1       leave out the C binding (bindings/c: its unit tests, the header check,
 #                       and examples/c built with cmake and compared with the CLI on the sample)
+#   DGOR_SKIP_MESA26=1  skip the cooperative-matrix tests on Mesa 26 lavapipe (a Debian 13 chroot
+#                       that scripts/setup-mesa26.sh builds once: needs root and the apt mirror)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-vulkan.sh
@@ -51,6 +53,26 @@ if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ]; then
   fi
 fi
 cargo test --release "${packages[@]}"
+# The cooperative-matrix tests on Mesa 26 lavapipe, which offers VK_KHR_cooperative_matrix (the
+# host's Mesa 25 does not, so there they skip): built above, run inside the chroot of
+# scripts/setup-mesa26.sh at llvmpipe's default width, where skipping is a failure. A few
+# seconds once the chroot exists; building it takes 1–2 min and ~510 MB.
+if [ "${DGOR_SKIP_MESA26:-0}" != 1 ]; then
+  scripts/setup-mesa26.sh
+  coop_tests=$(cargo test --release "${packages[@]}" --no-run --message-format=json 2>/dev/null |
+    python3 -c 'import json, sys
+for m in map(json.loads, sys.stdin):
+    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "coop_conv" and m.get("executable"):
+        print(m["executable"])')
+  if [ -z "$coop_tests" ]; then
+    echo "test.sh: no coop_conv test binary was built" >&2
+    exit 1
+  fi
+  echo "test.sh: the cooperative-matrix tests on Mesa 26 lavapipe (scripts/in-mesa26.sh)" >&2
+  for coop_test in $coop_tests; do
+    env -u LP_NATIVE_VECTOR_WIDTH DGOR_REQUIRE_COOP=1 scripts/in-mesa26.sh "$coop_test"
+  done
+fi
 # The GPU suite again at 16-lane subgroups (llvmpipe's 512-bit mode), whatever width the run
 # above used. On a CPU with AVX-512 that is the whole Rust suite (the engine, the CLI, bands,
 # GPU-resident frames, the C binding: minutes with a warm shader cache, several times that cold).

@@ -6,7 +6,8 @@
 #
 # The repository and the cargo target directory are bind-mounted at their host paths, so host
 # paths (the binary, CARGO_MANIFEST_DIR, fixtures) work unchanged, and the command starts in the
-# current directory when that lies inside one of them. Every mount (proc, /sys, /dev, the two
+# current directory when that lies inside one of them. A command given as a path elsewhere gets
+# its directory bound as well. Every mount (proc, /sys, /dev, the two
 # binds, a private /tmp) is made in a private mount namespace: two runs can overlap without
 # seeing each other's mounts, and a run that is killed leaves nothing mounted behind, because
 # the namespace dies with its last process. The trap unmounts explicitly all the same and
@@ -61,13 +62,21 @@ case "$cwd/" in
   "$repo"/*|"$target"/*) ;;
   *) cwd=$repo ;;
 esac
+# A command given as a path outside both (another target directory) gets its directory bound too.
+extra=
+if [ -f "$1" ]; then
+  extra=$(cd "$(dirname "$1")" && pwd -P)
+  case "$extra/" in
+    "$repo"/*|"$target"/*) extra= ;;
+  esac
+fi
 
 # Inside the namespace: mount, run, and unmount on any exit (the namespace would drop the
 # mounts anyway). `exec` is avoided so the trap runs after the command.
 inner='
 set -eu
-dir=$1 repo=$2 target=$3 run_tmp=$4 cwd=$5 cache=$6
-shift 6
+dir=$1 repo=$2 target=$3 run_tmp=$4 cwd=$5 cache=$6 extra=$7
+shift 7
 mounted=""
 unmount() {
   for m in $mounted; do umount -R "$m" 2>/dev/null || umount -l "$m" 2>/dev/null || true; done
@@ -83,6 +92,10 @@ mnt --bind "$repo" "$dir$repo"
 if [ ! -d "$dir$target/." ] || [ "$(stat -c %d:%i "$target")" != "$(stat -c %d:%i "$dir$target")" ]; then
   mnt --bind "$target" "$dir$target"
 fi
+if [ -n "$extra" ]; then
+  mkdir -p "$dir$extra"
+  mnt --bind "$extra" "$dir$extra"
+fi
 mnt --bind "$run_tmp" "$dir/tmp"
 status=0
 chroot "$dir" sh -c "cd \"\$0\" && exec \"\$@\"" "$cwd" "$@" || status=$?
@@ -90,5 +103,5 @@ exit $status
 '
 status=0
 $SUDO unshare --mount --propagation private sh -c "$inner" sh "$dir" "$repo" "$target" "$run_tmp" \
-  "$cwd" "$cache" env -i "${vars[@]}" "$@" || status=$?
+  "$cwd" "$cache" "$extra" env -i "${vars[@]}" "$@" || status=$?
 exit $status

@@ -18,16 +18,22 @@
 // E and at most MAX_CIN (input); every matrix row then starts 16-byte aligned, as
 // VK_KHR_cooperative_matrix requires of a load's pointer and stride.
 //
-// The tile edge E is 8 as written; src/gpu/coop.rs makes the 16 variant by rewriting the lines
-// marked `tile edge`.
+// The tile edge E is 8, or 16 where the host defines TILE_16 (src/gpu/coop.rs).
 
 enable f16;
 enable wgpu_cooperative_matrix;
 
-const TILE: u32 = 8u; // tile edge
-alias TileA = coop_mat8x8<f16, A>; // tile edge
-alias TileB = coop_mat8x8<f16, B>; // tile edge
-alias TileC = coop_mat8x8<f32, C>; // tile edge
+#ifdef TILE_16
+const TILE: u32 = 16u;
+alias TileA = coop_mat16x16<f16, A>;
+alias TileB = coop_mat16x16<f16, B>;
+alias TileC = coop_mat16x16<f32, C>;
+#else
+const TILE: u32 = 8u;
+alias TileA = coop_mat8x8<f16, A>;
+alias TileB = coop_mat8x8<f16, B>;
+alias TileC = coop_mat8x8<f32, C>;
+#endif
 
 // The workgroup size: the adapter's subgroup size (the host sets it).
 override LANES: u32 = 8u;

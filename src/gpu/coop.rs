@@ -4,7 +4,9 @@
 
 use half::f16;
 
-/// The shader as written, at tile edge 8.
+use super::kernels::compose::compose_source;
+
+/// The shader as written (tile edge 8, or 16 with the define `TILE_16`).
 const SOURCE: &str = include_str!("../../shaders/conv3x3_coop.wgsl");
 
 /// The entry point.
@@ -16,24 +18,17 @@ pub const MAX_CIN: u32 = 128;
 /// The tile edges the shader is written for.
 pub const TILE_EDGES: [u32; 2] = [8, 16];
 
-/// The marker of the lines that name the tile edge in the shader.
-const TILE_EDGE_MARK: &str = "// tile edge";
-
-/// The shader at tile edge `edge` (8 or 16; `None` otherwise): the marked lines' `8u` and
-/// `8x8` become `16u` and `16x16`. A stand-in for the shader preprocessor's defines.
+/// The shader at tile edge `edge` (8 or 16; `None` otherwise), assembled by the shader
+/// preprocessor with `TILE_16` defined for 16.
 pub fn source(edge: u32) -> Option<String> {
-    if !TILE_EDGES.contains(&edge) {
-        return None;
-    }
-    let lines = SOURCE.lines().map(|line| {
-        if line.ends_with(TILE_EDGE_MARK) {
-            line.replace("8x8", &format!("{edge}x{edge}"))
-                .replace("= 8u;", &format!("= {edge}u;"))
-        } else {
-            line.to_string()
-        }
-    });
-    Some(lines.collect::<Vec<_>>().join("\n") + "\n")
+    let defines: &[&str] = match edge {
+        8 => &[],
+        16 => &["TILE_16"],
+        _ => return None,
+    };
+    let source = compose_source("conv3x3_coop", SOURCE, defines)
+        .unwrap_or_else(|e| panic!("shaders/conv3x3_coop.wgsl: {e}"));
+    Some(source)
 }
 
 /// The tile edges the shader can run at on a device of `info` whose adapter lists `listed`

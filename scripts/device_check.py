@@ -24,10 +24,13 @@ HERE = Path(__file__).resolve().parent
 BIN = HERE / "bin"
 SIZES = ((640, 512), (1280, 1024), (1920, 1080))
 # Whole test binaries on a GPU; on a CPU adapter only the golden-fixture and subgroup tests.
-GPU_TESTS = ("variants", "golden_gpu", "subgroups", "gpu_vs_cpu")
+# coop_conv is the cooperative-matrix prototype against f64 (it skips, and says why, where the
+# adapter offers no cooperative matrices or the device was created without them).
+GPU_TESTS = ("variants", "golden_gpu", "subgroups", "gpu_vs_cpu", "coop_conv")
 CPU_TESTS = (("variants", "every_variant_matches_golden_fixtures"),
              ("golden_gpu", "gpu_matches_golden_fixtures"),
-             ("subgroups", None))
+             ("subgroups", None),
+             ("coop_conv", None))
 TEST_TIMEOUT_S = 240
 BENCH_TIMEOUT_S = 180
 
@@ -90,7 +93,8 @@ def test_run(binary: str, name: str | None) -> dict:
     r = run(cmd, TEST_TIMEOUT_S, {"DGOR_REQUIRE_GPU": "1", "DGOR_FIXTURES_DIR": str(HERE / "fixtures")})
     results = {m.group(1): m.group(2) for m in TEST_LINE.finditer(r["stdout"])}
     reports = [line for line in r["stderr"].splitlines()
-               if "golden" in line or "subgroup" in line or "GPU tests on adapter" in line]
+               if "golden" in line or "subgroup" in line or "GPU tests on adapter" in line
+               or line.startswith(("edge ", "skipped:"))]
     passed = r["rc"] == 0 and bool(results) and all(v != "FAILED" for v in results.values())
     entry = {"binary": binary, "filter": name, "passed": passed, "rc": r["rc"],
              "seconds": r["seconds"], "tests": results, "reports": reports}

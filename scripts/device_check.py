@@ -88,6 +88,10 @@ def test_run(binary: str, name: str | None) -> dict:
     """One test binary (or one exact test of it), with each test's result and the lines the
     tests report (the measured errors against the fixtures)."""
     cmd = [str(BIN / binary), "--test-threads=1"]
+    if binary == "coop_conv":
+        # Its errors (or why it skipped) are printed by the tests themselves, not by a helper
+        # that bypasses libtest's capture.
+        cmd.append("--nocapture")
     if name:
         cmd += ["--exact", name]
     r = run(cmd, TEST_TIMEOUT_S, {"DGOR_REQUIRE_GPU": "1", "DGOR_FIXTURES_DIR": str(HERE / "fixtures")})

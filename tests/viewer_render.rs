@@ -44,7 +44,7 @@ use mesh::{Mesh, MeshParams};
 use objects::{Objects, DEPTH_FORMAT};
 use overlay::{Line, OverlayParams, LINES};
 use panels::PanelParams;
-use renderer::{Geometry, Renderer, Settings, CLEAR};
+use renderer::{Geometry, Input, Renderer, Settings, CLEAR};
 
 const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
@@ -292,31 +292,9 @@ fn a_near_quad_hides_a_far_one_in_either_draw_order() {
     let objects = Objects::new(device);
     let mesh = Mesh::new(&objects, FORMAT, (w, h));
     let upload = |label: &str, format, bytes: &[u8]| {
-        let texture = objects.texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: w as u32,
-                height: h as u32,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        queue.write_texture(
-            texture.as_image_copy(),
-            bytes,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(w as u32 * 4),
-                rows_per_image: Some(h as u32),
-            },
-            texture.size(),
-        );
-        objects.view(&texture, label)
+        let input = Input::new(&objects, label, (w, h), format);
+        input.write(queue, bytes);
+        input
     };
     let r32 = wgpu::TextureFormat::R32Float;
     let rgba = |c: [u8; 4]| {
@@ -338,8 +316,20 @@ fn a_near_quad_hides_a_far_one_in_either_draw_order() {
         r32,
         bytemuck::cast_slice(&vec![0.0f32; w * h]),
     );
-    let near_quad = mesh.bind(&objects, "test.near_quad", &red, &near, &trusted);
-    let far_plane = mesh.bind(&objects, "test.far_plane", &blue, &far, &trusted);
+    let near_quad = mesh.bind(
+        &objects,
+        "test.near_quad",
+        &red.view,
+        &near.view,
+        &trusted.view,
+    );
+    let far_plane = mesh.bind(
+        &objects,
+        "test.far_plane",
+        &blue.view,
+        &far.view,
+        &trusted.view,
+    );
 
     let reprojection = Reprojection::Pinhole {
         focal_px: 32.0,

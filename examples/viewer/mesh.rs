@@ -52,12 +52,7 @@ impl Mesh {
             blend: None,
             depth_test: true,
         });
-        let params = objects.buffer(&wgpu::BufferDescriptor {
-            label: Some("viewer.mesh.params"),
-            size: std::mem::size_of::<MeshParams>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let params = objects.uniform("viewer.mesh.params", std::mem::size_of::<MeshParams>());
         // Two triangles between every four neighbouring pixels.
         let quads = w.saturating_sub(1) * h.saturating_sub(1);
         Self {
@@ -78,23 +73,12 @@ impl Mesh {
         geometry: &wgpu::TextureView,
         occlusion: &wgpu::TextureView,
     ) -> wgpu::BindGroup {
-        let texture = |binding, view| wgpu::BindGroupEntry {
-            binding,
-            resource: wgpu::BindingResource::TextureView(view),
-        };
-        objects.bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(label),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.params.as_entire_binding(),
-                },
-                texture(1, left),
-                texture(2, geometry),
-                texture(3, occlusion),
-            ],
-        })
+        objects.uniform_and_textures(
+            label,
+            &self.layout,
+            &self.params,
+            &[left, geometry, occlusion],
+        )
     }
 
     /// Sets the camera and shading for the next submission.

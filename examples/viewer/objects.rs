@@ -50,6 +50,41 @@ impl Objects {
         self.count(self.device.create_bind_group(desc))
     }
 
+    /// A uniform buffer of `size` bytes that the host writes.
+    pub fn uniform(&self, label: &str, size: usize) -> wgpu::Buffer {
+        self.buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: size as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// A bind group of `uniform` at binding 0 and `textures` at bindings 1, 2, …, the shape of
+    /// every viewer pipeline's group.
+    pub fn uniform_and_textures(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        uniform: &wgpu::Buffer,
+        textures: &[&wgpu::TextureView],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = std::iter::once(uniform.as_entire_binding())
+            .chain(
+                textures
+                    .iter()
+                    .map(|view| wgpu::BindingResource::TextureView(view)),
+            )
+            .zip(0..)
+            .map(|(resource, binding)| wgpu::BindGroupEntry { binding, resource })
+            .collect();
+        self.bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout,
+            entries: &entries,
+        })
+    }
+
     pub fn query_set(&self, desc: &wgpu::QuerySetDescriptor<'_>) -> wgpu::QuerySet {
         self.count(self.device.create_query_set(desc))
     }

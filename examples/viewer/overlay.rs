@@ -114,20 +114,12 @@ impl Overlay {
             blend: Some(wgpu::BlendState::ALPHA_BLENDING),
             depth_test: false,
         });
-        let params = objects.buffer(&wgpu::BufferDescriptor {
-            label: Some("viewer.overlay.params"),
-            size: std::mem::size_of::<OverlayParams>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let bind_group = objects.bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("viewer.overlay.bind_group"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: params.as_entire_binding(),
-            }],
-        });
+        let params = objects.uniform(
+            "viewer.overlay.params",
+            std::mem::size_of::<OverlayParams>(),
+        );
+        let bind_group =
+            objects.uniform_and_textures("viewer.overlay.bind_group", &layout, &params, &[]);
         Self {
             pipeline,
             bind_group,

@@ -48,12 +48,7 @@ impl Panels {
             blend: None,
             depth_test: false,
         });
-        let params = objects.buffer(&wgpu::BufferDescriptor {
-            label: Some("viewer.panels.params"),
-            size: std::mem::size_of::<PanelParams>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let params = objects.uniform("viewer.panels.params", std::mem::size_of::<PanelParams>());
         Self {
             pipeline,
             layout,
@@ -67,24 +62,12 @@ impl Panels {
         objects: &Objects,
         [left, coarse, refined, occlusion]: [&wgpu::TextureView; 4],
     ) -> wgpu::BindGroup {
-        let texture = |binding, view| wgpu::BindGroupEntry {
-            binding,
-            resource: wgpu::BindingResource::TextureView(view),
-        };
-        objects.bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("viewer.panels.bind_group"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.params.as_entire_binding(),
-                },
-                texture(1, left),
-                texture(2, coarse),
-                texture(3, refined),
-                texture(4, occlusion),
-            ],
-        })
+        objects.uniform_and_textures(
+            "viewer.panels.bind_group",
+            &self.layout,
+            &self.params,
+            &[left, coarse, refined, occlusion],
+        )
     }
 
     pub fn write_params(&self, queue: &wgpu::Queue, params: &PanelParams) {

@@ -56,13 +56,14 @@ pub const CLEAR: wgpu::Color = wgpu::Color {
 };
 
 /// A texture the host uploads one input into, and its view.
-struct Input {
+pub struct Input {
     texture: wgpu::Texture,
-    view: wgpu::TextureView,
+    pub view: wgpu::TextureView,
 }
 
 impl Input {
-    fn new(
+    /// A `w×h` texture of `format` (4 bytes per texel) that [`Input::write`] fills.
+    pub fn new(
         objects: &Objects,
         label: &str,
         (w, h): (usize, usize),
@@ -86,7 +87,8 @@ impl Input {
         Self { texture, view }
     }
 
-    fn write(&self, queue: &wgpu::Queue, bytes: &[u8]) {
+    /// Uploads the whole texture, row-major, 4 bytes per texel.
+    pub fn write(&self, queue: &wgpu::Queue, bytes: &[u8]) {
         queue.write_texture(
             self.texture.as_image_copy(),
             bytes,

@@ -84,7 +84,8 @@ ALIGN_MIN_VARIANCE = 1e-8  # a weighted variance of d at or below this: no align
 
 
 def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASSES,
-                          width: float = ALIGN_CAUCHY_WIDTH) -> tuple[float, float]:
+                          width: float = ALIGN_CAUCHY_WIDTH,
+                          prior: np.ndarray | None = None) -> tuple[float, float]:
     """`(a, c)` of the robust affine fit `s ≈ a·d + c` (MODEL.md §2 step 3b), float64.
 
     Over the frame's pixels where both s and d are valid (> 0): a least-squares fit, then
@@ -94,19 +95,26 @@ def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASS
     alignment, when fewer than ALIGN_MIN_PIXELS pixels qualify, when a fit is degenerate (the
     weighted variance of d at most ALIGN_MIN_VARIANCE) or when the final slope is not positive
     and finite.
+
+    `prior` (≥ 0, optional; not part of MODEL.md) multiplies every pixel's weight, and pixels
+    whose prior is not positive and finite are left out; without it every weight starts at 1.
     """
     s = np.asarray(s, np.float64)
     d = np.asarray(d, np.float64)
     m = (s > 0) & (d > 0)
+    if prior is not None:
+        prior = np.asarray(prior, np.float64)
+        m &= (prior > 0) & np.isfinite(prior)
     if np.count_nonzero(m) < ALIGN_MIN_PIXELS:
         return 1.0, 0.0
     ds, dd = s[m] - 1.0, d[m] - 1.0
-    w = np.ones_like(ds)
+    p = np.ones_like(ds) if prior is None else prior[m]
+    w = p
     a = c = 0.0
     for k in range(passes):
         if k > 0:
             r = ds - a * dd - c
-            w = 1.0 / (1.0 + (r / (width * sigma)) ** 2)
+            w = p / (1.0 + (r / (width * sigma)) ** 2)
         sw = w.sum()
         md, ms = (w * dd).sum() / sw, (w * ds).sum() / sw
         vd = (w * dd * dd).sum() / sw - md * md

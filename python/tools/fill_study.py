@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -61,8 +60,8 @@ if str(ROOT / "python") not in sys.path:
 from dgornet import baselines  # noqa: E402
 from dgornet.evaluate import load_eval_data  # noqa: E402
 from dgornet.export import load, parse_metadata  # noqa: E402
-from dgornet.preprocess import (ALIGN_CAUCHY_WIDTH, ALIGN_MIN_PIXELS,  # noqa: E402
-                                ALIGN_MIN_VARIANCE, ALIGN_PASSES, ALIGN_SIGMA_FLOOR, refine)
+from dgornet.preprocess import (ALIGN_CAUCHY_WIDTH, ALIGN_PASSES,  # noqa: E402
+                                align_depth_to_stereo, refine)
 
 DEFAULT_WEIGHTS = ROOT / "weights" / "dgornet-synthetic.safetensors"
 FORMAT = "dgornet-fill-study-1"
@@ -96,7 +95,8 @@ TIE_PX = 1e-3
 
 def weighted_affine_fit(s: np.ndarray, d: np.ndarray, prior: np.ndarray, passes: int = ALIGN_PASSES,
                         width: float = ALIGN_CAUCHY_WIDTH) -> tuple[float, float]:
-    """`(a, c)` of `s ≈ a·d + c` fitted with per-pixel prior weights, float64.
+    """`(a, c)` of `s ≈ a·d + c` fitted with per-pixel prior weights, float64
+    (`preprocess.align_depth_to_stereo` with its `prior`).
 
     MODEL.md §2 step 3b's fit with every pixel's weight multiplied by `prior` (≥ 0): over the
     pixels with s > 0, d > 0 and prior > 0, fit 0 is the least-squares fit weighted by `prior`,
@@ -107,33 +107,7 @@ def weighted_affine_fit(s: np.ndarray, d: np.ndarray, prior: np.ndarray, passes:
     (1, 0), no refit, when fewer than ALIGN_MIN_PIXELS pixels qualify, the weighted variance of
     d is at most ALIGN_MIN_VARIANCE, or the slope is not positive and finite.
     """
-    s = np.asarray(s, np.float64)
-    d = np.asarray(d, np.float64)
-    prior = np.asarray(prior, np.float64)
-    m = (s > 0) & (d > 0) & (prior > 0) & np.isfinite(prior)
-    if np.count_nonzero(m) < ALIGN_MIN_PIXELS:
-        return 1.0, 0.0
-    ds, dd, p = s[m] - 1.0, d[m] - 1.0, prior[m]
-    w = p
-    a = c = sigma = 0.0
-    for k in range(passes):
-        if k > 0:
-            r = ds - a * dd - c
-            w = p / (1.0 + (r / (width * sigma)) ** 2)
-        sw = w.sum()
-        md, ms = (w * dd).sum() / sw, (w * ds).sum() / sw
-        vd = (w * dd * dd).sum() / sw - md * md
-        cds = (w * dd * ds).sum() / sw - md * ms
-        vs = (w * ds * ds).sum() / sw - ms * ms
-        if not vd > ALIGN_MIN_VARIANCE:
-            return 1.0, 0.0
-        a = cds / vd
-        c = ms - a * md
-        sigma = max(math.sqrt(max(vs - a * cds, 0.0)), ALIGN_SIGMA_FLOOR)
-    c = c + 1.0 - a
-    if not (math.isfinite(a) and math.isfinite(c) and a > 0):
-        return 1.0, 0.0
-    return float(a), float(c)
+    return align_depth_to_stereo(s, d, passes, width, prior=prior)
 
 
 def refit_fill(s, dhat, prior, robust: bool) -> tuple[np.ndarray, float, float]:

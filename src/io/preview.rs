@@ -19,7 +19,7 @@ pub struct PreviewInputs<'a> {
     pub coarse: &'a [f32],
     /// The refined disparity.
     pub refined: &'a [f32],
-    /// The occlusion probability `1 − M`.
+    /// The occlusion output, "stereo not trusted" `1 − W` (`Refined::occlusion`).
     pub occlusion: &'a [f32],
     /// A line printed under the panels, e.g. that the weights are placeholders.
     pub note: Option<&'a str>,

@@ -22,7 +22,24 @@
 
 @group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
+#ifdef INPUT_F16
+// The input in half precision (the OPM head of an f16 plan): two pack2x16float words per vec4,
+// as shaders/storage_f16.wgsl writes them.
+@group(0) @binding(2) var<storage, read> input: array<vec2<u32>>;
+
+// Input vec4 `i`.
+fn load_input(i: u32) -> vec4<f32> {
+    let w = input[i];
+    return vec4<f32>(unpack2x16float(w.x), unpack2x16float(w.y));
+}
+#else
 @group(0) @binding(2) var<storage, read> input: array<vec4<f32>>;
+
+// Input vec4 `i`.
+fn load_input(i: u32) -> vec4<f32> {
+    return input[i];
+}
+#endif
 @group(0) @binding(3) var<storage, read_write> output: array<vec4<f32>>;
 // Only conv3x3_opm_input reads this: per-row then per-column sine tables (position.wgsl).
 @group(0) @binding(4) var<storage, read> position: array<f32>;
@@ -48,14 +65,14 @@ fn pixel(source: u32, row: i32, col: i32, g: u32) -> vec4<f32> {
     let c = u32(col);
     let at = (r - params.in_row0) * params.in_width + c;
     if source == SOURCE_TENSOR {
-        return input[at * params.cin_groups + g];
+        return load_input(at * params.cin_groups + g);
     }
     // Virtual OPM input: group 0 = r g b d, group 1 = s (M masked out), groups 2.. = position.
     if g == 0u {
-        return input[at * 2u];
+        return load_input(at * 2u);
     }
     if g == 1u {
-        return vec4<f32>(input[at * 2u + 1u].x, 0.0, 0.0, 0.0);
+        return vec4<f32>(load_input(at * 2u + 1u).x, 0.0, 0.0, 0.0);
     }
     let base = (g - 2u) * 4u;
     return vec4<f32>(

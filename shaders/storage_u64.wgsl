@@ -6,16 +6,26 @@
 // `Features::SHADER_INT64`.
 
 @group(0) @binding(1) var<storage, read> weights: array<vec2<u64>>;
+#ifndef INPUT_F16
 @group(0) @binding(2) var<storage, read> input: array<vec2<u64>>;
+#endif
+#ifndef OUTPUT_F16
 @group(0) @binding(3) var<storage, read_write> output: array<vec2<u64>>;
+#endif
+#ifndef EXTRA_F16
 @group(0) @binding(4) var<storage, read> extra: array<vec2<u64>>;
+#endif
 // The input and output bindings again, as 32-byte pairs of vec4 (four 64-bit words), for the
 // paired accessors at the end. An entry point uses one view of a binding, never both: the
 // Winograd input transform writes its output in pairs, the output transform reads its input in
 // pairs (on lavapipe a 32-byte access per lane costs less per vec4 than two 16-byte ones,
 // docs/PERFORMANCE.md "The Winograd transforms' accesses four ξ at a time").
+#ifndef INPUT_F16
 @group(0) @binding(2) var<storage, read> input_pairs: array<vec4<u64>>;
+#endif
+#ifndef OUTPUT_F16
 @group(0) @binding(3) var<storage, read_write> output_pairs: array<vec4<u64>>;
+#endif
 
 // The vec4 whose x, y are the low and high halves of `w.x`, and z, w those of `w.y`.
 fn words_to_vec4(w: vec2<u64>) -> vec4<f32> {
@@ -48,6 +58,7 @@ fn load_weight_x(i: u32) -> f32 {
     return low_f32(weights[i].x);
 }
 
+#ifndef INPUT_F16
 // Input vec4 `i`.
 fn load_input(i: u32) -> vec4<f32> {
     return words_to_vec4(input[i]);
@@ -58,26 +69,24 @@ fn load_input_x(i: u32) -> f32 {
     return low_f32(input[i].x);
 }
 
-// Extra-tensor vec4 `i`.
-fn load_extra(i: u32) -> vec4<f32> {
-    return words_to_vec4(extra[i]);
-}
-
-// Writes output vec4 `i`.
-fn store_output(i: u32, v: vec4<f32>) {
-    output[i] = vec4_to_words(v);
-}
-
-// Two vec4 side by side in a buffer: the unit of the paired accessors below.
-struct VecPair {
-    a: vec4<f32>,
-    b: vec4<f32>,
-}
-
 // Input vec4 2j and 2j + 1, in one 32-byte access.
 fn load_input_pair(j: u32) -> VecPair {
     let w = input_pairs[j];
     return VecPair(words_to_vec4(w.xy), words_to_vec4(w.zw));
+}
+#endif
+
+#ifndef EXTRA_F16
+// Extra-tensor vec4 `i`.
+fn load_extra(i: u32) -> vec4<f32> {
+    return words_to_vec4(extra[i]);
+}
+#endif
+
+#ifndef OUTPUT_F16
+// Writes output vec4 `i`.
+fn store_output(i: u32, v: vec4<f32>) {
+    output[i] = vec4_to_words(v);
 }
 
 // Writes output vec4 2j (`a`) and 2j + 1 (`b`), in one 32-byte access.
@@ -86,3 +95,4 @@ fn store_output_pair(j: u32, a: vec4<f32>, b: vec4<f32>) {
     let y = vec4_to_words(b);
     output_pairs[j] = vec4<u64>(x.x, x.y, y.x, y.y);
 }
+#endif

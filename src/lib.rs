@@ -151,8 +151,8 @@ pub use frame::{DepthKind, Frame, Refined, Size};
 pub use gpu::lavapipe;
 pub use gpu::{
     create_device, AdapterSelection, BandOptions, ConvAlgorithm, GpuContext, GpuFrame, GpuMap,
-    OutputTexture, PlanSummary, RefinedTextures, Refiner, RefinerOptions, Resolution, StorageWords,
-    COOPERATIVE_MATRIX_FEATURES, OPTIONAL_FEATURES,
+    OutputTexture, PlanSummary, Precision, RefinedTextures, Refiner, RefinerOptions, Resolution,
+    StorageWords, COOPERATIVE_MATRIX_FEATURES, OPTIONAL_FEATURES,
 };
 pub use model::{DepthAlignment, ModelConfig};
 pub use weights::Weights;

@@ -1,12 +1,13 @@
 //! The Rust engine on the shipped weights reproduces the PyTorch evaluation numbers
-//! (`tests/data/synthetic_eval/manifest.json`) to 0.01 px EPE, on the GPU and on the CPU reference.
+//! (`tests/data/synthetic_eval/manifest.json`) to 0.01 px EPE, on the GPU and on the CPU reference;
+//! on the GPU with `Precision::F16` its EPE is within 0.5 % of f32's (docs/MODEL.md §8).
 
 mod common;
 
 use std::path::Path;
 
 use common::{gpu, report};
-use dgor_gpu::{cpu, DepthKind, Frame, Refiner, RefinerOptions, Weights};
+use dgor_gpu::{cpu, DepthKind, Frame, Precision, Refiner, RefinerOptions, Weights};
 use safetensors::SafeTensors;
 
 struct EvalFrame {
@@ -77,6 +78,21 @@ fn engine_reproduces_pytorch_epe_on_the_eval_subset() {
     let mut refiner = gpu().map(|ctx| {
         Refiner::new(&ctx.device, &ctx.queue, &weights, RefinerOptions::default()).unwrap()
     });
+    // Precision::F16 where the device runs it (docs/MODEL.md §8): its EPE within 0.5 % of f32's.
+    let mut half = gpu().and_then(|ctx| {
+        let options = RefinerOptions {
+            precision: Precision::F16,
+            ..Default::default()
+        };
+        let r = Refiner::new(&ctx.device, &ctx.queue, &weights, options).unwrap();
+        match r.precision_fallback() {
+            Some(why) => {
+                report(&format!("f16 not tested: {why}"));
+                None
+            }
+            None => Some(r),
+        }
+    });
     let frames = manifest["frames"].as_array().unwrap();
     assert!(frames.len() >= 3);
     let mut failures = Vec::new();
@@ -97,6 +113,21 @@ fn engine_reproduces_pytorch_epe_on_the_eval_subset() {
         )];
         if let Some(r) = refiner.as_mut() {
             outputs.push(("gpu", r.refine(&frame).unwrap().refined_disparity));
+        }
+        if let (Some(r), Some(f32)) = (half.as_mut(), outputs.get(1)) {
+            let f16 = r.refine(&frame).unwrap().refined_disparity;
+            let (s16, s32) = (epe_sums(&f16, &f), epe_sums(&f32.1, &f));
+            for (k, region) in ["all", "occluded", "non_occluded"].iter().enumerate() {
+                let (e16, e32) = (s16[k].0 / s16[k].1 as f64, s32[k].0 / s32[k].1 as f64);
+                let relative = (e16 - e32).abs() / e32;
+                report(&format!(
+                    "{name} gpu f16 EPE {region}: {e16:.4} px (f32 {e32:.4}, {:.3} %)",
+                    100.0 * relative
+                ));
+                if relative > 0.005 {
+                    failures.push(format!("{name} f16 {region}: {e16} vs f32 {e32}"));
+                }
+            }
         }
         for (engine, refined) in outputs {
             let sums = epe_sums(&refined, &f);

@@ -7,7 +7,7 @@ use super::{kernel_label, wait, DeviceInputs, LayerTime, SyntheticFrame};
 use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::{Dispatch, Step};
 use crate::gpu::readback::read;
-use crate::gpu::GpuFrame;
+use crate::gpu::{GpuFrame, Precision};
 use crate::{Refiner, RefinerOptions, Result, Weights};
 
 /// Sums per-dispatch times into per-layer rows: dispatches of one [`Step`] (its row bands and
@@ -21,6 +21,7 @@ fn sum_layers(dispatches: &[Dispatch], ms: &[f64], split_kernels: bool) -> Vec<L
                 l.dispatches += 1;
                 l.ms += ms;
                 l.macs += d.macs;
+                l.precision = l.precision.max(dispatch_precision(d));
             }
             None => {
                 let name = match key.1 {
@@ -30,6 +31,7 @@ fn sum_layers(dispatches: &[Dispatch], ms: &[f64], split_kernels: bool) -> Vec<L
                 let row = LayerTime {
                     name,
                     kernel: kernel_label(d.kernel),
+                    precision: dispatch_precision(d),
                     dispatches: 1,
                     ms,
                     macs: d.macs,
@@ -107,6 +109,14 @@ pub(super) fn per_layer(
         .map(|i| ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * period_ns * 1e-6)
         .collect();
     Ok(sum_layers(&dispatches, &ms, split_kernels))
+}
+
+/// f16 where any activation binding of `d` is f16.
+fn dispatch_precision(d: &Dispatch) -> Precision {
+    match d.halves.is_none() {
+        true => Precision::F32,
+        false => Precision::F16,
+    }
 }
 
 /// One layer of a plan, for timing it alone.

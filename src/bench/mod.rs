@@ -17,7 +17,7 @@ use std::time::Instant;
 use crate::gpu::kernels::Kernel;
 use crate::gpu::plan::ConvAlgorithm;
 use crate::gpu::{GpuFrame, GpuMap};
-use crate::gpu::{StorageWords, Subgroups};
+use crate::gpu::{Precision, StorageWords, Subgroups};
 use crate::{DepthKind, Error, Frame, Refiner, RefinerOptions, Result, Weights};
 
 pub use fma::{fma_peak_gflops, FmaParams, FMA_PEAK_SOURCE};
@@ -65,6 +65,8 @@ pub struct LayerTime {
     pub name: String,
     /// The kernel that ran it.
     pub kernel: String,
+    /// Where its activations lived: f16 where any of its tensors was f16.
+    pub precision: Precision,
     /// Dispatches (row bands).
     pub dispatches: usize,
     /// GPU milliseconds.
@@ -97,6 +99,10 @@ pub struct BenchReport {
     pub conv_algorithm: ConvAlgorithm,
     /// The word size of the tiled and Winograd kernels' storage accesses.
     pub storage_words: StorageWords,
+    /// The OPM's precision as the Refiner ran it.
+    pub precision: Precision,
+    /// Why f16 was asked for and f32 ran, if it was.
+    pub precision_fallback: Option<String>,
     /// Whether the network ran at half resolution.
     pub half_resolution: bool,
     /// Wall milliseconds of the first frame (plan building included).
@@ -146,12 +152,16 @@ impl fmt::Display for BenchReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{}×{} on {} — conv {:?}, storage words {:?}, subgroups {}{}",
+            "{}×{} on {} — conv {:?}, storage words {:?}, precision {}{}, subgroups {}{}",
             self.width,
             self.height,
             self.adapter,
             self.conv_algorithm,
             self.storage_words,
+            self.precision,
+            self.precision_fallback
+                .as_ref()
+                .map_or(String::new(), |why| format!(" ({why})")),
             match (self.subgroups.measured, self.subgroups.broadcast_kernels()) {
                 (Some(m), Ok(())) => format!("{} lanes", m.size),
                 (_, Err(why)) => format!("off ({why})"),
@@ -184,8 +194,8 @@ impl fmt::Display for BenchReport {
                 let total: f64 = layers.iter().map(|l| l.ms).sum();
                 writeln!(
                     f,
-                    "  {:<34} {:<22} {:>5} {:>10} {:>8} {:>9}",
-                    "layer", "kernel", "disp", "GPU ms", "share", "GFLOP/s"
+                    "  {:<34} {:<28} {:>4} {:>5} {:>10} {:>8} {:>9}",
+                    "layer", "kernel", "prec", "disp", "GPU ms", "share", "GFLOP/s"
                 )?;
                 for l in layers {
                     let gflops = if l.macs > 0 {
@@ -195,16 +205,21 @@ impl fmt::Display for BenchReport {
                     };
                     writeln!(
                         f,
-                        "  {:<34} {:<22} {:>5} {:>10.2} {:>7.1}% {:>9}",
+                        "  {:<34} {:<28} {:>4} {:>5} {:>10.2} {:>7.1}% {:>9}",
                         l.name,
                         l.kernel,
+                        l.precision,
                         l.dispatches,
                         l.ms,
                         100.0 * l.ms / total.max(1e-9),
                         gflops
                     )?;
                 }
-                writeln!(f, "  {:<34} {:<22} {:>5} {:>10.2}", "sum", "", "", total)?;
+                writeln!(
+                    f,
+                    "  {:<34} {:<28} {:>4} {:>5} {:>10.2}",
+                    "sum", "", "", "", total
+                )?;
             }
         }
         Ok(())
@@ -400,6 +415,7 @@ pub fn run(
     let plan = refiner.current_plan().expect("a frame was refined");
     let conv_algorithm = plan.conv_algorithm;
     let storage_words = plan.storage_words;
+    let precision = plan.precision;
     let half_resolution = plan.layout.half_resolution;
     let gflop_per_frame = 2.0 * plan.macs() as f64 * 1e-9;
     let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
@@ -435,6 +451,8 @@ pub fn run(
         height: options.height,
         conv_algorithm,
         storage_words,
+        precision,
+        precision_fallback: refiner.precision_fallback().map(str::to_string),
         half_resolution,
         first_frame_ms,
         median_ms: median(&frame_ms),

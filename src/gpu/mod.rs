@@ -9,6 +9,7 @@ mod gpu_frame;
 pub(crate) mod kernels;
 pub mod lavapipe;
 pub(crate) mod plan;
+mod precision;
 pub(crate) mod readback;
 mod refiner;
 mod resources;
@@ -25,5 +26,6 @@ pub use device::{
 pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures, LEFT_FORMATS};
 pub use kernels::storage::StorageWords;
 pub use plan::{BandOptions, ConvAlgorithm, PlanSummary};
+pub use precision::Precision;
 pub use refiner::{Refiner, RefinerOptions, Resolution};
 pub use subgroups::{Measured, Subgroups, Unsupported, BROADCAST_LANES};

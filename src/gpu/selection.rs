@@ -6,9 +6,10 @@
 //! [`network_kernels`] decides a whole network at once. ARCHITECTURE.md "Kernel selection"
 //! holds the table this module produces; a unit test keeps the two the same.
 
-use super::kernels::{deconv, deconv_tiled, direct, tiled, winograd, Kernel};
-use super::plan::ConvAlgorithm;
-use crate::model::{LayerId, LayerKind, LayerSpec};
+use super::kernels::{deconv, deconv_tiled, direct, tiled, winograd, Halves, Kernel};
+use super::plan::{ConvAlgorithm, Step};
+use super::precision::Precision;
+use crate::model::{opm_layers, LayerId, LayerKind, LayerSpec, ModelConfig};
 
 #[cfg(test)]
 mod tests;
@@ -22,6 +23,9 @@ pub struct Capabilities {
     /// N, the position-map channels per axis (block 0's tiled kernel reads its position
     /// terms in groups of 4, so it needs a multiple of 4).
     pub position_channels_per_axis: usize,
+    /// Where the OPM's activations live between its layers ([`half_precision`] says whether
+    /// F16 can run).
+    pub precision: Precision,
 }
 
 impl Capabilities {
@@ -123,6 +127,10 @@ pub struct LayerKernel {
     pub pairs_in: bool,
     /// The layer writes its output in pixel pairs (the next layer reads them).
     pub pairs_out: bool,
+    /// Which of its tensors are f16 (input, output, skip): under [`Precision::F16`] every OPM
+    /// tensor between two layers, not the packed frame block 0 reads nor the M the head writes
+    /// into it; the Winograd passes' transformed tiles stay f32 ([`LayerKernel::pass_halves`]).
+    pub halves: Halves,
 }
 
 impl LayerKernel {
@@ -132,7 +140,34 @@ impl LayerKernel {
             weights,
             pairs_in: false,
             pairs_out: false,
+            halves: Halves::NONE,
         }
+    }
+
+    /// The f16 bindings of each of its dispatches, in [`LayerKernel::kernels`] order: the
+    /// layer's own for one kernel; for Winograd the input transform's input and the output
+    /// transform's output (the GEMM's V and M are f32).
+    pub fn pass_halves(&self) -> Vec<Halves> {
+        let h = self.halves;
+        match self.passes {
+            Passes::Single { .. } => vec![h],
+            Passes::Winograd { .. } => vec![
+                Halves {
+                    input: h.input,
+                    ..Halves::NONE
+                },
+                Halves::NONE,
+                Halves {
+                    output: h.output,
+                    ..Halves::NONE
+                },
+            ],
+        }
+    }
+
+    /// Each dispatch's kernel with its f16 bindings.
+    pub fn variants(&self) -> Vec<(Kernel, Halves)> {
+        self.kernels().into_iter().zip(self.pass_halves()).collect()
     }
 
     /// The layer runs as Winograd.
@@ -141,7 +176,6 @@ impl LayerKernel {
     }
 
     /// The kernels it dispatches, in order.
-    #[cfg(test)]
     pub fn kernels(&self) -> Vec<Kernel> {
         match self.passes {
             Passes::Single { kernel, .. } => vec![kernel],
@@ -157,6 +191,28 @@ impl LayerKernel {
 /// The kernel of one layer, pixel pairs aside (they depend on the neighbours:
 /// [`network_kernels`]).
 pub fn layer_kernel(spec: &LayerSpec, caps: Capabilities) -> LayerKernel {
+    let mut kernel = kernel_of(spec, caps);
+    if caps.precision == Precision::F16 {
+        kernel.halves = activation_halves(spec.id);
+    }
+    kernel
+}
+
+/// Which tensors of layer `id` are f16 in a half-precision plan: the OPM's, between its layers.
+fn activation_halves(id: LayerId) -> Halves {
+    match id {
+        LayerId::OpmBlock(0) => Halves::OUTPUT,
+        LayerId::OpmBlock(_) => Halves {
+            input: true,
+            output: true,
+            extra: false,
+        },
+        LayerId::OpmHead => Halves::INPUT,
+        LayerId::Drm(_) => Halves::NONE,
+    }
+}
+
+fn kernel_of(spec: &LayerSpec, caps: Capabilities) -> LayerKernel {
     use WeightLayout as W;
     let subgroups = caps.subgroup_kernels();
     let cout_groups = spec.cout.div_ceil(4) as u32;
@@ -184,6 +240,7 @@ pub fn layer_kernel(spec: &LayerSpec, caps: Capabilities) -> LayerKernel {
                 weights: W::Winograd,
                 pairs_in: false,
                 pairs_out: false,
+                halves: Halves::NONE,
             }
         }
         (LayerId::OpmBlock(_), _) if subgroups && tiled::eligible(spec) => {
@@ -259,6 +316,7 @@ pub fn weight_layouts(spec: &LayerSpec, position_channels_per_axis: usize) -> Ve
         let caps = Capabilities {
             algorithm,
             position_channels_per_axis,
+            precision: Precision::F32,
         };
         layer_kernel(spec, caps).weights
     })
@@ -267,4 +325,43 @@ pub fn weight_layouts(spec: &LayerSpec, position_channels_per_axis: usize) -> Ve
         .into_iter()
         .filter(|w| *w == WeightLayout::Direct || chosen.contains(w))
         .collect()
+}
+
+/// Whether the OPM of a checkpoint of `config` can run in f16 on `algorithm` (resolved): the
+/// kernel variants a half-precision plan then dispatches (each kernel with its f16 bindings,
+/// for `Kernels::add_half_variants`), or why it cannot, in one line. Every layer must run on a
+/// kernel whose shader takes its tensors in f16: the subgroup families, and the OPM head.
+pub fn half_precision(
+    algorithm: ConvAlgorithm,
+    config: &ModelConfig,
+) -> Result<Vec<(Kernel, Halves)>, String> {
+    if algorithm == ConvAlgorithm::Direct {
+        return Err(
+            "the direct kernels (no subgroup kernels on this device or by option) are f32 only"
+                .into(),
+        );
+    }
+    let caps = Capabilities {
+        algorithm,
+        position_channels_per_axis: config.position_channels_per_axis,
+        precision: Precision::F16,
+    };
+    let mut variants = Vec::new();
+    for (spec, kernel) in opm_layers(config)
+        .iter()
+        .zip(network_kernels(&opm_layers(config), caps))
+    {
+        for (k, halves) in kernel.variants() {
+            if !halves.within(k.accepted_halves()) {
+                return Err(format!(
+                    "{} runs on {k:?}, which has no f16 variant",
+                    Step::Layer(spec.id).name()
+                ));
+            }
+            if !halves.is_none() && !variants.contains(&(k, halves)) {
+                variants.push((k, halves));
+            }
+        }
+    }
+    Ok(variants)
 }

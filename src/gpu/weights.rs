@@ -3,6 +3,7 @@
 
 use super::kernels::pack::{drm_input_lanes, groups, identity_lanes, opm_input_lanes};
 use super::kernels::{deconv_tiled, direct, tiled, winograd};
+use super::precision::Precision;
 use super::resources::Resources;
 use super::selection::{self, WeightLayout};
 use crate::error::{Error, Result};
@@ -70,7 +71,14 @@ pub struct DeviceWeights {
 impl DeviceWeights {
     /// Packs and uploads a checkpoint; fails only where the weight texture would be taller
     /// than the device allows.
-    pub fn upload(res: &Resources, queue: &wgpu::Queue, weights: &Weights) -> Result<Self> {
+    /// With [`Precision::F16`] the OPM's convolution weights are rounded to f16 first (after
+    /// BatchNorm was folded in f32; the biases stay f32, added once to each f32 sum).
+    pub fn upload(
+        res: &Resources,
+        queue: &wgpu::Queue,
+        weights: &Weights,
+        precision: Precision,
+    ) -> Result<Self> {
         let mut data: Vec<[f32; 4]> = Vec::new();
         let n = weights.config().position_channels_per_axis;
         let mut push = |layer: &FoldedLayer, lanes: Vec<Option<usize>>| {
@@ -99,8 +107,11 @@ impl DeviceWeights {
         };
         // The lanes of the tensor each layer reads: the packed frame's for OPM block 0 and DRM
         // conv1, the previous layer's channels otherwise.
-        let opm = weights
-            .opm()
+        let opm_layers: Vec<FoldedLayer> = match precision {
+            Precision::F32 => weights.opm().to_vec(),
+            Precision::F16 => weights.opm().iter().map(rounded_to_f16).collect(),
+        };
+        let opm = opm_layers
             .iter()
             .map(|l| match l.spec.id {
                 LayerId::OpmBlock(0) => push(l, opm_input_lanes(n)),
@@ -122,7 +133,7 @@ impl DeviceWeights {
         );
         let texels = upload_texels(res, queue, data)?;
         let position_weights =
-            (n > 0 && n % 4 == 0).then(|| tiled::PositionWeights::of(&weights.opm()[0], n));
+            (n > 0 && n % 4 == 0).then(|| tiled::PositionWeights::of(&opm_layers[0], n));
         Ok(Self {
             buffer,
             texels,
@@ -132,6 +143,19 @@ impl DeviceWeights {
             config: weights.config().clone(),
             constant_drm_head: weights.constant_drm_head(),
         })
+    }
+}
+
+/// `layer` with each weight rounded to the nearest f16 (ties to even); the bias as it is.
+fn rounded_to_f16(layer: &FoldedLayer) -> FoldedLayer {
+    FoldedLayer {
+        spec: layer.spec.clone(),
+        weight: layer
+            .weight
+            .iter()
+            .map(|&w| half::f16::from_f32(w).to_f32())
+            .collect(),
+        bias: layer.bias.clone(),
     }
 }
 

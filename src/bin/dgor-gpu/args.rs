@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use dgor_gpu::DepthKind;
 #[cfg(feature = "profiling")]
 use dgor_gpu::{ConvAlgorithm, Resolution, StorageWords};
+use dgor_gpu::{DepthKind, Precision};
 
 #[derive(Parser)]
 #[command(
@@ -48,6 +48,10 @@ pub struct BenchArgs {
     /// with SHADER_INT64), f32 or u64. The results are the same bits.
     #[arg(long, value_enum, default_value_t = StorageWords::Auto)]
     pub storage_words: StorageWords,
+    /// The OPM's activations and weights: f32 (the contract) or f16 (docs/MODEL.md §8; falls
+    /// back to f32, saying why, where the device cannot run it).
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    pub precision: Precision,
     /// The network's resolution: full (1) or half (2; an approximation, ARCHITECTURE.md).
     #[arg(long = "resolution", visible_alias = "scale", value_enum, default_value_t = Resolution::Full)]
     pub resolution: Resolution,
@@ -148,6 +152,10 @@ pub struct RefineArgs {
     /// PNG and integer TIFF maps store value × S (KITTI disparity: 256); needed for such a DISP.
     #[arg(long, value_name = "S")]
     pub png_scale: Option<f32>,
+    /// The OPM's activations and weights: f32 (the contract) or f16 (within docs/MODEL.md §8's
+    /// f16 tolerance; where the device cannot run it, f32 runs and a warning says why).
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    pub precision: Precision,
     /// Sequence mode: folder of left images, paired with the other folders by file stem.
     #[arg(
         long,

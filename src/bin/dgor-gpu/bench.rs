@@ -23,6 +23,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), Failure> {
         refiner: RefinerOptions {
             conv_algorithm: args.conv,
             storage_words: args.storage_words,
+            precision: args.precision,
             resolution: args.resolution,
             run_constant_drm: args.run_constant_drm,
             ..Default::default()
@@ -52,7 +53,8 @@ fn report_json(report: &BenchReport, fma_peak_gflops: f64) -> serde_json::Value 
         .flatten()
         .map(|l| {
             serde_json::json!({
-                "name": l.name, "kernel": l.kernel, "dispatches": l.dispatches,
+                "name": l.name, "kernel": l.kernel, "precision": l.precision.to_string(),
+                "dispatches": l.dispatches,
                 "ms": l.ms, "macs": l.macs, "gflops": l.gflops(),
             })
         })
@@ -64,7 +66,8 @@ fn report_json(report: &BenchReport, fma_peak_gflops: f64) -> serde_json::Value 
         "height": report.height,
         "conv": format!("{:?}", report.conv_algorithm),
         "storage_words": format!("{:?}", report.storage_words),
-        "precision": "f32",
+        "precision": report.precision.to_string(),
+        "precision_fallback": report.precision_fallback,
         "half_resolution": report.half_resolution,
         "subgroups": {
             "reported_min": s.reported_min,

@@ -268,8 +268,14 @@ pub fn refine_frame(args: &RefineArgs) -> Result<(), Failure> {
         &context.device,
         &context.queue,
         &weights,
-        RefinerOptions::default(),
+        RefinerOptions {
+            precision: args.precision,
+            ..Default::default()
+        },
     )?;
+    if let Some(why) = refiner.precision_fallback() {
+        eprintln!("warning: --precision f16 runs as f32 here: {why}");
+    }
     let compiled = started.elapsed();
     let refined = refiner.refine(&frame.frame())?;
     let total = started.elapsed();

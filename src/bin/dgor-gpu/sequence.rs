@@ -171,8 +171,14 @@ fn refine_all(
         &context.device,
         &context.queue,
         &weights,
-        RefinerOptions::default(),
+        RefinerOptions {
+            precision: args.precision,
+            ..Default::default()
+        },
     )?;
+    if let Some(why) = refiner.precision_fallback() {
+        eprintln!("warning: --precision f16 runs as f32 here: {why}");
+    }
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

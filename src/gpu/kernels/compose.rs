@@ -47,6 +47,10 @@ const FILES: &[(&str, &str)] = &[
     ("row6", include_str!("../../../shaders/row6.wgsl")),
     ("storage", include_str!("../../../shaders/storage.wgsl")),
     (
+        "storage_f16",
+        include_str!("../../../shaders/storage_f16.wgsl"),
+    ),
+    (
         "storage_f32",
         include_str!("../../../shaders/storage_f32.wgsl"),
     ),

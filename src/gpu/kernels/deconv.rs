@@ -2,6 +2,7 @@
 //! skip-add fused in; its weights use the direct layout ([`super::direct::pack_weights`]) and
 //! its parameters [`super::direct::ConvParams`].
 
+use super::storage::Halves;
 use super::{EntryPoint, Family, Kernel, LayoutKind};
 
 /// deconv4x4.wgsl.
@@ -9,6 +10,7 @@ pub const FAMILY: Family = Family {
     file: "deconv4x4.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4,

@@ -4,6 +4,7 @@
 //! `Winograd` plans; `Direct` plans keep deconv4x4.wgsl.
 
 use super::pack::LaneMap;
+use super::storage::Halves;
 use super::tiled::OUT_CHANNELS;
 use super::{EntryPoint, Family, Kernel, LayoutKind};
 use crate::model::LayerKind;
@@ -15,6 +16,7 @@ pub const FAMILY: Family = Family {
     file: "deconv4x4_tiled.wgsl",
     defines: &[],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4Tiled,
@@ -28,6 +30,7 @@ pub const CHANNELS_12: Family = Family {
     file: "deconv4x4_tiled.wgsl",
     defines: &["CHANNELS_12"],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4Tiled12,

@@ -2,6 +2,7 @@
 //! reference variant (the OPM and the DRM in `Direct` plans), and the OPM head
 //! (`conv3x3_mask_head`, which writes σ(logit) into lane M of the packed frame). Its weight layout is also the deconvolution's.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::pack::{groups, LaneMap};
@@ -14,6 +15,7 @@ pub const FAMILY: Family = Family {
     file: "conv3x3.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {
@@ -39,6 +41,7 @@ pub const MASK_HEAD: Family = Family {
     file: "conv3x3.wgsl",
     defines: &["MASK_HEAD"],
     storage: false,
+    halves: Halves::INPUT,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3MaskHead,

@@ -1,6 +1,7 @@
 //! Fusion and crop (fuse.wgsl; the maths is `fuse_pixel` in shaders/common.wgsl, shared with
 //! resample.wgsl's upsampling fusion): three frame-sized R32Float textures.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::{EntryPoint, Family, Kernel, LayoutKind};
@@ -10,6 +11,7 @@ pub const FAMILY: Family = Family {
     file: "fuse.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Fuse,

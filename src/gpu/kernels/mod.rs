@@ -28,6 +28,8 @@ mod tests;
 use crate::gpu::subgroups::Subgroups;
 use std::borrow::Cow;
 
+use std::collections::HashMap;
+pub use storage::Halves;
 use storage::StorageWords;
 
 /// Which pipeline a dispatch uses (each is one [`EntryPoint`] of one [`Family`]).
@@ -110,6 +112,13 @@ impl Kernel {
     /// How many kernels there are (the pipeline table's length).
     const COUNT: usize = Kernel::FuseUpsampled as usize + 1;
 
+    /// The activation bindings its family's shader can take in f16 ([`Family::halves`]).
+    pub fn accepted_halves(self) -> Halves {
+        families()
+            .find(|f| f.entry_points.iter().any(|e| e.kernel == self))
+            .map_or(Halves::NONE, |f| f.halves)
+    }
+
     /// The variant of an input-reading kernel for texture or buffer maps.
     pub fn for_inputs(self, textures: bool) -> Self {
         match (self, textures) {
@@ -184,6 +193,10 @@ pub struct Family {
     /// `STORAGE_U64` where the kernels use [`StorageWords::U64`]; the other families compile
     /// the same source whatever the word size.
     pub storage: bool,
+    /// The activation bindings the module can take in f16: its source reads `INPUT_F16`,
+    /// `OUTPUT_F16` and `EXTRA_F16` for these ([`Halves`]; every storage family, and the OPM
+    /// head's input).
+    pub halves: Halves,
     /// The module uses subgroup operations (compiled only where [`supports_tiled`] holds).
     pub needs_subgroups: bool,
     /// Its pipelines.
@@ -194,24 +207,34 @@ pub struct Family {
 const STORAGE_U64: &str = "STORAGE_U64";
 
 impl Family {
-    /// The defines of the module for `words` (never `Auto`): the row's, and `STORAGE_U64` for a
-    /// storage family on 64-bit words.
-    pub fn defines(&self, words: StorageWords) -> Vec<&'static str> {
+    /// The defines of the module for `words` (never `Auto`) and `halves` (within
+    /// [`Family::halves`]): the row's, `STORAGE_U64` for a storage family on 64-bit words, and
+    /// one per f16 binding.
+    pub fn defines(&self, words: StorageWords, halves: Halves) -> Vec<&'static str> {
+        assert!(
+            halves.within(self.halves),
+            "{} cannot take {halves:?} in f16",
+            self.file
+        );
         let u64 = self.storage && words == StorageWords::U64;
         let storage = u64.then_some(STORAGE_U64);
-        self.defines.iter().copied().chain(storage).collect()
+        let defines = self.defines.iter().copied().chain(storage);
+        defines.chain(halves.defines()).collect()
     }
 
-    /// The assembled WGSL of the module for `words`.
-    pub fn source(&self, words: StorageWords) -> String {
-        compose::compose(self.file.trim_end_matches(".wgsl"), &self.defines(words))
+    /// The assembled WGSL of the module for `words` and `halves`.
+    pub fn source(&self, words: StorageWords, halves: Halves) -> String {
+        compose::compose(
+            self.file.trim_end_matches(".wgsl"),
+            &self.defines(words, halves),
+        )
     }
 
     /// The module's label: `dgor.shader.<file>` and its defines in lower case, dot-separated
-    /// (`dgor.shader.winograd_output.pixel_pairs.storage_u64`).
-    pub fn label(&self, words: StorageWords) -> String {
+    /// (`dgor.shader.winograd_output.pixel_pairs.storage_u64.output_f16`).
+    pub fn label(&self, words: StorageWords, halves: Halves) -> String {
         let name = self.file.trim_end_matches(".wgsl");
-        let defines = self.defines(words);
+        let defines = self.defines(words, halves);
         let variant = defines.iter().map(|d| format!(".{}", d.to_lowercase()));
         format!("dgor.shader.{name}{}", variant.collect::<String>())
     }
@@ -248,15 +271,29 @@ pub fn families() -> impl Iterator<Item = &'static Family> {
 /// Shader sources, assembled from the files embedded at compile time, so the binary needs no
 /// files at run time.
 pub mod source {
+    #[cfg(test)]
+    use super::Halves;
+
     /// Every module the engine can compile, labelled, for validation tests: each family row for
-    /// each word size it is assembled for (the profiling side's FMA-peak kernel is
-    /// `bench::FMA_PEAK_SOURCE`).
+    /// each word size it is assembled for and each set of f16 bindings it accepts (the profiling
+    /// side's FMA-peak kernel is `bench::FMA_PEAK_SOURCE`).
     #[cfg(test)]
     pub fn all() -> impl Iterator<Item = (String, String)> {
         super::families().flat_map(|f| {
-            f.word_sizes()
-                .iter()
-                .map(|&words| (f.label(words), f.source(words)))
+            let halves: Vec<Halves> = (0..8u8)
+                .map(|bits| Halves {
+                    input: bits & 1 != 0,
+                    output: bits & 2 != 0,
+                    extra: bits & 4 != 0,
+                })
+                .filter(|h| h.within(f.halves))
+                .collect();
+            f.word_sizes().iter().flat_map(move |&words| {
+                let halves = halves.clone();
+                halves
+                    .into_iter()
+                    .map(move |h| (f.label(words, h), f.source(words, h)))
+            })
         })
     }
 }
@@ -363,6 +400,10 @@ pub struct Kernels {
     pub layouts: Layouts,
     /// Indexed by `Kernel as usize`; `None` only for subgroup kernels on devices without them.
     pipelines: Vec<Option<wgpu::ComputePipeline>>,
+    /// The f16 variants a half-precision plan dispatches ([`Kernels::add_half_variants`]).
+    half_pipelines: HashMap<(Kernel, Halves), wgpu::ComputePipeline>,
+    /// One per [`LayoutKind`], for variants compiled later.
+    pipeline_layouts: Vec<wgpu::PipelineLayout>,
     subgroups: Subgroups,
     storage_words: StorageWords,
 }
@@ -435,13 +476,31 @@ fn pipeline_layouts(device: &wgpu::Device, layouts: &Layouts) -> Vec<wgpu::Pipel
         .collect()
 }
 
+/// The shader module of `family` for `words` and `halves`, labelled.
+fn module(
+    device: &wgpu::Device,
+    family: &Family,
+    words: StorageWords,
+    halves: Halves,
+) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(&family.label(words, halves)),
+        source: wgpu::ShaderSource::Wgsl(Cow::Owned(family.source(words, halves))),
+    })
+}
+
 fn pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     layout: &wgpu::PipelineLayout,
     entry: &str,
+    halves: Halves,
 ) -> wgpu::ComputePipeline {
-    let label = format!("dgor.pipeline.{entry}");
+    let variant: String = halves
+        .defines()
+        .map(|d| format!(".{}", d.to_lowercase()))
+        .collect();
+    let label = format!("dgor.pipeline.{entry}{variant}");
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(&label),
         layout: Some(layout),
@@ -463,22 +522,41 @@ impl Kernels {
         let mut pipelines: Vec<Option<wgpu::ComputePipeline>> =
             (0..Kernel::COUNT).map(|_| None).collect();
         for family in families().filter(|f| tiled || !f.needs_subgroups) {
-            let source = family.source(storage_words);
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&family.label(storage_words)),
-                source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)),
-            });
+            let module = module(device, family, storage_words, Halves::NONE);
             for entry in family.entry_points {
                 let layout = &pipeline_layouts[entry.layout as usize];
                 pipelines[entry.kernel as usize] =
-                    Some(pipeline(device, &module, layout, entry.name));
+                    Some(pipeline(device, &module, layout, entry.name, Halves::NONE));
             }
         }
         Self {
             layouts,
             pipelines,
+            half_pipelines: HashMap::new(),
+            pipeline_layouts,
             subgroups,
             storage_words,
+        }
+    }
+
+    /// Compiles the f16 variants among `variants` that are not compiled yet: each (kernel, the
+    /// bindings it holds in f16) a half-precision plan dispatches (`selection::half_variants`).
+    /// A kernel whose family cannot take those bindings in f16 is a bug in the selection.
+    pub fn add_half_variants(&mut self, device: &wgpu::Device, variants: &[(Kernel, Halves)]) {
+        for &(kernel, halves) in variants {
+            if halves.is_none() || self.half_pipelines.contains_key(&(kernel, halves)) {
+                continue;
+            }
+            let (family, entry) = families()
+                .find_map(|f| {
+                    let entry = f.entry_points.iter().find(|e| e.kernel == kernel)?;
+                    Some((f, entry))
+                })
+                .expect("every kernel has a family row");
+            let module = module(device, family, self.storage_words, halves);
+            let layout = &self.pipeline_layouts[entry.layout as usize];
+            let pipeline = pipeline(device, &module, layout, entry.name, halves);
+            self.half_pipelines.insert((kernel, halves), pipeline);
         }
     }
 
@@ -497,9 +575,11 @@ impl Kernels {
     /// compiled.
     ///
     /// [`ConvAlgorithm`]: crate::ConvAlgorithm
-    pub fn pipeline(&self, kernel: Kernel) -> &wgpu::ComputePipeline {
-        self.pipelines[kernel as usize]
-            .as_ref()
-            .expect("plans dispatch only kernels the device compiled")
+    pub fn pipeline(&self, kernel: Kernel, halves: Halves) -> &wgpu::ComputePipeline {
+        match halves.is_none() {
+            true => self.pipelines[kernel as usize].as_ref(),
+            false => self.half_pipelines.get(&(kernel, halves)),
+        }
+        .expect("plans dispatch only kernels the device compiled")
     }
 }

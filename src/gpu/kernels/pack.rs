@@ -1,6 +1,7 @@
 //! Normalising and padding the frame into the packed canvas (pack.wgsl): each canvas pixel is
 //! two vec4, `[r g b d]` and `[s M 0 0]`. Also the input-lane maps of the layers that read it.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::{EntryPoint, Family, Kernel, LayoutKind};
@@ -10,6 +11,7 @@ pub const FAMILY: Family = Family {
     file: "pack.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

@@ -1,6 +1,7 @@
 //! The separable position tables (position.wgsl): `Hp×N` row values then `Wp×N` column
 //! values, computed once per plan.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::{EntryPoint, Family, Kernel, LayoutKind};
@@ -10,6 +11,7 @@ pub const FAMILY: Family = Family {
     file: "position.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Position,

@@ -2,6 +2,7 @@
 //! workgroup of [`PIXELS_PER_WORKGROUP`] pixels, pass 2 folds them into (μS, μD, nS, nD); then,
 //! for checkpoints that align the depth (§2 step 3b), the passes of the robust affine fit.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::{EntryPoint, Family, Kernel, LayoutKind};
@@ -11,6 +12,7 @@ pub const FAMILY: Family = Family {
     file: "reduce.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

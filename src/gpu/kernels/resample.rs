@@ -1,6 +1,7 @@
 //! Half-resolution mode (resample.wgsl, ARCHITECTURE.md "Half-resolution mode"): the packed
 //! canvas's 2×2 means, and the fusion that upsamples M, K and B bilinearly.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::{EntryPoint, Family, Kernel, LayoutKind};
@@ -10,6 +11,7 @@ pub const FAMILY: Family = Family {
     file: "resample.wgsl",
     defines: &[],
     storage: false,
+    halves: Halves::NONE,
     needs_subgroups: false,
     entry_points: &[
         EntryPoint {

@@ -42,3 +42,70 @@ impl StorageWords {
         }
     }
 }
+
+/// Which activation bindings of a convolution dispatch hold f16 (shaders/storage_f16.wgsl): the
+/// input (binding 2), the output (3) and the extra tensor (4). Each one set adds its define
+/// (`INPUT_F16`, `OUTPUT_F16`, `EXTRA_F16`) to the module and halves that tensor's bytes per
+/// channel group (8 instead of 16). [`Halves::NONE`] is the f32 engine.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Halves {
+    /// Binding 2 is f16.
+    pub input: bool,
+    /// Binding 3 is f16.
+    pub output: bool,
+    /// Binding 4 is f16.
+    pub extra: bool,
+}
+
+impl Halves {
+    /// Every binding in f32.
+    pub const NONE: Self = Self {
+        input: false,
+        output: false,
+        extra: false,
+    };
+
+    /// Every activation binding may be f16 (what a storage-prelude family accepts).
+    pub const ALL: Self = Self {
+        input: true,
+        output: true,
+        extra: true,
+    };
+
+    /// Only the input in f16.
+    pub const INPUT: Self = Self {
+        input: true,
+        output: false,
+        extra: false,
+    };
+
+    /// Only the output in f16.
+    pub const OUTPUT: Self = Self {
+        input: false,
+        output: true,
+        extra: false,
+    };
+
+    /// No binding is f16.
+    pub fn is_none(self) -> bool {
+        self == Self::NONE
+    }
+
+    /// Every binding `self` puts in f16, `other` allows.
+    pub fn within(self, other: Self) -> bool {
+        (!self.input || other.input)
+            && (!self.output || other.output)
+            && (!self.extra || other.extra)
+    }
+
+    /// The shader defines, in binding order.
+    pub fn defines(self) -> impl Iterator<Item = &'static str> {
+        [
+            (self.input, "INPUT_F16"),
+            (self.output, "OUTPUT_F16"),
+            (self.extra, "EXTRA_F16"),
+        ]
+        .into_iter()
+        .filter_map(|(on, define)| on.then_some(define))
+    }
+}

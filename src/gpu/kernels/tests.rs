@@ -10,7 +10,7 @@ use super::pack::PackParams;
 use super::position::PositionParams;
 use super::reduce::ReduceParams;
 use super::resample::ResampleParams;
-use super::storage::StorageWords;
+use super::storage::{Halves, StorageWords};
 use super::winograd::WinogradParams;
 use super::{families, source, Family, LayoutKind, PARAMS_BINDING_SIZE};
 
@@ -28,8 +28,8 @@ fn parse(name: &str, src: &str) -> naga::Module {
 
 /// A family row's module on 32-bit storage words, with its label.
 fn module(family: &Family) -> (String, naga::Module) {
-    let label = family.label(StorageWords::F32);
-    let module = parse(&label, &family.source(StorageWords::F32));
+    let label = family.label(StorageWords::F32, Halves::NONE);
+    let module = parse(&label, &family.source(StorageWords::F32, Halves::NONE));
     (label, module)
 }
 
@@ -50,16 +50,51 @@ fn every_assembled_variant_validates() {
     labels.sort();
     labels.dedup();
     assert_eq!(labels.len(), count, "two variants share a label");
-    let storage_rows = families().filter(|f| f.storage).count();
-    assert_eq!(count, families().count() + storage_rows);
+    let subsets = |h: Halves| 1usize << [h.input, h.output, h.extra].iter().filter(|&&b| b).count();
+    let expected: usize = families()
+        .map(|f| f.word_sizes().len() * subsets(f.halves))
+        .sum();
+    assert_eq!(count, expected);
+}
+
+#[test]
+fn each_f16_define_puts_its_binding_in_half_precision() {
+    let cases = [
+        (
+            Halves::INPUT,
+            "binding(2) var<storage, read> input: array<vec2<u32>>",
+        ),
+        (
+            Halves::OUTPUT,
+            "binding(3) var<storage, read_write> output: array<vec2<u32>>",
+        ),
+        (
+            Halves {
+                extra: true,
+                ..Halves::NONE
+            },
+            "binding(4) var<storage, read> extra: array<vec2<u32>>",
+        ),
+    ];
+    for family in families().filter(|f| !f.halves.is_none()) {
+        for &words in family.word_sizes() {
+            for (halves, declaration) in cases.iter().filter(|(h, _)| h.within(family.halves)) {
+                let f16 = family.source(words, *halves);
+                let f32 = family.source(words, Halves::NONE);
+                let label = family.label(words, *halves);
+                assert!(f16.contains(declaration), "{label}: no `{declaration}`");
+                assert!(!f32.contains(declaration), "{}", family.file);
+            }
+        }
+    }
 }
 
 #[test]
 fn every_entry_point_of_the_table_exists_in_its_variants() {
     for family in families() {
         for &words in family.word_sizes() {
-            let label = family.label(words);
-            let module = parse(&label, &family.source(words));
+            let label = family.label(words, Halves::NONE);
+            let module = parse(&label, &family.source(words, Halves::NONE));
             for entry in family.entry_points {
                 assert!(
                     module.entry_points.iter().any(|e| e.name == entry.name),
@@ -75,8 +110,8 @@ fn every_entry_point_of_the_table_exists_in_its_variants() {
 #[test]
 fn the_storage_define_chooses_the_word_size() {
     for family in families().filter(|f| f.storage) {
-        let f32 = family.source(StorageWords::F32);
-        let u64 = family.source(StorageWords::U64);
+        let f32 = family.source(StorageWords::F32, Halves::NONE);
+        let u64 = family.source(StorageWords::U64, Halves::NONE);
         assert!(
             f32.contains("array<vec4<f32>>") && !f32.contains("array<vec2<u64>>"),
             "{}",
@@ -118,8 +153,8 @@ fn check_layout(file: &str, src: &str, struct_name: &str, size: usize, members: 
 
 /// `check_layout` on a family row's module.
 fn check_family(family: &Family, struct_name: &str, size: usize, members: &[(&str, usize)]) {
-    let label = family.label(StorageWords::F32);
-    let source = family.source(StorageWords::F32);
+    let label = family.label(StorageWords::F32, Halves::NONE);
+    let source = family.source(StorageWords::F32, Halves::NONE);
     check_layout(&label, &source, struct_name, size, members);
 }
 

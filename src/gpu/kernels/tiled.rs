@@ -5,6 +5,7 @@
 //! (conv3x3_tiled_head.wgsl), 4×4 pixels × its 2 channels.
 
 use super::pack::LaneMap;
+use super::storage::Halves;
 use super::{EntryPoint, Family, Kernel, LayoutKind};
 use crate::model::{LayerKind, LayerSpec};
 use crate::weights::FoldedLayer;
@@ -15,6 +16,7 @@ pub const FAMILY: Family = Family {
     file: "conv3x3_tiled.wgsl",
     defines: &[],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[
         EntryPoint {
@@ -35,6 +37,7 @@ pub const OPM_INPUT: Family = Family {
     file: "conv3x3_tiled.wgsl",
     defines: &["OPM_INPUT"],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3Tiled16OpmInput,
@@ -48,6 +51,7 @@ pub const OPM_INPUT_PAIRED: Family = Family {
     file: "conv3x3_tiled.wgsl",
     defines: &["OPM_INPUT", "PIXEL_PAIRS"],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3Tiled16OpmInputPaired,
@@ -61,6 +65,7 @@ pub const HEAD: Family = Family {
     file: "conv3x3_tiled_head.wgsl",
     defines: &[],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3TiledHead,

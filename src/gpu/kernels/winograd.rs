@@ -3,6 +3,7 @@
 //! (winograd_gemm.wgsl), output transform (winograd_output.wgsl), sharing
 //! winograd_common.wgsl (ARCHITECTURE.md "Kernels"). `U = G·g·Gᵀ` is computed here on the host in f64.
 
+use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
 
 use super::pack::LaneMap;
@@ -15,6 +16,7 @@ pub const INPUT: Family = Family {
     file: "winograd_input.wgsl",
     defines: &[],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradInput,
@@ -28,6 +30,7 @@ pub const INPUT_PAIRED: Family = Family {
     file: "winograd_input.wgsl",
     defines: &["PIXEL_PAIRS"],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradInputPaired,
@@ -41,6 +44,7 @@ pub const GEMM: Family = Family {
     file: "winograd_gemm.wgsl",
     defines: &[],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[
         EntryPoint {
@@ -61,6 +65,7 @@ pub const OUTPUT: Family = Family {
     file: "winograd_output.wgsl",
     defines: &[],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradOutput,
@@ -74,6 +79,7 @@ pub const OUTPUT_PAIRED: Family = Family {
     file: "winograd_output.wgsl",
     defines: &["PIXEL_PAIRS"],
     storage: true,
+    halves: Halves::ALL,
     needs_subgroups: true,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradOutputPaired,

@@ -16,7 +16,7 @@ use crate::gpu::kernels::position::PositionParams;
 use crate::gpu::kernels::reduce::{ReduceParams, PIXELS_PER_WORKGROUP};
 use crate::gpu::kernels::resample::ResampleParams;
 use crate::gpu::kernels::winograd::{WinogradParams, TILE as WINOGRAD_TILE};
-use crate::gpu::kernels::{fuse, pack, position, resample, winograd, Kernel};
+use crate::gpu::kernels::{fuse, pack, position, resample, winograd, Halves, Kernel};
 use crate::gpu::selection::{self, Capabilities, Grid, LayerKernel, Passes};
 use crate::gpu::weights::{DeviceWeights, LayerSlot};
 use crate::model::{DepthAlignment, LayerId, LayerKind, LayerSpec};
@@ -82,6 +82,7 @@ impl<'a> Emitter<'a> {
             step: Step::PositionTables,
             label: "position tables".into(),
             kernel: Kernel::Position,
+            halves: Halves::NONE,
             binding: Binding::Plan(GroupId::Position),
             params_offset: self.params.push(&params),
             workgroups: position::workgroups((network.height + network.width) * per_axis),
@@ -104,6 +105,7 @@ impl<'a> Emitter<'a> {
         });
         let input = |kernel, binding, params_offset, workgroups| Work {
             kernel,
+            halves: Halves::NONE,
             binding,
             params_offset,
             workgroups,
@@ -192,6 +194,7 @@ impl<'a> Emitter<'a> {
         }));
         let work = Work {
             kernel: Kernel::DownsampleFrame,
+            halves: Halves::NONE,
             binding: Binding::Plan(GroupId::Downsample),
             params_offset: slot.0,
             workgroups: resample::downsample_workgroups(network.width, network.height),
@@ -269,6 +272,7 @@ impl<'a> Emitter<'a> {
         let out_rows = rows.output.len();
         let work = Work {
             kernel,
+            halves: layer.kernel.halves,
             binding: Binding::Plan(group),
             params_offset: self.params.push(&params),
             workgroups: grid.workgroups(
@@ -339,9 +343,11 @@ impl<'a> Emitter<'a> {
                 0,
             ];
             let passes = ["input transform", "gemm", "output transform"];
+            let halves = layer.kernel.pass_halves();
             for p in 0..3 {
                 let work = Work {
                     kernel: kernels[p],
+                    halves: halves[p],
                     binding: Binding::Plan(groups[p]),
                     params_offset,
                     workgroups: grids[p],
@@ -393,6 +399,7 @@ impl<'a> Emitter<'a> {
                 let (width, rows) = (output.0, c.rows.len());
                 let work = Work {
                     kernel,
+                    halves: chosen.kernel.halves,
                     binding: Binding::Plan(GroupId::Drm(layer, chunk)),
                     params_offset: self.params.push(&params),
                     workgroups: grid.workgroups(width, c.rows.start, rows, slot.cout_groups),
@@ -430,6 +437,7 @@ impl<'a> Emitter<'a> {
             };
             let work = Work {
                 kernel,
+                halves: Halves::NONE,
                 binding: Binding::Plan(GroupId::Fuse(chunk)),
                 params_offset,
                 workgroups: fuse::workgroups(frame.width, c.rows.len()),
@@ -461,6 +469,7 @@ struct LayerRows {
 /// A dispatch without its id and label.
 struct Work {
     kernel: Kernel,
+    halves: Halves,
     binding: Binding,
     params_offset: u32,
     workgroups: [u32; 3],
@@ -473,6 +482,7 @@ impl Work {
             step,
             label,
             kernel: self.kernel,
+            halves: self.halves,
             binding: self.binding,
             params_offset: self.params_offset,
             workgroups: self.workgroups,

@@ -29,7 +29,8 @@ pub use layout::WINOGRAD_SCRATCH_BYTES;
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::storage::StorageWords;
-use super::kernels::{tiled, Kernel, Kernels};
+use super::kernels::{tiled, Halves, Kernel, Kernels};
+use super::precision::Precision;
 use super::resources::Resources;
 use super::selection::Capabilities;
 use super::weights::DeviceWeights;
@@ -119,6 +120,8 @@ pub struct PlanOptions {
     pub half_resolution: bool,
     /// Run the DRM even where its head is constant (then K and B are written once instead).
     pub run_constant_drm: bool,
+    /// The OPM's precision, as the Refiner resolved it (`selection::half_precision`).
+    pub precision: Precision,
 }
 
 /// What a dispatch computes: a structured id for profiling and labels, never parsed from text.
@@ -174,6 +177,8 @@ pub struct Dispatch {
     pub label: String,
     /// The pipeline.
     pub kernel: super::kernels::Kernel,
+    /// Which of its activation bindings are f16 (the pipeline is the kernel's variant for them).
+    pub halves: super::kernels::Halves,
     /// Which bind group it uses.
     pub binding: Binding,
     /// Dynamic offset of its parameters in the uniform buffer.
@@ -216,6 +221,8 @@ pub struct PlanSummary {
     pub conv_algorithm: ConvAlgorithm,
     /// The word size of the tiled and Winograd kernels' storage accesses (never `Auto`).
     pub storage_words: StorageWords,
+    /// The OPM's precision.
+    pub precision: Precision,
     /// The network's resolution.
     pub resolution: Resolution,
     /// Bytes of every device buffer and texture the plan owns.
@@ -240,6 +247,8 @@ pub(crate) struct Plan {
     pub conv_algorithm: ConvAlgorithm,
     /// The word size the tiled and Winograd kernels were compiled with (never `Auto`).
     pub storage_words: StorageWords,
+    /// The OPM's precision.
+    pub precision: Precision,
     /// Bytes of all device buffers this plan owns.
     pub device_bytes: u64,
     /// Where each frame's results land.
@@ -278,6 +287,7 @@ impl Plan {
         let caps = Capabilities {
             algorithm: conv_algorithm,
             position_channels_per_axis: ctx.weights.config.position_channels_per_axis,
+            precision: options.precision,
         };
         let opm = ChosenLayer::network(opm_layers(&ctx.weights.config), caps);
         let drm = ChosenLayer::network(drm_layers(), caps);
@@ -340,6 +350,7 @@ impl Plan {
             layout,
             conv_algorithm,
             storage_words: ctx.kernels.storage_words(),
+            precision: options.precision,
             device_bytes: alloc.bytes,
             outputs,
             dispatches,
@@ -430,7 +441,7 @@ impl Plan {
         // `current` is the pipeline last set on the pass: consecutive dispatches of one kernel
         // (a layer's bands and chunks) set it once.
         let work = |pass: &mut wgpu::ComputePass<'_>,
-                    current: &mut Option<Kernel>,
+                    current: &mut Option<(Kernel, Halves)>,
                     dispatch: &Dispatch| {
             let (kernel, group) = match dispatch.binding {
                 Binding::Plan(id) => (dispatch.kernel, self.bind_groups.get(id)),
@@ -439,9 +450,10 @@ impl Plan {
                     (dispatch.kernel.for_inputs(textures), &inputs.pack[chunk])
                 }
             };
-            if *current != Some(kernel) {
-                pass.set_pipeline(kernels.pipeline(kernel));
-                *current = Some(kernel);
+            let pipeline = (kernel, dispatch.halves);
+            if *current != Some(pipeline) {
+                pass.set_pipeline(kernels.pipeline(kernel, dispatch.halves));
+                *current = Some(pipeline);
             }
             pass.set_bind_group(0, group, &[dispatch.params_offset]);
             let [x, y, z] = dispatch.workgroups;
@@ -493,6 +505,7 @@ impl Plan {
             band_count: layout.band_count,
             conv_algorithm: self.conv_algorithm,
             storage_words: self.storage_words,
+            precision: self.precision,
             resolution: if layout.half_resolution {
                 Resolution::Half
             } else {
@@ -572,7 +585,7 @@ fn compute_position_tables(ctx: &PlanContext<'_>, groups: &PlanBindGroups, dispa
             label: Some("dgor.plan.position"),
             timestamp_writes: None,
         });
-        pass.set_pipeline(ctx.kernels.pipeline(dispatch.kernel));
+        pass.set_pipeline(ctx.kernels.pipeline(dispatch.kernel, dispatch.halves));
         pass.set_bind_group(0, groups.get(GroupId::Position), &[dispatch.params_offset]);
         let [x, y, z] = dispatch.workgroups;
         pass.dispatch_workgroups(x, y, z);

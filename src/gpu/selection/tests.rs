@@ -14,6 +14,7 @@ fn caps(algorithm: ConvAlgorithm, per_axis: usize) -> Capabilities {
     Capabilities {
         algorithm,
         position_channels_per_axis: per_axis,
+        precision: Precision::F32,
     }
 }
 
@@ -154,5 +155,62 @@ fn direct_plans_use_no_subgroup_kernel() {
             assert_eq!(k.weights, WeightLayout::Direct);
             assert!(k.kernels().iter().all(|k| !subgroup_kernels.contains(k)));
         }
+    }
+}
+
+#[test]
+fn f16_plans_run_the_f32_kernels_with_the_opm_tensors_between_layers_in_f16() {
+    let config = ModelConfig::default();
+    for algorithm in [ConvAlgorithm::Tiled, ConvAlgorithm::Winograd] {
+        let half = Capabilities {
+            precision: Precision::F16,
+            ..caps(algorithm, 4)
+        };
+        let opm = opm_layers(&config);
+        let f16 = network_kernels(&opm, half);
+        let f32 = network_kernels(&opm, caps(algorithm, 4));
+        let last = opm.len() - 1;
+        for (l, (a, b)) in f16.iter().zip(&f32).enumerate() {
+            assert_eq!((a.passes, a.weights), (b.passes, b.weights), "layer {l}");
+            assert!(b.halves.is_none());
+            // Block 0 reads the packed frame (f32); the head writes M into it (f32).
+            assert_eq!(a.halves.input, l != 0, "layer {l}");
+            assert_eq!(a.halves.output, l != last, "layer {l}");
+            assert!(!a.halves.extra);
+        }
+        for k in network_kernels(&drm_layers(), half) {
+            assert!(k.halves.is_none(), "the DRM stays f32: {k:?}");
+        }
+        let variants = half_precision(algorithm, &config).expect("f16 runs");
+        let dispatched: Vec<(Kernel, Halves)> = f16
+            .iter()
+            .flat_map(LayerKernel::variants)
+            .filter(|(_, h)| !h.is_none())
+            .collect();
+        for v in &dispatched {
+            assert!(variants.contains(v), "{algorithm:?}: {v:?} is not compiled");
+        }
+        for (k, h) in &variants {
+            assert!(dispatched.contains(&(*k, *h)), "{algorithm:?}: {k:?} {h:?} unused");
+            assert!(h.within(k.accepted_halves()), "{k:?} cannot take {h:?}");
+        }
+        // The Winograd GEMM's V and M stay f32.
+        for k in f16.iter().filter(|k| k.is_winograd()) {
+            assert!(k.pass_halves()[1].is_none());
+        }
+    }
+}
+
+#[test]
+fn f16_cannot_run_on_the_direct_kernels() {
+    let config = ModelConfig::default();
+    assert!(half_precision(ConvAlgorithm::Direct, &config).is_err());
+    let two = ModelConfig {
+        position_channels_per_axis: 2,
+        ..config
+    };
+    for algorithm in [ConvAlgorithm::Tiled, ConvAlgorithm::Winograd] {
+        let why = half_precision(algorithm, &two).expect_err("block 0 runs direct");
+        assert!(why.contains("opm.blocks.0"), "{why}");
     }
 }

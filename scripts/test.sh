@@ -54,18 +54,19 @@ if [ -z "${GALLIUM_OVERRIDE_CPU_CAPS:-}" ]; then
 fi
 cargo test --release "${packages[@]}"
 # The cooperative-matrix tests on Mesa 26 lavapipe, which offers VK_KHR_cooperative_matrix (the
-# host's Mesa 25 does not, so there they skip): built above, run inside the chroot of
-# scripts/setup-mesa26.sh at llvmpipe's default width, where skipping is a failure. A few
-# seconds once the chroot exists; building it takes 1–2 min and ~510 MB.
+# host's Mesa 25 does not, so there they skip): the kernel alone (coop_conv) and every f16 plan
+# variant, the cooperative ones at tile edges 8 and 16 included (precision_f16), built above and
+# run inside the chroot of scripts/setup-mesa26.sh at llvmpipe's default width, where skipping
+# is a failure. About a minute once the chroot exists; building it takes 1–2 min and ~510 MB.
 if [ "${DGOR_SKIP_MESA26:-0}" != 1 ]; then
   scripts/setup-mesa26.sh
   coop_tests=$(cargo test --release "${packages[@]}" --no-run --message-format=json 2>/dev/null |
     python3 -c 'import json, sys
 for m in map(json.loads, sys.stdin):
-    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "coop_conv" and m.get("executable"):
+    if m.get("reason") == "compiler-artifact" and m["target"]["name"] in ("coop_conv", "precision_f16") and m.get("executable"):
         print(m["executable"])')
   if [ -z "$coop_tests" ]; then
-    echo "test.sh: no coop_conv test binary was built" >&2
+    echo "test.sh: no coop_conv or precision_f16 test binary was built" >&2
     exit 1
   fi
   echo "test.sh: the cooperative-matrix tests on Mesa 26 lavapipe (scripts/in-mesa26.sh)" >&2

@@ -1,8 +1,9 @@
-// A 3×3 convolution (stride 1, zero padding 1) as an implicit GEMM on cooperative matrices:
-// f16 activations and weights, products summed in f32, bias and LeakyReLU in f32.
+// A 3×3 convolution (stride 1, zero padding 1) as an implicit GEMM on cooperative matrices, for
+// the OPM blocks of a half-precision plan (`ConvAlgorithm::Cooperative`): f16 activations and
+// weights, products summed in f32, bias and LeakyReLU in f32, the output rounded to f16.
 //
-// Keep in sync with src/gpu/coop.rs (`Conv3x3CoopParams`, the weight packing, the workgroup
-// count, the tile-edge substitution), checked by its naga tests.
+// Keep in sync with src/gpu/coop.rs (the weight packing, the workgroup count, the tile-edge
+// define), checked by its naga tests.
 //
 // One workgroup is one subgroup (`LANES` lanes, the adapter's subgroup size: a subgroup-scope
 // matrix is spread over one subgroup's lanes) and computes one E×E tile of the output: E
@@ -13,15 +14,20 @@
 // The accumulator starts at the bias, goes through workgroup memory once at the end, and each
 // lane applies LeakyReLU and stores the pixels inside the image.
 //
-// Layouts (row-major, channel innermost): input `[y][x][ci]` f16, output `[y][x][co]` f32,
-// weights `[tap = 3·dy + dx][ci][co]` f16, bias `[co]` f32. `cin` and `cout` are multiples of
-// E and at most MAX_CIN (input); every matrix row then starts 16-byte aligned, as
+// Layouts. The tensors are the plan's (shaders/storage_f16.wgsl): row-major pixels of `groups`
+// channel groups, f16 channels innermost, so `[row][x][c]` with row 0 the buffer's first row
+// (canvas row `in_row0` of the input, `out_buf_row0` of the output). The weights sit in the
+// packed weights buffer at vec4 `weight_offset`, that is f16 `8 · weight_offset`:
+// `[tap = 3·dy + dx][ci][co]`, then each output channel's bias as two f16 whose sum is the f32
+// bias to 2⁻²² relative or 3e-8 absolute (a high part and the remainder). `cin` and `cout` (4 × their groups) are
+// multiples of E and at most MAX_CIN (input); every matrix row then starts 16-byte aligned, as
 // VK_KHR_cooperative_matrix requires of a load's pointer and stride.
 //
 // The tile edge E is 8, or 16 where the host defines TILE_16 (src/gpu/coop.rs).
 
 enable f16;
 enable wgpu_cooperative_matrix;
+#import common
 
 #ifdef TILE_16
 const TILE: u32 = 16u;
@@ -41,54 +47,52 @@ override LANES: u32 = 8u;
 const MAX_CIN: u32 = 128u;
 // Pixels of one input row the tile reads: its E and one either side.
 const PATCH_PIXELS: u32 = TILE + 2u;
-// LeakyReLU's negative slope (docs/MODEL.md; `model::LEAKY_SLOPE` on the host).
-const LEAKY_SLOPE: f32 = 0.1;
 
-// Keep in sync with `Conv3x3CoopParams` in src/gpu/coop.rs.
-struct Conv3x3CoopParams {
-    width: u32,
-    height: u32,
-    cin: u32,
-    cout: u32,
-}
-
-@group(0) @binding(0) var<uniform> params: Conv3x3CoopParams;
+// ConvParams: shaders/common.wgsl.
+@group(0) @binding(0) var<uniform> params: ConvParams;
 @group(0) @binding(1) var<storage, read> weights: array<f16>;
-@group(0) @binding(2) var<storage, read> bias: array<f32>;
-@group(0) @binding(3) var<storage, read> input: array<f16>;
-@group(0) @binding(4) var<storage, read_write> output: array<f32>;
+@group(0) @binding(2) var<storage, read> input: array<f16>;
+@group(0) @binding(3) var<storage, read_write> output: array<f16>;
 
 // The 3 input rows × PATCH_PIXELS pixels × cin channels of the tile, `[row][pixel][ci]`.
 var<workgroup> input_rows: array<f16, 3u * PATCH_PIXELS * MAX_CIN>;
 // The bias rows the accumulator starts from, then the accumulator, `[pixel][co]`.
 var<workgroup> tile_out: array<f32, TILE * TILE>;
 
-// Workgroups: (ceil(width / E), height, cout / E).
+// Output channel `co`'s bias: the sum of its two f16 parts.
+fn bias(co: u32, weights0: u32, cin: u32, cout: u32) -> f32 {
+    let at = weights0 + 9u * cin * cout + 2u * co;
+    return f32(weights[at]) + f32(weights[at + 1u]);
+}
+
+// Workgroups: (ceil(out_width / E), out_rows, cout / E).
 @compute @workgroup_size(LANES)
 fn conv3x3_coop(
     @builtin(workgroup_id) group: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
     let x0 = group.x * TILE;
-    let y = group.y;
+    let row = params.out_row0 + group.y;
     let n0 = group.z * TILE;
-    let cin = params.cin;
-    let cout = params.cout;
+    let cin = params.cin_groups * 4u;
+    let cout = params.cout_groups * 4u;
+    let weights0 = params.weight_offset * 8u;
 
     let rows_len = 3u * PATCH_PIXELS * cin;
     for (var i = lane; i < rows_len; i += LANES) {
         let c = i % cin;
         let pixel = i / cin;
-        let iy = i32(y + pixel / PATCH_PIXELS) - 1;
+        let iy = i32(row + pixel / PATCH_PIXELS) - 1;
         let ix = i32(x0 + pixel % PATCH_PIXELS) - 1;
         var value = f16(0.0);
-        if iy >= 0 && iy < i32(params.height) && ix >= 0 && ix < i32(params.width) {
-            value = input[(u32(iy) * params.width + u32(ix)) * cin + c];
+        if iy >= 0 && iy < i32(params.in_height) && ix >= 0 && ix < i32(params.in_width) {
+            let at = (u32(iy) - params.in_row0) * params.in_width + u32(ix);
+            value = input[at * cin + c];
         }
         input_rows[i] = value;
     }
     for (var i = lane; i < TILE * TILE; i += LANES) {
-        tile_out[i] = bias[n0 + i % TILE];
+        tile_out[i] = bias(n0 + i % TILE, weights0, cin, cout);
     }
     workgroupBarrier();
 
@@ -97,7 +101,7 @@ fn conv3x3_coop(
         let row0 = (tap / 3u * PATCH_PIXELS + tap % 3u) * cin;
         for (var c0 = 0u; c0 < cin; c0 += TILE) {
             let a = coopLoadT<TileA>(&input_rows[row0 + c0], cin);
-            let b = coopLoadT<TileB>(&weights[(tap * cin + c0) * cout + n0], cout);
+            let b = coopLoadT<TileB>(&weights[weights0 + (tap * cin + c0) * cout + n0], cout);
             acc = coopMultiplyAdd(a, b, acc);
         }
     }
@@ -107,9 +111,13 @@ fn conv3x3_coop(
 
     for (var i = lane; i < TILE * TILE; i += LANES) {
         let x = x0 + i / TILE;
-        if x < params.width {
-            let v = tile_out[i];
-            output[(y * params.width + x) * cout + n0 + i % TILE] = select(LEAKY_SLOPE * v, v, v >= 0.0);
+        if x < params.out_width {
+            var v = tile_out[i];
+            if params.leaky != 0u {
+                v = select(LEAKY_SLOPE * v, v, v >= 0.0);
+            }
+            let at = (row - params.out_buf_row0) * params.out_width + x;
+            output[at * cout + n0 + i % TILE] = f16(v);
         }
     }
 }

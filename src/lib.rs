@@ -176,13 +176,14 @@ pub mod low_level {
     pub use crate::gpu::readback::read_f32;
     /// The subgroup facts the kernel choice uses, and why the subgroup kernels cannot run.
     pub use crate::gpu::{Measured, Subgroups, Unsupported, BROADCAST_LANES};
-    /// The cooperative-matrix 3×3 convolution prototype (shaders/conv3x3_coop.wgsl): its source
-    /// at tile edge 8 or 16, uniform struct, weight packing and workgroup count.
+    /// The cooperative-matrix 3×3 convolution (shaders/conv3x3_coop.wgsl): its source at tile
+    /// edge 8 or 16, weight packing, workgroup count and the edges a device runs.
     pub mod coop {
-        pub use crate::gpu::coop::{
-            pack_weights, runnable_edges, source, Conv3x3CoopParams, ENTRY_POINT, MAX_CIN,
-            TILE_EDGES,
+        pub use crate::gpu::kernels::coop::{
+            pack_halves, runnable_edges, source, workgroups, ENTRY_POINT, MAX_CIN, TILE_EDGES,
         };
+        /// The uniform struct it reads (shaders/common.wgsl's `ConvParams`).
+        pub use crate::gpu::kernels::direct::ConvParams;
     }
 }
 

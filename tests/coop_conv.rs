@@ -1,6 +1,8 @@
 //! The cooperative-matrix 3×3 convolution (shaders/conv3x3_coop.wgsl) at tile edges 8 and 16
 //! against an f64 CPU convolution of the same f16-rounded inputs and weights, on random data at
-//! several channel counts and image sizes that are not multiples of the tile.
+//! several channel counts and image sizes that are not multiples of the tile, bound as a plan
+//! binds it (the layer's ConvParams, the weights at an offset of a larger buffer).
+//! tests/precision_f16.rs runs it in whole plans, in bands too.
 //!
 //! Skips, saying why, where the device has no cooperative matrices; `DGOR_REQUIRE_COOP=1` makes
 //! that a failure (scripts/test.sh sets it inside the Mesa 26 lavapipe chroot). An edge runs
@@ -10,13 +12,15 @@
 //! **Tolerance.** The products of f16 values are exact in f32 (11 × 11 significant bits), so the
 //! only rounding is the f32 sum of the `K = 9·cin` products and the bias, and the store: for
 //! every output, |GPU − f64| ≤ (K + 2)·2⁻²⁴·(Σ|x·w| + |b|), the classic bound on a recursive
-//! sum in any order. LeakyReLU only scales it down.
+//! sum in any order, plus the output's rounding to f16 (half an f16 ulp: 2⁻¹¹ of |value|, or
+//! 2⁻²⁵ below f16's normal range). LeakyReLU only scales it down. The bias is two f16 parts whose
+//! sum is within 2⁻²² of it, inside the bound's |b| term.
 
 use std::time::Instant;
 
 use dgor_gpu::gpu::{cooperative_matrix_unavailable, list_adapters, pick_adapter};
 use dgor_gpu::low_level::coop::{
-    pack_weights, runnable_edges, source, Conv3x3CoopParams, ENTRY_POINT,
+    pack_halves, runnable_edges, source, workgroups, ConvParams, ENTRY_POINT,
 };
 use dgor_gpu::wgpu;
 use dgor_gpu::wgpu::util::DeviceExt;
@@ -174,7 +178,8 @@ impl Layer {
                     }
                     let i = (y * w + x) * cout + co;
                     out[i] = if sum >= 0.0 { sum } else { slope * sum };
-                    bound[i] = terms * unit * magnitude;
+                    let store = (out[i].abs() * f64::powi(2.0, -11)).max(f64::powi(2.0, -25));
+                    bound[i] = terms * unit * magnitude + store;
                 }
             }
         }
@@ -196,13 +201,26 @@ fn run(
     repeat: u32,
 ) -> (Vec<f32>, f64) {
     let device = &coop.gpu.device;
-    let params = Conv3x3CoopParams {
-        width: layer.width as u32,
-        height: layer.height as u32,
-        cin: layer.cin as u32,
-        cout: layer.cout as u32,
+    // The whole image in one band; rows outside it are the shader's zero padding.
+    let in_row0 = 0u32;
+    // The weights 3 vec4 into the buffer (as a plan packs every layer back to back).
+    let weight_offset = 3u32;
+    let params = ConvParams {
+        in_width: layer.width as u32,
+        in_height: layer.height as u32,
+        in_row0,
+        cin_groups: (layer.cin / 4) as u32,
+        out_width: layer.width as u32,
+        out_rows: layer.height as u32,
+        out_row0: 0,
+        cout_groups: (layer.cout / 4) as u32,
+        out_buf_row0: 0,
+        stride: 1,
+        leaky: 1,
+        weight_offset,
+        ..Default::default()
     };
-    assert!(params.fits(edge), "{params:?} at edge {edge}");
+    assert!(layer.cin % edge as usize == 0 && layer.cout % edge as usize == 0);
     let buffer = |label: &str, contents: &[u8], usage| {
         device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(label),
@@ -215,15 +233,17 @@ fn run(
         bytemuck::bytes_of(&params),
         wgpu::BufferUsages::UNIFORM,
     );
-    let packed = pack_weights(&layer.weights, layer.cin, layer.cout);
+    let mut packed = vec![f16::from_f32(f32::NAN); 8 * weight_offset as usize];
+    packed.extend(pack_halves(
+        &layer.weights,
+        &layer.bias,
+        layer.cin,
+        layer.cout,
+    ));
+    packed.resize(packed.len().next_multiple_of(8), f16::ZERO);
     let weights = buffer(
         "dgor.coop.weights",
         &f16_bytes(&packed),
-        wgpu::BufferUsages::STORAGE,
-    );
-    let bias = buffer(
-        "dgor.coop.bias",
-        bytemuck::cast_slice(&layer.bias),
         wgpu::BufferUsages::STORAGE,
     );
     let input = buffer(
@@ -232,7 +252,7 @@ fn run(
         wgpu::BufferUsages::STORAGE,
     );
     let out_len = layer.width * layer.height * layer.cout;
-    let out_bytes = (out_len * 4) as u64;
+    let out_bytes = (out_len * 2) as u64;
     let output = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("dgor.coop.output"),
         size: out_bytes,
@@ -248,17 +268,12 @@ fn run(
     let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("dgor.coop.bind_group"),
         layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            (0, &uniform),
-            (1, &weights),
-            (2, &bias),
-            (3, &input),
-            (4, &output),
-        ]
-        .map(|(binding, buffer)| wgpu::BindGroupEntry {
-            binding,
-            resource: buffer.as_entire_binding(),
-        }),
+        entries: &[(0, &uniform), (1, &weights), (2, &input), (3, &output)].map(
+            |(binding, buffer)| wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
+            },
+        ),
     });
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
         label: Some("dgor.coop.encoder"),
@@ -270,7 +285,7 @@ fn run(
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &group, &[]);
-        let [x, y, z] = params.workgroups(edge);
+        let [x, y, z] = workgroups(layer.width, layer.height, params.cout_groups, edge);
         for _ in 0..repeat {
             pass.dispatch_workgroups(x, y, z);
         }
@@ -278,7 +293,15 @@ fn run(
     encoder.copy_buffer_to_buffer(&output, 0, &staging, 0, out_bytes);
     let start = Instant::now();
     coop.gpu.queue.submit([encoder.finish()]);
-    let values = dgor_gpu::low_level::read_f32(device, &staging, out_len).expect("readback");
+    // Two f16 per f32 word read back.
+    let words = dgor_gpu::low_level::read_f32(device, &staging, out_len / 2).expect("readback");
+    let values = words
+        .iter()
+        .flat_map(|w| {
+            let bits = w.to_bits();
+            [bits as u16, (bits >> 16) as u16].map(|h| f16::from_bits(h).to_f32())
+        })
+        .collect();
     (values, start.elapsed().as_secs_f64())
 }
 

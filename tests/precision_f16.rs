@@ -1,8 +1,12 @@
-//! `Precision::F16` (docs/MODEL.md §8): every f16 kernel variant (Tiled, Winograd, and Winograd
-//! on 64-bit words) against the golden fixtures (computed in float64) and the Rust CPU
-//! reference, on real and on random weights, whole and in 3-row bands; the f16 run is checked
-//! to be f16 (its plan says so and its bits differ from f32's), and F16 falls back to f32 with a
-//! reason where it cannot run.
+//! `Precision::F16` (docs/MODEL.md §8): every f16 kernel variant (Tiled, Winograd, Winograd on
+//! 64-bit words, and the cooperative-matrix kernels at tile edges 8 and 16 where the device has
+//! them) against the golden fixtures (computed in float64) and the Rust CPU reference, on
+//! fixture and on random weights, whole and in 3-row bands; the f16 run is checked to be f16
+//! (its plan says so and its bits differ from f32's), and F16 falls back to f32 with a reason
+//! where it cannot run.
+//!
+//! Without cooperative matrices (Mesa 25 lavapipe) their variants are skipped, saying why;
+//! `DGOR_REQUIRE_COOP=1` makes that a failure (scripts/test.sh sets it in the Mesa 26 chroot).
 //!
 //! Tolerances (MODEL.md §8, "Half precision"): on the golden fixtures ≤ 0.1 px max and
 //! ≤ 0.01 px mean on refined disparity and refined inverse depth, ≤ 5e-3 max on occlusion; on
@@ -28,30 +32,93 @@ const OCCLUSION_MAX: f64 = 5e-3;
 /// Random weights: max |Δ| as a fraction of the largest |reference value|.
 const RANDOM_RELATIVE_MAX: f64 = 2e-3;
 
+/// One f16 kernel variant.
+#[derive(Clone, Copy, Debug)]
+struct Variant {
+    conv: ConvAlgorithm,
+    words: StorageWords,
+    /// The cooperative tile edge (`Cooperative` only).
+    tile: Option<u32>,
+}
+
+impl std::fmt::Display for Variant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.tile {
+            Some(edge) => write!(f, "{:?} {edge}×{edge}", self.conv),
+            None => write!(f, "{:?} {:?} words", self.conv, self.words),
+        }
+    }
+}
+
+impl Variant {
+    fn options(self, precision: Precision) -> RefinerOptions {
+        RefinerOptions {
+            conv_algorithm: self.conv,
+            storage_words: self.words,
+            precision,
+            cooperative_tile: self.tile,
+            ..Default::default()
+        }
+    }
+
+    /// The f32 plan to compare with (`Cooperative` is f16 only: `Tiled` there).
+    fn f32_options(self) -> RefinerOptions {
+        let conv = match self.conv {
+            ConvAlgorithm::Cooperative => ConvAlgorithm::Tiled,
+            other => other,
+        };
+        Variant { conv, ..self }.options(Precision::F32)
+    }
+}
+
 /// The f16 variants this device runs: every subgroup convolution variant, Winograd on 64-bit
-/// words too where the device has them.
-fn variants(device: &wgpu::Device, queue: &wgpu::Queue) -> Vec<(ConvAlgorithm, StorageWords)> {
-    if !supports_tiled(device, queue) {
+/// words where the device has them, and the cooperative kernels at each edge the device runs.
+fn variants(ctx: &dgor_gpu::GpuContext) -> Vec<Variant> {
+    if !supports_tiled(&ctx.device, &ctx.queue) {
         report("device lacks subgroups ≥ 8: the f16 kernels are not tested");
         return Vec::new();
     }
+    let plain = |conv, words| Variant {
+        conv,
+        words,
+        tile: None,
+    };
     let mut v = vec![
-        (ConvAlgorithm::Tiled, StorageWords::F32),
-        (ConvAlgorithm::Winograd, StorageWords::F32),
+        plain(ConvAlgorithm::Tiled, StorageWords::F32),
+        plain(ConvAlgorithm::Winograd, StorageWords::F32),
     ];
-    if device.features().contains(wgpu::Features::SHADER_INT64) {
-        v.push((ConvAlgorithm::Winograd, StorageWords::U64));
+    if ctx.device.features().contains(wgpu::Features::SHADER_INT64) {
+        v.push(plain(ConvAlgorithm::Winograd, StorageWords::U64));
+    }
+    let require = std::env::var("DGOR_REQUIRE_COOP").is_ok_and(|v| v == "1");
+    let weights = Weights::random(ModelConfig::default(), 1);
+    for edge in [8, 16] {
+        let variant = Variant {
+            conv: ConvAlgorithm::Cooperative,
+            words: StorageWords::Auto,
+            tile: Some(edge),
+        };
+        match Refiner::new(
+            &ctx.device,
+            &ctx.queue,
+            &weights,
+            variant.options(Precision::F16),
+        ) {
+            Ok(_) => v.push(variant),
+            Err(e) if require => panic!("DGOR_REQUIRE_COOP=1 but {variant}: {e}"),
+            Err(e) => report(&format!("{variant} not tested: {e}")),
+        }
     }
     v
 }
 
 fn options(conv: ConvAlgorithm, words: StorageWords, precision: Precision) -> RefinerOptions {
-    RefinerOptions {
-        conv_algorithm: conv,
-        storage_words: words,
-        precision,
-        ..Default::default()
+    Variant {
+        conv,
+        words,
+        tile: None,
     }
+    .options(precision)
 }
 
 fn refiner(weights: &Weights, options: RefinerOptions) -> Refiner {
@@ -106,14 +173,15 @@ fn f16_matches_golden_fixtures_within_its_tolerance() {
     let Some(ctx) = gpu() else { return };
     let weights = Weights::from_file(common::weights_path()).expect("fixture weights load");
     let mut failures = Vec::new();
-    for (conv, words) in variants(&ctx.device, &ctx.queue) {
-        let mut r16 = checked_refiner(&weights, options(conv, words, Precision::F16));
-        let mut r32 = checked_refiner(&weights, options(conv, words, Precision::F32));
+    for variant in variants(ctx) {
+        let mut r16 = checked_refiner(&weights, variant.options(Precision::F16));
+        let mut r32 = checked_refiner(&weights, variant.f32_options());
         for path in case_paths(3) {
             let case = Case::load(&path);
             let f16 = run(&mut r16, Precision::F16, &case.frame());
+            assert_eq!(r16.plan().unwrap().conv_algorithm, variant.conv);
             let f32 = run(&mut r32, Precision::F32, &case.frame());
-            let mut line = format!("{conv:?} {words:?} f16 golden {}:", case.name);
+            let mut line = format!("{variant} f16 golden {}:", case.name);
             let mut differs = false;
             for ((name, ours), (_, theirs)) in outputs(&f16).into_iter().zip(outputs(&f32)) {
                 let golden_name = match name {
@@ -133,7 +201,7 @@ fn f16_matches_golden_fixtures_within_its_tolerance() {
                 };
                 if max > tol_max || mean > tol_mean {
                     failures.push(format!(
-                        "{conv:?} {words:?} {} {name}: max {max:e} mean {mean:e} > {tol_max:e} / {tol_mean:e}",
+                        "{variant} {} {name}: max {max:e} mean {mean:e} > {tol_max:e} / {tol_mean:e}",
                         case.name
                     ));
                 }
@@ -141,7 +209,7 @@ fn f16_matches_golden_fixtures_within_its_tolerance() {
             report(&line);
             assert!(
                 differs,
-                "{conv:?} {}: the f16 run gave f32's bits",
+                "{variant} {}: the f16 run gave f32's bits",
                 case.name
             );
         }
@@ -166,8 +234,8 @@ fn f16_matches_cpu_on_random_weights_whole_and_banded() {
         .iter()
         .map(|(weights, data)| cpu::refine(weights, &data.frame(DepthKind::Depth)).expect("cpu"))
         .collect();
-    for (conv, words) in variants(&ctx.device, &ctx.queue) {
-        let whole = options(conv, words, Precision::F16);
+    for variant in variants(ctx) {
+        let whole = variant.options(Precision::F16);
         let banded = RefinerOptions {
             bands: BandOptions {
                 max_band_rows: Some(3),
@@ -182,7 +250,7 @@ fn f16_matches_cpu_on_random_weights_whole_and_banded() {
                 let (w, h) = (data.width, data.height);
                 r.set_weights(weights).expect("weights");
                 let out = run(&mut r, Precision::F16, &data.frame(DepthKind::Depth));
-                let mut line = format!("{conv:?} {words:?} f16 {w}×{h} {what} vs cpu:");
+                let mut line = format!("{variant} f16 {w}×{h} {what} vs cpu:");
                 for ((name, ours), (_, theirs)) in outputs(&out).into_iter().zip(outputs(reference))
                 {
                     let (max, mean) = errors(ours, theirs);
@@ -197,7 +265,7 @@ fn f16_matches_cpu_on_random_weights_whole_and_banded() {
                     line += &format!(" {name} max {max:.2e} mean {mean:.2e} (of {scale:.0})");
                     assert!(
                         max <= tol && mean <= tol / 10.0,
-                        "{conv:?} {words:?} {w}×{h} {what} {name}: max {max:e} mean {mean:e}, tolerance {tol:e}"
+                        "{variant} {w}×{h} {what} {name}: max {max:e} mean {mean:e}, tolerance {tol:e}"
                     );
                 }
                 report(&line);

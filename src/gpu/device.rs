@@ -95,6 +95,18 @@ pub fn cooperative_matrix_unavailable(adapter: &wgpu::Adapter) -> Option<String>
     None
 }
 
+/// The largest tile edge the cooperative-matrix kernels run at on `adapter`
+/// (`kernels::coop::runnable_edges` of the shapes it lists), for
+/// [`crate::RefinerOptions::cooperative_tile`]; `None` where they cannot run.
+pub fn cooperative_tile(adapter: &wgpu::Adapter) -> Option<u32> {
+    if !cooperative_matrix_requestable(adapter) {
+        return None;
+    }
+    let edges =
+        super::kernels::coop::runnable_edges(&adapter.get_info(), &cooperative_tile_edges(adapter));
+    edges.ok()?.last().copied()
+}
+
 /// True where [`create_device`] requests [`COOPERATIVE_MATRIX_FEATURES`] on this adapter
 /// ([`cooperative_matrix_unavailable`] says why not).
 pub fn cooperative_matrix_requestable(adapter: &wgpu::Adapter) -> bool {
@@ -134,6 +146,9 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     /// The adapter's description.
     pub info: wgpu::AdapterInfo,
+    /// The cooperative-matrix tile edge for [`crate::RefinerOptions::cooperative_tile`]
+    /// ([`cooperative_tile`]), where the device was created with cooperative matrices.
+    pub cooperative_tile: Option<u32>,
 }
 
 fn instance() -> wgpu::Instance {
@@ -237,6 +252,7 @@ pub fn create_device(selection: &AdapterSelection) -> Result<GpuContext> {
             created = Some(device);
         }
     }
+    let cooperative = created.is_some();
     let (device, queue) = match created {
         Some(device) => device,
         None => request(base).map_err(|e| Error::NoAdapter(format!("{}: {e}", info.name)))?,
@@ -245,5 +261,6 @@ pub fn create_device(selection: &AdapterSelection) -> Result<GpuContext> {
         device,
         queue,
         info,
+        cooperative_tile: cooperative.then(|| cooperative_tile(adapter)).flatten(),
     })
 }

@@ -3,7 +3,6 @@
 //! The submodules are private; what a host needs is re-exported here (and at the crate root),
 //! and what tests of the internals need is in [`crate::low_level`].
 
-pub(crate) mod coop;
 mod device;
 mod gpu_frame;
 pub(crate) mod kernels;
@@ -19,9 +18,9 @@ mod upload;
 mod weights;
 
 pub use device::{
-    cooperative_matrix_requestable, cooperative_matrix_unavailable, cooperative_tile_edges,
-    create_device, list_adapters, pick_adapter, AdapterSelection, GpuContext, ADAPTER_ENV,
-    COOPERATIVE_MATRIX_FEATURES, OPTIONAL_FEATURES,
+    cooperative_matrix_requestable, cooperative_matrix_unavailable, cooperative_tile,
+    cooperative_tile_edges, create_device, list_adapters, pick_adapter, AdapterSelection,
+    GpuContext, ADAPTER_ENV, COOPERATIVE_MATRIX_FEATURES, OPTIONAL_FEATURES,
 };
 pub use gpu_frame::{GpuFrame, GpuMap, OutputTexture, RefinedTextures, LEFT_FORMATS};
 pub use kernels::storage::StorageWords;

@@ -2,16 +2,14 @@
 
 use super::gpu_frame::{GpuFrame, RefinedTextures};
 use super::kernels::storage::StorageWords;
-use super::kernels::{Halves, Kernel, Kernels};
+use super::kernels::Kernels;
 use super::plan::{BandOptions, ConvAlgorithm, Plan, PlanContext, PlanOptions, PlanSummary};
-use super::precision::Precision;
+use super::precision::{Precision, Resolved};
 use super::resources::Resources;
-use super::selection;
 use super::subgroups::Subgroups;
 use super::upload::CpuUpload;
 use super::weights::DeviceWeights;
 use crate::frame::{DepthKind, Frame, Refined, Size};
-use crate::model::ModelConfig;
 use crate::preprocess::{frame_stats, FrameStats};
 use crate::weights::Weights;
 use crate::{Error, Result};
@@ -65,51 +63,24 @@ pub struct RefinerOptions {
     /// tolerance); where F16 cannot run, the Refiner runs f32 and
     /// [`Refiner::precision_fallback`] says why.
     pub precision: Precision,
+    /// The tile edge (8 or 16) of the cooperative-matrix kernels
+    /// ([`ConvAlgorithm::Cooperative`]): one the adapter runs, as
+    /// [`crate::gpu::cooperative_tile`] reads it (the Refiner sees only the device, not the
+    /// adapter's shape list). `None`: no cooperative-matrix kernels.
+    pub cooperative_tile: Option<u32>,
 }
 
 impl RefinerOptions {
-    fn plan_options(&self, precision: Precision) -> PlanOptions {
+    fn plan_options(&self, resolved: &Resolved) -> PlanOptions {
         PlanOptions {
             bands: self.bands,
-            conv: self.conv_algorithm,
+            conv: resolved.conv,
             half_resolution: self.resolution == Resolution::Half,
             run_constant_drm: self.run_constant_drm,
-            precision,
+            precision: resolved.precision,
+            cooperative_tile: resolved.cooperative_tile,
         }
     }
-
-    /// The precision a Refiner with these options runs on a device of `subgroups` and weights
-    /// of `config`, the f16 kernel variants it needs, and why it runs f32 where F16 was asked for
-    /// and cannot run.
-    fn resolve_precision(&self, subgroups: Subgroups, config: &ModelConfig) -> ResolvedPrecision {
-        let f32 = |fallback| ResolvedPrecision {
-            precision: Precision::F32,
-            variants: Vec::new(),
-            fallback,
-        };
-        if self.precision == Precision::F32 {
-            return f32(None);
-        }
-        let algorithm = match self.conv_algorithm.resolve(subgroups.broadcast_kernels()) {
-            Ok(algorithm) => algorithm,
-            Err(e) => return f32(Some(e.to_string())),
-        };
-        match selection::half_precision(algorithm, config) {
-            Ok(variants) => ResolvedPrecision {
-                precision: Precision::F16,
-                variants,
-                fallback: None,
-            },
-            Err(why) => f32(Some(why)),
-        }
-    }
-}
-
-/// What [`RefinerOptions::resolve_precision`] found.
-struct ResolvedPrecision {
-    precision: Precision,
-    variants: Vec<(Kernel, Halves)>,
-    fallback: Option<String>,
 }
 
 /// Runs DGORNet on a borrowed wgpu device.
@@ -124,7 +95,7 @@ pub struct Refiner {
     kernels: Kernels,
     weights: DeviceWeights,
     options: RefinerOptions,
-    precision: ResolvedPrecision,
+    resolved: Resolved,
     plan: Option<Plan>,
     upload: Option<CpuUpload>,
     last_stats: Option<FrameStats>,
@@ -183,11 +154,11 @@ impl Refiner {
         }
         let resources = Resources::new(device);
         let storage_words = options.storage_words.resolve(device)?;
-        let precision = options.resolve_precision(subgroups, weights.config());
+        let resolved = Resolved::new(&options, device, subgroups, weights.config())?;
         let (kernels, weights) = scoped(device, "creating pipelines", || {
             let mut kernels = Kernels::new(device, storage_words, subgroups);
-            kernels.add_half_variants(device, &precision.variants);
-            let weights = DeviceWeights::upload(&resources, queue, weights, precision.precision)?;
+            kernels.add_half_variants(device, &resolved.variants);
+            let weights = DeviceWeights::upload(&resources, queue, weights, resolved.precision)?;
             Ok((kernels, weights))
         })?;
         Ok(Self {
@@ -196,7 +167,7 @@ impl Refiner {
             kernels,
             weights,
             options,
-            precision,
+            resolved,
             plan: None,
             upload: None,
             last_stats: None,
@@ -205,30 +176,29 @@ impl Refiner {
 
     /// Replaces the weights; the next frame builds a new plan.
     pub fn set_weights(&mut self, weights: &Weights) -> Result<()> {
-        let precision = self
-            .options
-            .resolve_precision(self.kernels.subgroups(), weights.config());
         let res = &self.resources;
+        let subgroups = self.kernels.subgroups();
+        let resolved = Resolved::new(&self.options, res.device(), subgroups, weights.config())?;
         let queue = &self.queue;
         let kernels = &mut self.kernels;
         self.weights = scoped(res.device(), "uploading weights", || {
-            kernels.add_half_variants(res.device(), &precision.variants);
-            DeviceWeights::upload(res, queue, weights, precision.precision)
+            kernels.add_half_variants(res.device(), &resolved.variants);
+            DeviceWeights::upload(res, queue, weights, resolved.precision)
         })?;
-        self.precision = precision;
+        self.resolved = resolved;
         self.plan = None;
         Ok(())
     }
 
     /// The precision the OPM runs ([`RefinerOptions::precision`], or F32 where F16 cannot run).
     pub fn precision(&self) -> Precision {
-        self.precision.precision
+        self.resolved.precision
     }
 
     /// Why the Refiner runs f32 although [`Precision::F16`] was asked for, in one line; `None`
     /// where it runs what was asked.
     pub fn precision_fallback(&self) -> Option<&str> {
-        self.precision.fallback.as_deref()
+        self.resolved.fallback.as_deref()
     }
 
     /// The subgroup facts this Refiner chose its kernels by.
@@ -273,7 +243,7 @@ impl Refiner {
         if !fits {
             // Drop the old plan first so its memory is free for the new one.
             self.plan = None;
-            let options = self.options.plan_options(self.precision.precision);
+            let options = self.options.plan_options(&self.resolved);
             let ctx = PlanContext {
                 res: &self.resources,
                 queue: &self.queue,

@@ -6,7 +6,7 @@
 //! [`network_kernels`] decides a whole network at once. ARCHITECTURE.md "Kernel selection"
 //! holds the table this module produces; a unit test keeps the two the same.
 
-use super::kernels::{deconv, deconv_tiled, direct, tiled, winograd, Halves, Kernel};
+use super::kernels::{coop, deconv, deconv_tiled, direct, tiled, winograd, Halves, Kernel};
 use super::plan::{ConvAlgorithm, Step};
 use super::precision::Precision;
 use crate::model::{opm_layers, LayerId, LayerKind, LayerSpec, ModelConfig};
@@ -18,7 +18,7 @@ mod tests;
 /// (never [`ConvAlgorithm::Auto`]) and the model settings the kernels depend on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Capabilities {
-    /// `Direct`, `Tiled` or `Winograd` (`ConvAlgorithm::resolve`).
+    /// `Direct`, `Tiled`, `Winograd` or `Cooperative` (`ConvAlgorithm::resolve`).
     pub algorithm: ConvAlgorithm,
     /// N, the position-map channels per axis (block 0's tiled kernel reads its position
     /// terms in groups of 4, so it needs a multiple of 4).
@@ -26,6 +26,8 @@ pub struct Capabilities {
     /// Where the OPM's activations live between its layers ([`half_precision`] says whether
     /// F16 can run).
     pub precision: Precision,
+    /// The cooperative-matrix tile edge (8 or 16) under `Cooperative`.
+    pub cooperative_tile: u32,
 }
 
 impl Capabilities {
@@ -33,7 +35,7 @@ impl Capabilities {
     fn subgroup_kernels(self) -> bool {
         matches!(
             self.algorithm,
-            ConvAlgorithm::Tiled | ConvAlgorithm::Winograd
+            ConvAlgorithm::Tiled | ConvAlgorithm::Winograd | ConvAlgorithm::Cooperative
         )
     }
 }
@@ -52,16 +54,19 @@ pub enum WeightLayout {
     DeconvTiled,
     /// winograd_gemm.wgsl's transformed weights (`winograd::pack_weights`).
     Winograd,
+    /// conv3x3_coop.wgsl's f16 `[tap][ci][co]` and two-part biases (`coop::pack_weights`).
+    Coop,
 }
 
 impl WeightLayout {
     /// Every layout, in the order a layer's copies are packed.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 6] = [
         Self::Direct,
         Self::Tiled,
         Self::TiledHead,
         Self::DeconvTiled,
         Self::Winograd,
+        Self::Coop,
     ];
 }
 
@@ -78,6 +83,8 @@ pub enum Grid {
     Deconv,
     /// `deconv_tiled::workgroups`: 2-row blocks from an even row.
     DeconvTiled,
+    /// `coop::workgroups`: E pixels × E channels per workgroup at tile edge E.
+    Coop(u32),
 }
 
 impl Grid {
@@ -90,6 +97,7 @@ impl Grid {
             Self::Tiled => tiled::workgroups(width, rows, cout_groups),
             Self::Deconv => deconv::workgroups(width, rows, cout_groups),
             Self::DeconvTiled => deconv_tiled::workgroups(width, row0, rows, cout_groups),
+            Self::Coop(edge) => coop::workgroups(width, rows, cout_groups, edge),
         }
     }
 }
@@ -228,6 +236,15 @@ fn kernel_of(spec: &LayerSpec, caps: Capabilities) -> LayerKernel {
         (LayerId::OpmHead, _) => {
             LayerKernel::single(Kernel::Conv3x3MaskHead, Grid::Head, W::Direct)
         }
+        // Cooperative matrices take f16 operands: only a half-precision plan runs them.
+        (LayerId::OpmBlock(_), _)
+            if caps.algorithm == ConvAlgorithm::Cooperative
+                && caps.precision == Precision::F16
+                && coop::eligible(spec, caps.cooperative_tile) =>
+        {
+            let edge = caps.cooperative_tile;
+            LayerKernel::single(coop::kernel(edge), Grid::Coop(edge), W::Coop)
+        }
         (LayerId::OpmBlock(_), _)
             if caps.algorithm == ConvAlgorithm::Winograd && winograd::eligible(spec, true) =>
         {
@@ -310,13 +327,19 @@ pub fn weight_layouts(spec: &LayerSpec, position_channels_per_axis: usize) -> Ve
         ConvAlgorithm::Direct,
         ConvAlgorithm::Tiled,
         ConvAlgorithm::Winograd,
+        ConvAlgorithm::Cooperative,
     ]
     .into_iter()
     .map(|algorithm| {
+        // The cooperative kernel's layout is the same at both edges.
         let caps = Capabilities {
             algorithm,
             position_channels_per_axis,
-            precision: Precision::F32,
+            precision: match algorithm {
+                ConvAlgorithm::Cooperative => Precision::F16,
+                _ => Precision::F32,
+            },
+            cooperative_tile: coop::TILE_EDGES[0],
         };
         layer_kernel(spec, caps).weights
     })
@@ -333,6 +356,7 @@ pub fn weight_layouts(spec: &LayerSpec, position_channels_per_axis: usize) -> Ve
 /// kernel whose shader takes its tensors in f16: the subgroup families, and the OPM head.
 pub fn half_precision(
     algorithm: ConvAlgorithm,
+    cooperative_tile: u32,
     config: &ModelConfig,
 ) -> Result<Vec<(Kernel, Halves)>, String> {
     if algorithm == ConvAlgorithm::Direct {
@@ -345,6 +369,7 @@ pub fn half_precision(
         algorithm,
         position_channels_per_axis: config.position_channels_per_axis,
         precision: Precision::F16,
+        cooperative_tile,
     };
     let mut variants = Vec::new();
     for (spec, kernel) in opm_layers(config)

@@ -2,7 +2,7 @@
 //! offsets, and the same vec4 as the texels of a read-only storage texture.
 
 use super::kernels::pack::{drm_input_lanes, groups, identity_lanes, opm_input_lanes};
-use super::kernels::{deconv_tiled, direct, tiled, winograd};
+use super::kernels::{coop, deconv_tiled, direct, tiled, winograd};
 use super::precision::Precision;
 use super::resources::Resources;
 use super::selection::{self, WeightLayout};
@@ -92,6 +92,7 @@ impl DeviceWeights {
                     WeightLayout::TiledHead => tiled::pack_head_weights(layer, &lanes),
                     WeightLayout::DeconvTiled => deconv_tiled::pack_weights(layer, &lanes),
                     WeightLayout::Winograd => winograd::pack_weights(layer, &lanes),
+                    WeightLayout::Coop => coop::pack_weights(layer),
                 });
                 if layout == WeightLayout::Direct {
                     bias_offset = data.len() as u32;

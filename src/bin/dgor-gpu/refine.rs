@@ -270,6 +270,7 @@ pub fn refine_frame(args: &RefineArgs) -> Result<(), Failure> {
         &weights,
         RefinerOptions {
             precision: args.precision,
+            cooperative_tile: context.cooperative_tile,
             ..Default::default()
         },
     )?;

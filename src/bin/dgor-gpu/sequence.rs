@@ -173,6 +173,7 @@ fn refine_all(
         &weights,
         RefinerOptions {
             precision: args.precision,
+            cooperative_tile: context.cooperative_tile,
             ..Default::default()
         },
     )?;

@@ -23,6 +23,10 @@ const FILES: &[(&str, &str)] = &[
     ("common", include_str!("../../../shaders/common.wgsl")),
     ("conv3x3", include_str!("../../../shaders/conv3x3.wgsl")),
     (
+        "conv3x3_coop",
+        include_str!("../../../shaders/conv3x3_coop.wgsl"),
+    ),
+    (
         "conv3x3_tiled",
         include_str!("../../../shaders/conv3x3_tiled.wgsl"),
     ),

@@ -12,6 +12,7 @@ pub const FAMILY: Family = Family {
     storage: false,
     halves: Halves::NONE,
     needs_subgroups: false,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4,
         name: "deconv4x4",

@@ -18,6 +18,7 @@ pub const FAMILY: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4Tiled,
         name: "deconv4x4_tiled",
@@ -32,6 +33,7 @@ pub const CHANNELS_12: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Deconv4x4Tiled12,
         name: "deconv4x4_tiled12",

@@ -17,6 +17,7 @@ pub const FAMILY: Family = Family {
     storage: false,
     halves: Halves::NONE,
     needs_subgroups: false,
+    cooperative: false,
     entry_points: &[
         EntryPoint {
             kernel: Kernel::Conv3x3,
@@ -43,6 +44,7 @@ pub const MASK_HEAD: Family = Family {
     storage: false,
     halves: Halves::INPUT,
     needs_subgroups: false,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3MaskHead,
         name: "conv3x3_mask_head",

@@ -10,6 +10,7 @@
 //! ([`StorageWords`]). Adding a variant is a row in its family's module and a [`Kernel`].
 
 pub mod compose;
+pub mod coop;
 pub mod deconv;
 pub mod deconv_tiled;
 pub mod direct;
@@ -102,6 +103,11 @@ pub enum Kernel {
     /// winograd_output.wgsl `winograd_output_paired` (assembled with `PIXEL_PAIRS`: the same,
     /// writing the tensor in pixel pairs for a Winograd layer next).
     WinogradOutputPaired,
+    /// conv3x3_coop.wgsl at tile edge 8 (cooperative matrices, f16 tensors: OPM blocks 1–5
+    /// under `ConvAlgorithm::Cooperative`).
+    Conv3x3Coop8,
+    /// conv3x3_coop.wgsl at tile edge 16 (assembled with `TILE_16`).
+    Conv3x3Coop16,
     /// resample.wgsl `downsample_frame` (half-resolution mode).
     DownsampleFrame,
     /// resample.wgsl `fuse_upsampled` (half-resolution mode).
@@ -199,6 +205,10 @@ pub struct Family {
     pub halves: Halves,
     /// The module uses subgroup operations (compiled only where [`supports_tiled`] holds).
     pub needs_subgroups: bool,
+    /// The module uses cooperative matrices and f16 (`COOPERATIVE_MATRIX_FEATURES`): compiled
+    /// only as a half-precision variant ([`Kernels::add_half_variants`]), with its workgroup of
+    /// one subgroup (`LANES`).
+    pub cooperative: bool,
     /// Its pipelines.
     pub entry_points: &'static [EntryPoint],
 }
@@ -250,7 +260,7 @@ impl Family {
 }
 
 /// Every shader variant of the engine, family module by family module, in compilation order.
-pub const FAMILIES: [&[Family]; 10] = [
+pub const FAMILIES: [&[Family]; 11] = [
     &[reduce::FAMILY],
     &[pack::FAMILY],
     &[position::FAMILY],
@@ -261,6 +271,7 @@ pub const FAMILIES: [&[Family]; 10] = [
     tiled::FAMILIES,
     deconv_tiled::FAMILIES,
     winograd::FAMILIES,
+    coop::FAMILIES,
 ];
 
 /// Every row of [`FAMILIES`].
@@ -495,6 +506,7 @@ fn pipeline(
     layout: &wgpu::PipelineLayout,
     entry: &str,
     halves: Halves,
+    constants: &[(&str, f64)],
 ) -> wgpu::ComputePipeline {
     let variant: String = halves
         .defines()
@@ -506,7 +518,10 @@ fn pipeline(
         layout: Some(layout),
         module,
         entry_point: Some(entry),
-        compilation_options: Default::default(),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants,
+            ..Default::default()
+        },
         cache: None,
     })
 }
@@ -521,12 +536,18 @@ impl Kernels {
         let tiled = subgroups.broadcast_kernels().is_ok();
         let mut pipelines: Vec<Option<wgpu::ComputePipeline>> =
             (0..Kernel::COUNT).map(|_| None).collect();
-        for family in families().filter(|f| tiled || !f.needs_subgroups) {
+        for family in families().filter(|f| (tiled || !f.needs_subgroups) && !f.cooperative) {
             let module = module(device, family, storage_words, Halves::NONE);
             for entry in family.entry_points {
                 let layout = &pipeline_layouts[entry.layout as usize];
-                pipelines[entry.kernel as usize] =
-                    Some(pipeline(device, &module, layout, entry.name, Halves::NONE));
+                pipelines[entry.kernel as usize] = Some(pipeline(
+                    device,
+                    &module,
+                    layout,
+                    entry.name,
+                    Halves::NONE,
+                    &[],
+                ));
             }
         }
         Self {
@@ -555,7 +576,11 @@ impl Kernels {
                 .expect("every kernel has a family row");
             let module = module(device, family, self.storage_words, halves);
             let layout = &self.pipeline_layouts[entry.layout as usize];
-            let pipeline = pipeline(device, &module, layout, entry.name, halves);
+            // A cooperative workgroup is one subgroup (the selection runs it only where the
+            // subgroup size is fixed).
+            let lanes = [("LANES", f64::from(self.subgroups.reported_max))];
+            let constants: &[(&str, f64)] = if family.cooperative { &lanes } else { &[] };
+            let pipeline = pipeline(device, &module, layout, entry.name, halves, constants);
             self.half_pipelines.insert((kernel, halves), pipeline);
         }
     }

@@ -13,6 +13,7 @@ pub const FAMILY: Family = Family {
     storage: false,
     halves: Halves::NONE,
     needs_subgroups: false,
+    cooperative: false,
     entry_points: &[
         EntryPoint {
             kernel: Kernel::DownsampleFrame,

@@ -76,7 +76,7 @@ fn each_f16_define_puts_its_binding_in_half_precision() {
             "binding(4) var<storage, read> extra: array<vec2<u32>>",
         ),
     ];
-    for family in families().filter(|f| !f.halves.is_none()) {
+    for family in families().filter(|f| !f.halves.is_none() && !f.cooperative) {
         for &words in family.word_sizes() {
             for (halves, declaration) in cases.iter().filter(|(h, _)| h.within(family.halves)) {
                 let f16 = family.source(words, *halves);

@@ -18,6 +18,7 @@ pub const FAMILY: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[
         EntryPoint {
             kernel: Kernel::Conv3x3Tiled16,
@@ -39,6 +40,7 @@ pub const OPM_INPUT: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3Tiled16OpmInput,
         name: "conv3x3_tiled16_opm_input",
@@ -53,6 +55,7 @@ pub const OPM_INPUT_PAIRED: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3Tiled16OpmInputPaired,
         name: "conv3x3_tiled16_opm_input_paired",
@@ -67,6 +70,7 @@ pub const HEAD: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::Conv3x3TiledHead,
         name: "conv3x3_tiled_head",

@@ -18,6 +18,7 @@ pub const INPUT: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradInput,
         name: "winograd_input",
@@ -32,6 +33,7 @@ pub const INPUT_PAIRED: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradInputPaired,
         name: "winograd_input_paired",
@@ -46,6 +48,7 @@ pub const GEMM: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[
         EntryPoint {
             kernel: Kernel::WinogradGemm32,
@@ -67,6 +70,7 @@ pub const OUTPUT: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradOutput,
         name: "winograd_output",
@@ -81,6 +85,7 @@ pub const OUTPUT_PAIRED: Family = Family {
     storage: true,
     halves: Halves::ALL,
     needs_subgroups: true,
+    cooperative: false,
     entry_points: &[EntryPoint {
         kernel: Kernel::WinogradOutputPaired,
         name: "winograd_output_paired",

@@ -76,20 +76,28 @@ pub enum ConvAlgorithm {
     /// `cout` a multiple of 32); the other layers run
     /// [`ConvAlgorithm::Tiled`]. A fifth of the multiplies; same device needs as `Tiled`.
     Winograd,
+    /// OPM blocks 1–5 as implicit GEMMs on cooperative matrices (conv3x3_coop.wgsl: tensor
+    /// cores on NVIDIA, AMD RDNA3 and Intel Arc), f16 in and f32 sums; the other layers as
+    /// [`ConvAlgorithm::Tiled`]. Needs [`crate::Precision::F16`],
+    /// [`crate::COOPERATIVE_MATRIX_FEATURES`] on the device and
+    /// [`crate::RefinerOptions::cooperative_tile`]. `Auto` picks it for f16 on GPUs that have
+    /// all three (not on CPU adapters, where it was measured slower than Winograd).
+    Cooperative,
 }
 
 impl std::str::FromStr for ConvAlgorithm {
     type Err = Error;
 
-    /// `auto`, `direct`, `tiled` or `winograd` (the command line's spelling).
+    /// `auto`, `direct`, `tiled`, `winograd` or `cooperative` (the command line's spelling).
     fn from_str(text: &str) -> Result<Self> {
         match text.trim().to_ascii_lowercase().as_str() {
             "auto" => Ok(Self::Auto),
             "direct" => Ok(Self::Direct),
             "tiled" => Ok(Self::Tiled),
             "winograd" => Ok(Self::Winograd),
+            "cooperative" => Ok(Self::Cooperative),
             other => Err(Error::InvalidInput(format!(
-                "convolution variant {other:?}: expected auto, direct, tiled or winograd"
+                "convolution variant {other:?}: expected auto, direct, tiled, winograd or cooperative"
             ))),
         }
     }
@@ -101,9 +109,11 @@ impl ConvAlgorithm {
         match (self, subgroups) {
             (Self::Auto, Ok(())) => Ok(Self::Winograd),
             (Self::Auto, Err(_)) => Ok(Self::Direct),
-            (Self::Tiled | Self::Winograd, Err(why)) => Err(Error::DeviceLimit(format!(
-                "ConvAlgorithm::{self:?} needs subgroups of at least 8 lanes: {why}"
-            ))),
+            (Self::Tiled | Self::Winograd | Self::Cooperative, Err(why)) => {
+                Err(Error::DeviceLimit(format!(
+                    "ConvAlgorithm::{self:?} needs subgroups of at least 8 lanes: {why}"
+                )))
+            }
             (other, _) => Ok(other),
         }
     }
@@ -122,6 +132,8 @@ pub struct PlanOptions {
     pub run_constant_drm: bool,
     /// The OPM's precision, as the Refiner resolved it (`selection::half_precision`).
     pub precision: Precision,
+    /// The cooperative-matrix tile edge under [`ConvAlgorithm::Cooperative`] (8 or 16).
+    pub cooperative_tile: u32,
 }
 
 /// What a dispatch computes: a structured id for profiling and labels, never parsed from text.
@@ -288,6 +300,7 @@ impl Plan {
             algorithm: conv_algorithm,
             position_channels_per_axis: ctx.weights.config.position_channels_per_axis,
             precision: options.precision,
+            cooperative_tile: options.cooperative_tile,
         };
         let opm = ChosenLayer::network(opm_layers(&ctx.weights.config), caps);
         let drm = ChosenLayer::network(drm_layers(), caps);

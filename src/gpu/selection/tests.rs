@@ -15,6 +15,7 @@ fn caps(algorithm: ConvAlgorithm, per_axis: usize) -> Capabilities {
         algorithm,
         position_channels_per_axis: per_axis,
         precision: Precision::F32,
+        cooperative_tile: 8,
     }
 }
 
@@ -181,7 +182,7 @@ fn f16_plans_run_the_f32_kernels_with_the_opm_tensors_between_layers_in_f16() {
         for k in network_kernels(&drm_layers(), half) {
             assert!(k.halves.is_none(), "the DRM stays f32: {k:?}");
         }
-        let variants = half_precision(algorithm, &config).expect("f16 runs");
+        let variants = half_precision(algorithm, 8, &config).expect("f16 runs");
         let dispatched: Vec<(Kernel, Halves)> = f16
             .iter()
             .flat_map(LayerKernel::variants)
@@ -191,7 +192,10 @@ fn f16_plans_run_the_f32_kernels_with_the_opm_tensors_between_layers_in_f16() {
             assert!(variants.contains(v), "{algorithm:?}: {v:?} is not compiled");
         }
         for (k, h) in &variants {
-            assert!(dispatched.contains(&(*k, *h)), "{algorithm:?}: {k:?} {h:?} unused");
+            assert!(
+                dispatched.contains(&(*k, *h)),
+                "{algorithm:?}: {k:?} {h:?} unused"
+            );
             assert!(h.within(k.accepted_halves()), "{k:?} cannot take {h:?}");
         }
         // The Winograd GEMM's V and M stay f32.
@@ -204,13 +208,13 @@ fn f16_plans_run_the_f32_kernels_with_the_opm_tensors_between_layers_in_f16() {
 #[test]
 fn f16_cannot_run_on_the_direct_kernels() {
     let config = ModelConfig::default();
-    assert!(half_precision(ConvAlgorithm::Direct, &config).is_err());
+    assert!(half_precision(ConvAlgorithm::Direct, 8, &config).is_err());
     let two = ModelConfig {
         position_channels_per_axis: 2,
         ..config
     };
     for algorithm in [ConvAlgorithm::Tiled, ConvAlgorithm::Winograd] {
-        let why = half_precision(algorithm, &two).expect_err("block 0 runs direct");
+        let why = half_precision(algorithm, 8, &two).expect_err("block 0 runs direct");
         assert!(why.contains("opm.blocks.0"), "{why}");
     }
 }

@@ -1,13 +1,14 @@
-//! The cooperative-matrix 3×3 convolution (shaders/conv3x3_coop.wgsl): its source at each tile
-//! edge, its uniform struct, its weight packing and its workgroup count. A prototype for the
-//! half-precision path, not yet part of any plan; tests/coop_conv.rs runs it.
+//! The cooperative-matrix 3×3 convolution (shaders/conv3x3_coop.wgsl), the OPM blocks' kernel
+//! under `ConvAlgorithm::Cooperative`: its family rows at tile edges 8 and 16, which layers and
+//! devices it runs on, its weight packing and its workgroup count. tests/coop_conv.rs checks one
+//! layer against f64, tests/precision_f16.rs whole plans.
 
 use half::f16;
 
-use super::kernels::compose::compose_source;
-
-/// The shader as written (tile edge 8, or 16 with the define `TILE_16`).
-const SOURCE: &str = include_str!("../../shaders/conv3x3_coop.wgsl");
+use super::storage::Halves;
+use super::{EntryPoint, Family, Kernel, LayoutKind};
+use crate::model::{LayerKind, LayerSpec};
+use crate::weights::FoldedLayer;
 
 /// The entry point.
 pub const ENTRY_POINT: &str = "conv3x3_coop";
@@ -18,17 +19,85 @@ pub const MAX_CIN: u32 = 128;
 /// The tile edges the shader is written for.
 pub const TILE_EDGES: [u32; 2] = [8, 16];
 
-/// The shader at tile edge `edge` (8 or 16; `None` otherwise), assembled by the shader
-/// preprocessor with `TILE_16` defined for 16.
+/// The shader's tensors are always f16 (it declares them so itself); the row says so, and a plan
+/// dispatches it only with these bindings in f16.
+const HALVES: Halves = Halves {
+    input: true,
+    output: true,
+    extra: false,
+};
+
+/// conv3x3_coop.wgsl at tile edge 8.
+pub const EDGE_8: Family = Family {
+    file: "conv3x3_coop.wgsl",
+    defines: &[],
+    storage: false,
+    halves: HALVES,
+    needs_subgroups: true,
+    cooperative: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Conv3x3Coop8,
+        name: ENTRY_POINT,
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// conv3x3_coop.wgsl with `TILE_16`: tile edge 16.
+pub const EDGE_16: Family = Family {
+    file: "conv3x3_coop.wgsl",
+    defines: &["TILE_16"],
+    storage: false,
+    halves: HALVES,
+    needs_subgroups: true,
+    cooperative: true,
+    entry_points: &[EntryPoint {
+        kernel: Kernel::Conv3x3Coop16,
+        name: ENTRY_POINT,
+        layout: LayoutKind::Layer,
+    }],
+};
+
+/// Both tile edges.
+pub const FAMILIES: &[Family] = &[EDGE_8, EDGE_16];
+
+/// The kernel at tile edge `edge` (8 or 16).
+pub fn kernel(edge: u32) -> Kernel {
+    match edge {
+        16 => Kernel::Conv3x3Coop16,
+        _ => Kernel::Conv3x3Coop8,
+    }
+}
+
+/// The shader at tile edge `edge` (8 or 16; `None` otherwise), assembled with the defines of its
+/// family row.
 pub fn source(edge: u32) -> Option<String> {
-    let defines: &[&str] = match edge {
-        8 => &[],
-        16 => &["TILE_16"],
+    let family = match edge {
+        8 => EDGE_8,
+        16 => EDGE_16,
         _ => return None,
     };
-    let source = compose_source("conv3x3_coop", SOURCE, defines)
-        .unwrap_or_else(|e| panic!("shaders/conv3x3_coop.wgsl: {e}"));
-    Some(source)
+    Some(family.source(super::storage::StorageWords::F32, HALVES))
+}
+
+/// The shader runs `layer` at tile edge `edge`: a stride-1 3×3 layer whose `cin` and `cout` are
+/// multiples of the edge, `cin ≤ MAX_CIN`.
+pub fn eligible(layer: &LayerSpec, edge: u32) -> bool {
+    let edge = edge as usize;
+    layer.kind == (LayerKind::Conv3x3 { stride: 1 })
+        && edge > 0
+        && layer.cin % edge == 0
+        && layer.cout % edge == 0
+        && layer.cin <= MAX_CIN as usize
+}
+
+/// Workgroups computing `rows` output rows of a `width`-wide layer of `cout_groups` channel
+/// groups at edge `edge`: `(⌈width / E⌉, rows, 4·cout_groups / E)`.
+pub fn workgroups(width: usize, rows: usize, cout_groups: u32, edge: u32) -> [u32; 3] {
+    [
+        width.div_ceil(edge as usize) as u32,
+        rows as u32,
+        cout_groups * 4 / edge,
+    ]
 }
 
 /// The tile edges the shader can run at on a device of `info` whose adapter lists `listed`
@@ -63,47 +132,15 @@ pub fn runnable_edges(info: &wgpu::AdapterInfo, listed: &[u32]) -> Result<Vec<u3
     Ok(edges)
 }
 
-/// The shader's uniform. Keep in sync with `Conv3x3CoopParams` in shaders/conv3x3_coop.wgsl
-/// (checked by the naga test below).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Conv3x3CoopParams {
-    /// Image width in pixels.
-    pub width: u32,
-    /// Image height in pixels.
-    pub height: u32,
-    /// Input channels: a multiple of the tile edge, at most [`MAX_CIN`].
-    pub cin: u32,
-    /// Output channels: a multiple of the tile edge.
-    pub cout: u32,
-}
-
-impl Conv3x3CoopParams {
-    /// Whether the shader at tile edge `edge` can run this layer (`cin`, `cout` multiples of the
-    /// edge, `cin ≤ MAX_CIN`, a non-empty image).
-    pub fn fits(&self, edge: u32) -> bool {
-        self.width > 0
-            && self.height > 0
-            && self.cin > 0
-            && self.cout > 0
-            && self.cin % edge == 0
-            && self.cout % edge == 0
-            && self.cin <= MAX_CIN
-    }
-
-    /// Workgroups of one dispatch: `(⌈width / E⌉, height, cout / E)`.
-    pub fn workgroups(&self, edge: u32) -> [u32; 3] {
-        [self.width.div_ceil(edge), self.height, self.cout / edge]
-    }
-}
-
-/// PyTorch's `[cout][cin][3][3]` weights as the shader reads them, `[3·dy + dx][ci][co]` in f16.
-pub fn pack_weights(weights: &[f32], cin: usize, cout: usize) -> Vec<f16> {
+/// PyTorch's `[cout][cin][3][3]` weights and the `cout` biases as the shader reads them:
+/// `[3·dy + dx][ci][co]` in f16, then each bias as a high f16 and the f16 of the remainder.
+pub fn pack_halves(weights: &[f32], bias: &[f32], cin: usize, cout: usize) -> Vec<f16> {
     assert_eq!(
         weights.len(),
         cout * cin * 9,
         "weights are [cout][cin][3][3]"
     );
+    assert_eq!(bias.len(), cout, "one bias per output channel");
     let mut packed = vec![f16::ZERO; weights.len()];
     for co in 0..cout {
         for ci in 0..cin {
@@ -113,7 +150,31 @@ pub fn pack_weights(weights: &[f32], cin: usize, cout: usize) -> Vec<f16> {
             }
         }
     }
+    for &b in bias {
+        let high = f16::from_f32(b);
+        packed.push(high);
+        packed.push(f16::from_f32(b - high.to_f32()));
+    }
     packed
+}
+
+/// A layer's weights in the shader's layout ([`pack_halves`]), eight f16 to a vec4 of the packed
+/// weights buffer (its bytes; the last vec4 zero-padded).
+pub fn pack_weights(layer: &FoldedLayer) -> Vec<[f32; 4]> {
+    let (cin, cout) = (layer.spec.cin, layer.spec.cout);
+    let halves = pack_halves(&layer.weight, &layer.bias, cin, cout);
+    halves
+        .chunks(8)
+        .map(|chunk| {
+            let mut bits = [0u16; 8];
+            for (b, h) in bits.iter_mut().zip(chunk) {
+                *b = h.to_bits();
+            }
+            std::array::from_fn(|i| {
+                f32::from_bits(u32::from(bits[2 * i]) | (u32::from(bits[2 * i + 1]) << 16))
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -164,19 +225,8 @@ mod tests {
     }
 
     #[test]
-    fn params_and_constants_match_the_shader() {
+    fn constants_match_the_shader() {
         let module = validate(8);
-        let (_, ty) = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some("Conv3x3CoopParams"))
-            .expect("the shader declares Conv3x3CoopParams");
-        let naga::TypeInner::Struct { ref members, span } = ty.inner else {
-            panic!("Conv3x3CoopParams is not a struct");
-        };
-        assert_eq!(span as usize, std::mem::size_of::<Conv3x3CoopParams>());
-        let names: Vec<_> = members.iter().filter_map(|m| m.name.as_deref()).collect();
-        assert_eq!(names, ["width", "height", "cin", "cout"]);
         let constant = |name: &str| {
             let (_, c) = module
                 .constants
@@ -189,22 +239,46 @@ mod tests {
             constant("MAX_CIN"),
             naga::Expression::Literal(naga::Literal::U32(MAX_CIN))
         );
-        assert_eq!(
-            constant("LEAKY_SLOPE"),
-            naga::Expression::Literal(naga::Literal::F32(crate::model::LEAKY_SLOPE))
-        );
+        assert!(module
+            .types
+            .iter()
+            .any(|(_, t)| t.name.as_deref() == Some("ConvParams")));
     }
 
     #[test]
-    fn weights_are_packed_tap_major() {
+    fn weights_are_packed_tap_major_then_the_bias_in_two_parts() {
         let (cin, cout) = (2, 3);
         let weights: Vec<f32> = (0..cout * cin * 9).map(|i| i as f32).collect();
-        let packed = pack_weights(&weights, cin, cout);
+        let bias = [0.1f32, -2.5, 1e-3];
+        let packed = pack_halves(&weights, &bias, cin, cout);
         // Output channel 2, input channel 1, tap (1, 2) = 5.
         assert_eq!(
             packed[(5 * cin + 1) * cout + 2].to_f32(),
             ((2 * cin + 1) * 9 + 5) as f32
         );
+        for (co, &b) in bias.iter().enumerate() {
+            let at = 9 * cin * cout + 2 * co;
+            let sum = packed[at].to_f32() + packed[at + 1].to_f32();
+            // The remainder is an f16 too: 2⁻²² of |b|, or f16's subnormal step 2⁻²⁴ / 2.
+            let bound = (b.abs() * 2f32.powi(-21)).max(2f32.powi(-25));
+            assert!((sum - b).abs() <= bound, "{sum} vs {b}");
+        }
+    }
+
+    #[test]
+    fn the_packed_vec4s_hold_the_halves_in_order() {
+        let spec = crate::model::opm_layers(&crate::model::ModelConfig::default())[1].clone();
+        let layer = FoldedLayer::from_fn(spec, |i| (i % 7) as f32 - 3.0);
+        let halves = pack_halves(&layer.weight, &layer.bias, layer.spec.cin, layer.spec.cout);
+        let vec4s = pack_weights(&layer);
+        assert_eq!(vec4s.len(), halves.len().div_ceil(8));
+        let bytes: &[u8] = bytemuck::cast_slice(&vec4s);
+        for (i, h) in halves.iter().enumerate() {
+            assert_eq!(
+                u16::from_le_bytes([bytes[2 * i], bytes[2 * i + 1]]),
+                h.to_bits()
+            );
+        }
     }
 
     #[test]
@@ -230,16 +304,18 @@ mod tests {
 
     #[test]
     fn eligibility_and_workgroups() {
-        let p = Conv3x3CoopParams {
-            width: 21,
-            height: 13,
-            cin: 64,
-            cout: 16,
-        };
-        assert!(p.fits(8) && p.fits(16));
-        assert_eq!(p.workgroups(8), [3, 13, 2]);
-        assert_eq!(p.workgroups(16), [2, 13, 1]);
-        assert!(!Conv3x3CoopParams { cin: 24, ..p }.fits(16));
-        assert!(!Conv3x3CoopParams { cin: 256, ..p }.fits(8));
+        let opm = crate::model::opm_layers(&crate::model::ModelConfig::default());
+        // Blocks 1–5 at both edges; block 0 (13 channels in) and the head (1 out) at neither.
+        for edge in TILE_EDGES {
+            let runs: Vec<bool> = opm.iter().map(|l| eligible(l, edge)).collect();
+            assert_eq!(
+                runs,
+                [false, true, true, true, true, true, false],
+                "edge {edge}"
+            );
+        }
+        assert!(!crate::model::drm_layers().iter().any(|l| eligible(l, 16)));
+        assert_eq!(workgroups(21, 13, 4, 8), [3, 13, 2]);
+        assert_eq!(workgroups(21, 13, 4, 16), [2, 13, 1]);
     }
 }

@@ -11,9 +11,9 @@
 #
 # What run.sh measures (scripts/device_check.py): the adapters and their cooperative-matrix
 # shapes (`dgor-gpu devices --json`); every kernel variant's golden-fixture test, the
-# subgroup-size tests and the cooperative-matrix prototype's test (tests/coop_conv.rs) on the
-# picked adapter (on a GPU the whole variants, golden, subgroup, GPU-vs-CPU and coop test
-# binaries); `dgor-gpu bench --json` at 640×512, 1280×1024 and 1920×1080 for every
+# subgroup-size tests, the cooperative-matrix kernel's test (tests/coop_conv.rs) and the f16
+# variants' golden test (tests/precision_f16.rs) on the picked adapter (on a GPU the whole
+# variants, golden, subgroup, GPU-vs-CPU, coop and f16 test binaries); `dgor-gpu bench --json` at 640×512, 1280×1024 and 1920×1080 for every
 # precision the build has; and, interleaved with it in rounds, PyTorch CUDA fp32 and fp16
 # autocast of the same network (python/bench_torch.py). On a CPU adapter (lavapipe) it runs the
 # golden-fixture tests only and fewer frames, so that a dry run here finishes in minutes.
@@ -39,7 +39,7 @@ cd "$root"
 
 # The same cargo invocation as scripts/test.sh (packages and features), so it reuses that build;
 # it builds the CLI too (the CLI tests run it).
-tests=(variants golden_gpu subgroups gpu_vs_cpu coop_conv)
+tests=(variants golden_gpu subgroups gpu_vs_cpu coop_conv precision_f16)
 echo "device-check: building the CLI and the test binaries (release)…" >&2
 listing=$(cargo test --release -p dgor-gpu -p dgor-gpu-c --no-run --message-format=json)
 executable() {

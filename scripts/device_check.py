@@ -24,13 +24,16 @@ HERE = Path(__file__).resolve().parent
 BIN = HERE / "bin"
 SIZES = ((640, 512), (1280, 1024), (1920, 1080))
 # Whole test binaries on a GPU; on a CPU adapter only the golden-fixture and subgroup tests.
-# coop_conv is the cooperative-matrix prototype against f64 (it skips, and says why, where the
-# adapter offers no cooperative matrices or the device was created without them).
-GPU_TESTS = ("variants", "golden_gpu", "subgroups", "gpu_vs_cpu", "coop_conv")
+# coop_conv is the cooperative-matrix kernel against f64 (it skips, and says why, where the
+# adapter offers no cooperative matrices or the device was created without them);
+# precision_f16 every f16 plan variant (the cooperative ones where the device has them) against
+# the golden fixtures and the CPU reference, with docs/MODEL.md §8's f16 tolerance.
+GPU_TESTS = ("variants", "golden_gpu", "subgroups", "gpu_vs_cpu", "coop_conv", "precision_f16")
 CPU_TESTS = (("variants", "every_variant_matches_golden_fixtures"),
              ("golden_gpu", "gpu_matches_golden_fixtures"),
              ("subgroups", None),
-             ("coop_conv", None))
+             ("coop_conv", None),
+             ("precision_f16", "f16_matches_golden_fixtures_within_its_tolerance"))
 TEST_TIMEOUT_S = 240
 BENCH_TIMEOUT_S = 180
 
@@ -98,6 +101,7 @@ def test_run(binary: str, name: str | None) -> dict:
     results = {m.group(1): m.group(2) for m in TEST_LINE.finditer(r["stdout"])}
     reports = [line for line in r["stderr"].splitlines()
                if "golden" in line or "subgroup" in line or "GPU tests on adapter" in line
+               or " f16 " in line or "not tested" in line
                or line.startswith(("edge ", "skipped:"))]
     passed = r["rc"] == 0 and bool(results) and all(v != "FAILED" for v in results.values())
     entry = {"binary": binary, "filter": name, "passed": passed, "rc": r["rc"],

@@ -42,13 +42,17 @@
 //!   `max_texture_dimension_2d`): wgpu's defaults cap a storage binding at 128 MiB, which makes
 //!   large frames run in more, smaller bands, and the weight texture needs 2-D textures of a few
 //!   thousand rows. Build against [`wgpu`] as re-exported here, so the types match; it is
-//!   compiled with the Vulkan, Metal and DX12 backends (not GL). The half-precision kernels on
-//!   cooperative matrices (in development; not yet run by the Refiner) will need
-//!   [`COOPERATIVE_MATRIX_FEATURES`], whose `EXPERIMENTAL_COOPERATIVE_MATRIX` is experimental in
-//!   wgpu 30: a host opts in by requesting it with `experimental_features: unsafe {
-//!   wgpu::ExperimentalFeatures::enabled() }` in its `DeviceDescriptor`, where
-//!   [`gpu::cooperative_matrix_requestable`] holds ([`gpu::cooperative_matrix_unavailable`]
-//!   says why it may not).
+//!   compiled with the Vulkan, Metal and DX12 backends (not GL).
+//! - **Half precision and tensor cores.** [`Precision::F16`] ([`RefinerOptions::precision`];
+//!   tolerance in docs/MODEL.md §8.1) keeps the OPM's activations in f16 and needs no extra
+//!   feature. Its cooperative-matrix kernels ([`ConvAlgorithm::Cooperative`], which `Auto` picks
+//!   for f16 on a GPU that has them) need [`COOPERATIVE_MATRIX_FEATURES`], whose
+//!   `EXPERIMENTAL_COOPERATIVE_MATRIX` is experimental in wgpu 30: a host opts in by requesting it
+//!   with `experimental_features: unsafe { wgpu::ExperimentalFeatures::enabled() }` in its
+//!   `DeviceDescriptor`, where [`gpu::cooperative_matrix_requestable`] holds
+//!   ([`gpu::cooperative_matrix_unavailable`] says why it may not), and passes the tile edge
+//!   [`gpu::cooperative_tile`] reads from its adapter as [`RefinerOptions::cooperative_tile`]
+//!   (a Refiner sees the device, not the adapter's shapes). [`create_device`] does both.
 //! - **The frame.** [`GpuFrame`] takes the left image as an `Rgba8Unorm` texture view and each
 //!   map as an `R32Float` texture view or an f32 storage buffer ([`GpuMap`]), where the host
 //!   already has them. [`Refiner::encode`] records the whole refinement into the host's command

@@ -23,9 +23,9 @@ pub enum Precision {
     /// channels, half the bytes of f32) and its convolution weights rounded to f16 after
     /// BatchNorm is folded in f32; every product is summed in f32, and the preprocessing, the
     /// depth fit, the DRM, the heads' outputs and the fusion stay f32. It needs the subgroup
-    /// kernels (`ConvAlgorithm::Tiled` or `Winograd`) and a position map whose channels per axis
-    /// are a multiple of 4; where either is missing a Refiner runs f32 and says why
-    /// ([`crate::Refiner::precision_fallback`]). It needs no `Features::SHADER_F16`.
+    /// kernels (`ConvAlgorithm` `Tiled`, `Winograd` or `Cooperative`) and a position map whose
+    /// channels per axis are a multiple of 4; where either is missing a Refiner runs f32 and
+    /// says why (`Refiner::precision_fallback`). Only `Cooperative` needs `SHADER_F16`.
     F16,
 }
 

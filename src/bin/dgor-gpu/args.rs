@@ -52,6 +52,10 @@ pub struct BenchArgs {
     /// back to f32, saying why, where the device cannot run it).
     #[arg(long, value_enum, default_value_t = Precision::F32)]
     pub precision: Precision,
+    /// The cooperative-matrix tile edge (8 or 16) for `--conv cooperative` [default: the
+    /// largest the adapter runs, as `dgor-gpu devices` shows].
+    #[arg(long, value_name = "E")]
+    pub cooperative_tile: Option<u32>,
     /// The network's resolution: full (1) or half (2; an approximation, ARCHITECTURE.md).
     #[arg(long = "resolution", visible_alias = "scale", value_enum, default_value_t = Resolution::Full)]
     pub resolution: Resolution,

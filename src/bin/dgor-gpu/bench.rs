@@ -24,7 +24,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), Failure> {
             conv_algorithm: args.conv,
             storage_words: args.storage_words,
             precision: args.precision,
-            cooperative_tile: context.cooperative_tile,
+            cooperative_tile: args.cooperative_tile.or(context.cooperative_tile),
             resolution: args.resolution,
             run_constant_drm: args.run_constant_drm,
             ..Default::default()

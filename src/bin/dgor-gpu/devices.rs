@@ -2,8 +2,8 @@
 //! them), and which one a selection would pick.
 
 use dgor_gpu::gpu::{
-    cooperative_matrix_requestable, cooperative_matrix_unavailable, cooperative_tile_edges,
-    list_adapters, pick_adapter, AdapterSelection, ADAPTER_ENV,
+    cooperative_matrix_requestable, cooperative_matrix_unavailable, cooperative_tile,
+    cooperative_tile_edges, list_adapters, pick_adapter, AdapterSelection, ADAPTER_ENV,
 };
 
 use crate::args::DevicesArgs;
@@ -88,8 +88,9 @@ fn coop_shape_json(p: &wgpu::wgt::CooperativeMatrixProperties) -> serde_json::Va
 fn coop_request(adapter: &wgpu::Adapter) -> String {
     match cooperative_matrix_unavailable(adapter) {
         None => format!(
-            "requested (tile edges {:?})",
-            cooperative_tile_edges(adapter)
+            "requested (tile edges {:?} listed; the f16 kernels run {})",
+            cooperative_tile_edges(adapter),
+            cooperative_tile(adapter).map_or("none".to_string(), |e| format!("{e}×{e}"))
         ),
         Some(why) => format!("not requested: {why}"),
     }
@@ -114,6 +115,7 @@ fn adapter_json(index: usize, adapter: &wgpu::Adapter, picked: bool) -> serde_js
         "cooperative_matrices": coop_shapes(adapter).iter().map(coop_shape_json).collect::<Vec<_>>(),
         "cooperative_matrix_tile_edges": cooperative_tile_edges(adapter),
         "cooperative_matrix_requested": cooperative_matrix_requestable(adapter),
+        "cooperative_tile": cooperative_tile(adapter),
         "cooperative_matrix_unavailable": cooperative_matrix_unavailable(adapter),
         "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
         "max_buffer_size": l.max_buffer_size,

@@ -78,10 +78,9 @@ pub enum ConvAlgorithm {
     Winograd,
     /// OPM blocks 1–5 as implicit GEMMs on cooperative matrices (conv3x3_coop.wgsl: tensor
     /// cores on NVIDIA, AMD RDNA3 and Intel Arc), f16 in and f32 sums; the other layers as
-    /// [`ConvAlgorithm::Tiled`]. Needs [`crate::Precision::F16`],
-    /// [`crate::COOPERATIVE_MATRIX_FEATURES`] on the device and
-    /// [`crate::RefinerOptions::cooperative_tile`]. `Auto` picks it for f16 on GPUs that have
-    /// all three (not on CPU adapters, where it was measured slower than Winograd).
+    /// `Tiled`. Needs `Precision::F16`, a device with `COOPERATIVE_MATRIX_FEATURES` and
+    /// `RefinerOptions::cooperative_tile`. `Auto` picks it for f16 on GPUs that have all three
+    /// (not on CPU adapters, where it was measured slower than Winograd).
     Cooperative,
 }
 

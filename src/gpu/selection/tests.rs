@@ -4,18 +4,24 @@
 use super::*;
 use crate::model::{drm_layers, opm_layers, ModelConfig};
 
-const ALGORITHMS: [ConvAlgorithm; 3] = [
+const ALGORITHMS: [ConvAlgorithm; 4] = [
     ConvAlgorithm::Direct,
     ConvAlgorithm::Tiled,
     ConvAlgorithm::Winograd,
+    ConvAlgorithm::Cooperative,
 ];
 
+/// f32 capabilities, but f16 at tile edge 16 for `Cooperative` (which only f16 plans run).
 fn caps(algorithm: ConvAlgorithm, per_axis: usize) -> Capabilities {
+    let cooperative = algorithm == ConvAlgorithm::Cooperative;
     Capabilities {
         algorithm,
         position_channels_per_axis: per_axis,
-        precision: Precision::F32,
-        cooperative_tile: 8,
+        precision: match cooperative {
+            true => Precision::F16,
+            false => Precision::F32,
+        },
+        cooperative_tile: 16,
     }
 }
 
@@ -29,8 +35,8 @@ fn cell(kernel: &LayerKernel) -> String {
 /// default N = 4, then block 0 again with N = 2.
 fn table() -> String {
     let mut rows = vec![
-        "| layer | `Direct` | `Tiled` | `Winograd` |".to_string(),
-        "|---|---|---|---|".to_string(),
+        "| layer | `Direct` | `Tiled` | `Winograd` | `Cooperative` (f16, 16×16) |".to_string(),
+        "|---|---|---|---|---|".to_string(),
     ];
     let mut add = |specs: &[LayerSpec], per_axis: usize, only_first: bool, note: &str| {
         let columns: Vec<Vec<LayerKernel>> = ALGORITHMS
@@ -216,5 +222,37 @@ fn f16_cannot_run_on_the_direct_kernels() {
     for algorithm in [ConvAlgorithm::Tiled, ConvAlgorithm::Winograd] {
         let why = half_precision(algorithm, 8, &two).expect_err("block 0 runs direct");
         assert!(why.contains("opm.blocks.0"), "{why}");
+    }
+}
+
+#[test]
+fn cooperative_f16_plans_run_blocks_one_to_five_on_cooperative_matrices() {
+    let config = ModelConfig::default();
+    for edge in [8, 16] {
+        let variants = half_precision(ConvAlgorithm::Cooperative, edge, &config).unwrap();
+        let kernel = crate::gpu::kernels::coop::kernel(edge);
+        let both = Halves {
+            input: true,
+            output: true,
+            extra: false,
+        };
+        assert!(variants.contains(&(kernel, both)), "{variants:?}");
+        let caps = Capabilities {
+            cooperative_tile: edge,
+            ..caps(ConvAlgorithm::Cooperative, 4)
+        };
+        let opm = network_kernels(&opm_layers(&config), caps);
+        for (l, k) in opm.iter().enumerate() {
+            let coop = matches!(k.passes, Passes::Single { kernel: c, grid: Grid::Coop(e) } if c == kernel && e == edge);
+            assert_eq!(coop, (1..=5).contains(&l), "layer {l}: {k:?}");
+        }
+    }
+    // An f32 plan never runs it.
+    let f32 = Capabilities {
+        precision: Precision::F32,
+        ..caps(ConvAlgorithm::Cooperative, 4)
+    };
+    for k in network_kernels(&opm_layers(&config), f32) {
+        assert_ne!(k.weights, WeightLayout::Coop, "{k:?}");
     }
 }

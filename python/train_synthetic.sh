@@ -16,6 +16,7 @@
 #  2. M trained by the fusion L1 as well, 350 steps;
 #  3. the OPM head bias shifted by +0.5, the value chosen on the validation sets (never on
 #     the evaluation sets).
+# RECIPE=seeds trains the shipped recipe with four more seed pairs and scores all five (below).
 # RECIPE=budget trains the larger-budget candidate instead (weights issue, item 3: at least 20×
 # the first weights' 18 M pixel-steps, crops of 256 px and a whole-frame phase): stage 1 as
 # above (seed 20), then 740 steps at 256² crops (seed 21), then 120 steps on whole 320×256
@@ -51,6 +52,35 @@ COMMON=(--batch-pairs 3 --crop 128 128
         --lr 3e-4 --warmup 20 --threads "$THREADS" --device "$DEVICE" --holes-fraction 0.5
         --network-fraction 0.4 --mask-target gt --no-mask-balance --mask-weight 1.0
         --mask-pos-weight 2.0 --drm-lr-scale 0.0 --checkpoint-every 50 --resume)
+if [ "${RECIPE:-default}" = seeds ]; then
+  # The shipped recipe again with other seed pairs (the weights issue, item 4: mean ± sd over
+  # five seeds with the shipped 10/11), each into $DATA/seeds/ (resumable), then every
+  # evaluation set scored with all of them in one `dgornet.baselines` run:
+  # $DATA/seeds/baselines_<set>.json (python/tools/seed_summary.py gives mean ± sd).
+  S="$DATA/seeds"
+  mkdir -p "$S"
+  for pair in ${SEEDS:-20:21 30:31 40:41 50:51}; do
+    a=${pair%%:*} b=${pair##*:}
+    [ -f "$S/s${a}_$b.safetensors" ] && continue
+    $PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$FIRST" --depth-alignment robust-affine \
+        --reset-drm-head --mask-from-bce-only --steps 600 --stop-at 200 --seed "$a" \
+        --checkpoint "$S/s${a}_stage1.pt" --log "$S/s${a}_stage1.jsonl" --out "$S/s${a}_stage1.safetensors"
+    $PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$S/s${a}_stage1.safetensors" --steps 350 \
+        --seed "$b" --checkpoint "$S/s${b}_stage2.pt" --log "$S/s${b}_stage2.jsonl" \
+        --out "$S/s${b}_stage2.safetensors"
+    $PY -m dgornet.export --shift-opm-bias 0.5 "$S/s${b}_stage2.safetensors" "$S/s${a}_$b.safetensors"
+  done
+  [ -f "$DATA/eval/independent/set.json" ] || $PY -m dgornet.independent --out "$DATA/eval/independent"
+  weights=(--weights weights/dgornet-synthetic.safetensors)
+  for f in "$S"/s*_*.safetensors; do
+    case $f in *stage*) ;; *) weights+=(--weights "$f") ;; esac
+  done
+  for set in synthetic samples layered independent; do
+    $PY -m dgornet.baselines --data "$DATA/eval/$set" "${weights[@]}" --threads "$THREADS" \
+        --json "$S/baselines_$set.json" > "$S/baselines_$set.md"
+  done
+  exit 0
+fi
 if [ "${RECIPE:-default}" = budget ]; then
   B="$DATA/budget"
   mkdir -p "$B"

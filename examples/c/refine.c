@@ -1,11 +1,12 @@
 /*
  * refine: one frame through dgor-gpu's C API, from raw float files to raw float files.
  *
- *   refine [--inverse] [--weights FILE] [--adapter NAME] WIDTH HEIGHT RGB DISP DEPTH
- *          OUT_DISP [OUT_OCCLUSION [OUT_INVERSE_DEPTH]]
+ *   refine [--inverse] [--precision f32|f16] [--weights FILE] [--adapter NAME] WIDTH HEIGHT
+ *          RGB DISP DEPTH OUT_DISP [OUT_OCCLUSION [OUT_INVERSE_DEPTH]]
  *
  * Every file is raw little-endian float32, row-major: RGB holds WIDTH*HEIGHT*3 interleaved
  * values in [0, 1], the others WIDTH*HEIGHT values. --inverse says DEPTH holds inverse depth.
+ * --precision f16 runs the OPM in f16 where the adapter can (else f32, with the CLI's warning).
  * Exit status: 0 on success, 2 for usage and input errors, 1 for device errors (dgor_refine's
  * status), with one line on stderr that says what went wrong.
  *
@@ -23,8 +24,8 @@
 
 static void usage(void) {
     fprintf(stderr,
-            "usage: refine [--inverse] [--weights FILE] [--adapter NAME] WIDTH HEIGHT RGB DISP "
-            "DEPTH OUT_DISP [OUT_OCCLUSION [OUT_INVERSE_DEPTH]]\n"
+            "usage: refine [--inverse] [--precision f32|f16] [--weights FILE] [--adapter NAME] "
+            "WIDTH HEIGHT RGB DISP DEPTH OUT_DISP [OUT_OCCLUSION [OUT_INVERSE_DEPTH]]\n"
             "  files are raw little-endian float32, row-major (RGB interleaved, 3 per pixel)\n");
 }
 
@@ -122,7 +123,8 @@ static int write_floats(const char *path, float *values, size_t count) {
 int main(int argc, char **argv) {
     const char *weights = NULL, *adapter = NULL;
     const char *positional[8];
-    int npositional = 0, depth_kind = DGOR_DEPTH, status = EXIT_INPUT, i;
+    int npositional = 0, depth_kind = DGOR_DEPTH, precision = DGOR_PRECISION_F32;
+    int status = EXIT_INPUT, i;
     uint32_t width, height;
     size_t pixels;
     float *rgb = NULL, *disparity = NULL, *depth = NULL, *outputs[3] = {NULL, NULL, NULL};
@@ -132,6 +134,16 @@ int main(int argc, char **argv) {
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--inverse") == 0) {
             depth_kind = DGOR_INVERSE_DEPTH;
+        } else if (strcmp(argv[i], "--precision") == 0 && i + 1 < argc) {
+            i++;
+            if (strcmp(argv[i], "f32") == 0) {
+                precision = DGOR_PRECISION_F32;
+            } else if (strcmp(argv[i], "f16") == 0) {
+                precision = DGOR_PRECISION_F16;
+            } else {
+                fprintf(stderr, "error: --precision %s: expected f32 or f16\n", argv[i]);
+                return EXIT_INPUT;
+            }
         } else if (strcmp(argv[i], "--weights") == 0 && i + 1 < argc) {
             weights = argv[++i];
         } else if (strcmp(argv[i], "--adapter") == 0 && i + 1 < argc) {
@@ -179,11 +191,16 @@ int main(int argc, char **argv) {
 
     /* As the CLI: a shader cache per lavapipe vector width (before the first refiner). */
     dgor_isolate_shader_cache();
-    refiner = dgor_refiner_new(weights, adapter);
+    refiner = dgor_refiner_new_with_precision(weights, adapter, precision);
     if (refiner == NULL) {
         fprintf(stderr, "error: %s\n", dgor_last_error());
         status = dgor_last_status(); /* 2: bad weights, 1: no adapter or a device failure */
         goto done;
+    }
+    if (dgor_refiner_precision(refiner) != precision) {
+        /* f16 asked for and not runnable here: f32 runs, and the CLI's warning says why. */
+        fprintf(stderr, "warning: --precision f16 runs as f32 here: %s\n",
+                dgor_refiner_precision_fallback(refiner));
     }
     fprintf(stderr, "dgor-gpu %s on %s\n", dgor_version(), dgor_refiner_adapter(refiner));
 

@@ -34,9 +34,20 @@
 // `depth_kind`: `depth` holds inverse depth already (larger is nearer).
 #define DGOR_INVERSE_DEPTH 1
 
+// `precision`: the whole network in f32 (the default, the model's contract).
+#define DGOR_PRECISION_F32 0
+
+// `precision`: the OPM's activations between layers and its weights in f16, every sum in f32;
+// the rest of the network stays f32 and the refined disparity differs from f32's by well under
+// 0.1 px. Needs the subgroup kernels (subgroups of at least 8 lanes) and weights whose position
+// map has a multiple of 4 channels per axis; elsewhere the refiner runs f32 and
+// `dgor_refiner_precision_fallback` says why.
+#define DGOR_PRECISION_F16 1
+
 // A DGORNet refiner on its own GPU device: the compiled kernels, the uploaded weights and the
-// plan of the last frame size. Opaque; create it with `dgor_refiner_new`, free it with
-// `dgor_refiner_free`.
+// plan of the last frame size. Opaque; create it with `dgor_refiner_new` (or
+// `dgor_refiner_new_with_precision`, meant too wherever a refiner "from `dgor_refiner_new`" is
+// asked for), free it with `dgor_refiner_free`.
 //
 // A refiner may be used from any thread, but from one thread at a time; distinct refiners
 // may be used concurrently.
@@ -87,6 +98,8 @@ int dgor_last_status(void);
 //   picks the best (the `DGOR_ADAPTER` environment variable if set, else discrete, integrated,
 //   virtual, then CPU).
 //
+// The network runs in f32; `dgor_refiner_new_with_precision` chooses f16.
+//
 // Returns NULL on failure, with the reason in `dgor_last_error()` and the status in
 // `dgor_last_status()`: 2 for an unreadable or invalid checkpoint or a non-UTF-8 `adapter`,
 // 1 for no (matching) adapter or a device failure. Free the result with
@@ -99,6 +112,22 @@ int dgor_last_status(void);
 DgorRefiner *dgor_refiner_new(const char *weights_path,
                               const char *adapter);
 
+// Creates a refiner as `dgor_refiner_new` does, running the network at `precision`:
+// `DGOR_PRECISION_F32` (0, what `dgor_refiner_new` runs) or `DGOR_PRECISION_F16` (1). Where
+// f16 cannot run on this adapter or these weights, the refiner runs f32:
+// `dgor_refiner_precision` says which runs and `dgor_refiner_precision_fallback` why.
+//
+// Returns NULL on failure, as `dgor_refiner_new` does; any other `precision` is status 2,
+// checked before the weights are read.
+//
+// Thread-safe: any thread may create refiners.
+//
+// # Safety
+// `weights_path` and `adapter` are NULL or NUL-terminated strings valid for the call.
+DgorRefiner *dgor_refiner_new_with_precision(const char *weights_path,
+                                             const char *adapter,
+                                             int precision);
+
 // The name of the adapter the refiner runs on (e.g. `"llvmpipe (LLVM 15.0.6, 256 bits)"`),
 // owned by the refiner and valid until `dgor_refiner_free`. NULL when `r` is NULL (and
 // `dgor_last_error()` says so).
@@ -108,6 +137,27 @@ DgorRefiner *dgor_refiner_new(const char *weights_path,
 // # Safety
 // `r` is NULL or a live refiner from `dgor_refiner_new`.
 const char *dgor_refiner_adapter(const DgorRefiner *r);
+
+// The precision the refiner runs: `DGOR_PRECISION_F32` (0) or `DGOR_PRECISION_F16` (1), the
+// one it was created with or 0 where f16 cannot run here (`dgor_refiner_precision_fallback`
+// says why). -1 when `r` is NULL (and `dgor_last_error()` says so).
+//
+// May be called from any thread, also while another thread runs `dgor_refine` on `r`.
+//
+// # Safety
+// `r` is NULL or a live refiner from `dgor_refiner_new`.
+int dgor_refiner_precision(const DgorRefiner *r);
+
+// Why the refiner runs f32 although `DGOR_PRECISION_F16` was asked for, as one line (what the
+// CLI prints after `warning: --precision f16 runs as f32 here: `); an empty string where it
+// runs the precision it was created with. Owned by the refiner and valid until `dgor_refiner_free`.
+// NULL when `r` is NULL (and `dgor_last_error()` says so).
+//
+// May be called from any thread, also while another thread runs `dgor_refine` on `r`.
+//
+// # Safety
+// `r` is NULL or a live refiner from `dgor_refiner_new`.
+const char *dgor_refiner_precision_fallback(const DgorRefiner *r);
 
 // Refines one frame held in CPU memory and writes the results into the caller's buffers.
 //

@@ -20,7 +20,8 @@ use std::ffi::{c_char, c_int, CString};
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use dgor_gpu::{
-    create_device, AdapterSelection, DepthKind, Frame, GpuContext, Refiner, RefinerOptions, Weights,
+    create_device, AdapterSelection, DepthKind, Frame, GpuContext, Precision, Refiner,
+    RefinerOptions, Weights,
 };
 
 use boundary::{guard, optional_path, optional_str, Failure};
@@ -37,14 +38,23 @@ pub const DGOR_ERROR_INPUT: c_int = 2;
 pub const DGOR_DEPTH: c_int = 0;
 /// `depth_kind`: `depth` holds inverse depth already (larger is nearer).
 pub const DGOR_INVERSE_DEPTH: c_int = 1;
+/// `precision`: the whole network in f32 (the default, the model's contract).
+pub const DGOR_PRECISION_F32: c_int = 0;
+/// `precision`: the OPM's activations between layers and its weights in f16, every sum in f32;
+/// the rest of the network stays f32 and the refined disparity differs from f32's by well under
+/// 0.1 px. Needs the subgroup kernels (subgroups of at least 8 lanes) and weights whose position
+/// map has a multiple of 4 channels per axis; elsewhere the refiner runs f32 and
+/// `dgor_refiner_precision_fallback` says why.
+pub const DGOR_PRECISION_F16: c_int = 1;
 
 const IDLE: u8 = 0;
 const BUSY: u8 = 1;
 const POISONED: u8 = 2;
 
 /// A DGORNet refiner on its own GPU device: the compiled kernels, the uploaded weights and the
-/// plan of the last frame size. Opaque; create it with `dgor_refiner_new`, free it with
-/// `dgor_refiner_free`.
+/// plan of the last frame size. Opaque; create it with `dgor_refiner_new` (or
+/// `dgor_refiner_new_with_precision`, meant too wherever a refiner "from `dgor_refiner_new`" is
+/// asked for), free it with `dgor_refiner_free`.
 ///
 /// A refiner may be used from any thread, but from one thread at a time; distinct refiners
 /// may be used concurrently.
@@ -52,6 +62,11 @@ pub struct DgorRefiner {
     /// Holds its own handles on the device and queue, so the `GpuContext` is not kept.
     refiner: Refiner,
     adapter: CString,
+    /// The precision that runs, `DGOR_PRECISION_F32` or `DGOR_PRECISION_F16` (fixed at creation,
+    /// so it is read without touching the engine a `dgor_refine` may be using).
+    precision: c_int,
+    /// Why f32 runs although f16 was asked for; empty where the refiner runs what was asked.
+    precision_fallback: CString,
     /// `IDLE`, `BUSY` during `dgor_refine`, `POISONED` after a panic inside it.
     state: AtomicU8,
 }
@@ -141,6 +156,8 @@ pub extern "C" fn dgor_last_status() -> c_int {
 ///   picks the best (the `DGOR_ADAPTER` environment variable if set, else discrete, integrated,
 ///   virtual, then CPU).
 ///
+/// The network runs in f32; `dgor_refiner_new_with_precision` chooses f16.
+///
 /// Returns NULL on failure, with the reason in `dgor_last_error()` and the status in
 /// `dgor_last_status()`: 2 for an unreadable or invalid checkpoint or a non-UTF-8 `adapter`,
 /// 1 for no (matching) adapter or a device failure. Free the result with
@@ -156,44 +173,98 @@ pub unsafe extern "C" fn dgor_refiner_new(
     adapter: *const c_char,
 ) -> *mut DgorRefiner {
     let created = guard("dgor_refiner_new", || {
-        // SAFETY: the caller promises NULL or a NUL-terminated string for each.
-        let weights_path = unsafe { optional_path(weights_path, "weights_path") }?;
-        // SAFETY: as above.
-        let adapter = unsafe { optional_str(adapter, "adapter") }?;
-        // The checkpoint is checked before a device is opened, so a bad path fails fast.
-        let weights = match weights_path {
-            Some(path) => Weights::from_file(path).map_err(|e| {
-                let doing = match e {
-                    // These name the file already.
-                    dgor_gpu::Error::Io { .. } | dgor_gpu::Error::Format { .. } => {
-                        "loading the weights".to_string()
-                    }
-                    _ => format!("loading the weights {}", path.display()),
-                };
-                Failure::engine(&doing, e)
-            })?,
-            None => Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)
-                .map_err(|e| Failure::engine("loading the built-in weights", e))?,
-        };
-        let selection = adapter.map(AdapterSelection::parse).unwrap_or_default();
-        let context: GpuContext =
-            create_device(&selection).map_err(|e| Failure::engine("opening the device", e))?;
-        let refiner = Refiner::new(
-            &context.device,
-            &context.queue,
-            &weights,
-            RefinerOptions::default(),
-        )
-        .map_err(|e| Failure::engine("creating the refiner", e))?;
-        let adapter =
-            CString::new(context.info.name.replace('\0', " ")).expect("NULs were replaced");
-        Ok(Box::new(DgorRefiner {
-            refiner,
-            adapter,
-            state: AtomicU8::new(IDLE),
-        }))
+        // SAFETY: the caller's promise on both strings is passed on.
+        unsafe { create(weights_path, adapter, Precision::F32) }
     });
     created.map_or(std::ptr::null_mut(), Box::into_raw)
+}
+
+/// Creates a refiner as `dgor_refiner_new` does, running the network at `precision`:
+/// `DGOR_PRECISION_F32` (0, what `dgor_refiner_new` runs) or `DGOR_PRECISION_F16` (1). Where
+/// f16 cannot run on this adapter or these weights, the refiner runs f32:
+/// `dgor_refiner_precision` says which runs and `dgor_refiner_precision_fallback` why.
+///
+/// Returns NULL on failure, as `dgor_refiner_new` does; any other `precision` is status 2,
+/// checked before the weights are read.
+///
+/// Thread-safe: any thread may create refiners.
+///
+/// # Safety
+/// `weights_path` and `adapter` are NULL or NUL-terminated strings valid for the call.
+#[no_mangle]
+pub unsafe extern "C" fn dgor_refiner_new_with_precision(
+    weights_path: *const c_char,
+    adapter: *const c_char,
+    precision: c_int,
+) -> *mut DgorRefiner {
+    let created = guard("dgor_refiner_new_with_precision", || {
+        let precision = match precision {
+            DGOR_PRECISION_F32 => Precision::F32,
+            DGOR_PRECISION_F16 => Precision::F16,
+            other => {
+                return Err(Failure::input(format!(
+                    "precision is {other}; expected 0 (DGOR_PRECISION_F32) or 1 \
+                     (DGOR_PRECISION_F16)"
+                )))
+            }
+        };
+        // SAFETY: the caller's promise on both strings is passed on.
+        unsafe { create(weights_path, adapter, precision) }
+    });
+    created.map_or(std::ptr::null_mut(), Box::into_raw)
+}
+
+/// The body of `dgor_refiner_new` and `dgor_refiner_new_with_precision`.
+///
+/// # Safety
+/// `weights_path` and `adapter` are NULL or NUL-terminated strings valid for the call.
+unsafe fn create(
+    weights_path: *const c_char,
+    adapter: *const c_char,
+    precision: Precision,
+) -> Result<Box<DgorRefiner>, Failure> {
+    // SAFETY: the caller promises NULL or a NUL-terminated string for each.
+    let weights_path = unsafe { optional_path(weights_path, "weights_path") }?;
+    // SAFETY: as above.
+    let adapter = unsafe { optional_str(adapter, "adapter") }?;
+    // The checkpoint is checked before a device is opened, so a bad path fails fast.
+    let weights = match weights_path {
+        Some(path) => Weights::from_file(path).map_err(|e| {
+            let doing = match e {
+                // These name the file already.
+                dgor_gpu::Error::Io { .. } | dgor_gpu::Error::Format { .. } => {
+                    "loading the weights".to_string()
+                }
+                _ => format!("loading the weights {}", path.display()),
+            };
+            Failure::engine(&doing, e)
+        })?,
+        None => Weights::from_bytes(dgor_gpu::default_weights::DEFAULT_WEIGHTS)
+            .map_err(|e| Failure::engine("loading the built-in weights", e))?,
+    };
+    let selection = adapter.map(AdapterSelection::parse).unwrap_or_default();
+    let context: GpuContext =
+        create_device(&selection).map_err(|e| Failure::engine("opening the device", e))?;
+    let options = RefinerOptions {
+        precision,
+        ..RefinerOptions::default()
+    };
+    let refiner = Refiner::new(&context.device, &context.queue, &weights, options)
+        .map_err(|e| Failure::engine("creating the refiner", e))?;
+    let adapter = CString::new(context.info.name.replace('\0', " ")).expect("NULs were replaced");
+    let precision = match refiner.precision() {
+        Precision::F32 => DGOR_PRECISION_F32,
+        Precision::F16 => DGOR_PRECISION_F16,
+    };
+    let fallback = refiner.precision_fallback().unwrap_or_default();
+    let precision_fallback = CString::new(fallback.replace('\0', " ")).expect("NULs were replaced");
+    Ok(Box::new(DgorRefiner {
+        refiner,
+        adapter,
+        precision,
+        precision_fallback,
+        state: AtomicU8::new(IDLE),
+    }))
 }
 
 /// The name of the adapter the refiner runs on (e.g. `"llvmpipe (LLVM 15.0.6, 256 bits)"`),
@@ -212,6 +283,44 @@ pub unsafe extern "C" fn dgor_refiner_adapter(r: *const DgorRefiner) -> *const c
         Ok(refiner.adapter.as_ptr())
     });
     name.unwrap_or(std::ptr::null())
+}
+
+/// The precision the refiner runs: `DGOR_PRECISION_F32` (0) or `DGOR_PRECISION_F16` (1), the
+/// one it was created with or 0 where f16 cannot run here (`dgor_refiner_precision_fallback`
+/// says why). -1 when `r` is NULL (and `dgor_last_error()` says so).
+///
+/// May be called from any thread, also while another thread runs `dgor_refine` on `r`.
+///
+/// # Safety
+/// `r` is NULL or a live refiner from `dgor_refiner_new`.
+#[no_mangle]
+pub unsafe extern "C" fn dgor_refiner_precision(r: *const DgorRefiner) -> c_int {
+    let precision = guard("dgor_refiner_precision", || {
+        // SAFETY: the caller promises NULL or a live refiner; only its immutable precision is
+        // read.
+        let refiner = unsafe { r.as_ref() }.ok_or_else(|| Failure::input("r is NULL"))?;
+        Ok(refiner.precision)
+    });
+    precision.unwrap_or(-1)
+}
+
+/// Why the refiner runs f32 although `DGOR_PRECISION_F16` was asked for, as one line (what the
+/// CLI prints after `warning: --precision f16 runs as f32 here: `); an empty string where it
+/// runs the precision it was created with. Owned by the refiner and valid until `dgor_refiner_free`.
+/// NULL when `r` is NULL (and `dgor_last_error()` says so).
+///
+/// May be called from any thread, also while another thread runs `dgor_refine` on `r`.
+///
+/// # Safety
+/// `r` is NULL or a live refiner from `dgor_refiner_new`.
+#[no_mangle]
+pub unsafe extern "C" fn dgor_refiner_precision_fallback(r: *const DgorRefiner) -> *const c_char {
+    let why = guard("dgor_refiner_precision_fallback", || {
+        // SAFETY: the caller promises NULL or a live refiner; only its immutable text is read.
+        let refiner = unsafe { r.as_ref() }.ok_or_else(|| Failure::input("r is NULL"))?;
+        Ok(refiner.precision_fallback.as_ptr())
+    });
+    why.unwrap_or(std::ptr::null())
 }
 
 /// Checks one caller buffer and returns it as a typed pointer: not NULL (unless `optional`)

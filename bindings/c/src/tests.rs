@@ -6,7 +6,9 @@ use std::ffi::{c_int, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::{Mutex, OnceLock};
 
-use dgor_gpu::{create_device, AdapterSelection, DepthKind, Frame, Refiner, RefinerOptions};
+use dgor_gpu::{
+    create_device, AdapterSelection, DepthKind, Frame, Precision, Refined, Refiner, RefinerOptions,
+};
 
 use crate::boundary::{guard, Failure};
 use crate::*;
@@ -294,11 +296,44 @@ fn a_non_utf8_adapter_name_is_an_input_error() {
 }
 
 #[test]
+fn a_bad_precision_gives_null_and_an_input_error_before_the_weights_are_read() {
+    let path = CString::new("/nonexistent/dgor-weights.safetensors").unwrap();
+    for precision in [2, -1, c_int::MAX] {
+        // SAFETY: a valid C string and NULL.
+        let r = unsafe { dgor_refiner_new_with_precision(path.as_ptr(), null(), precision) };
+        assert!(r.is_null());
+        assert_eq!(dgor_last_status(), DGOR_ERROR_INPUT);
+        assert_eq!(
+            last_error(),
+            format!(
+                "dgor_refiner_new_with_precision: precision is {precision}; expected 0 \
+                 (DGOR_PRECISION_F32) or 1 (DGOR_PRECISION_F16)"
+            )
+        );
+    }
+    // A good precision goes on to the weights, which name the function that failed.
+    // SAFETY: as above.
+    let r = unsafe { dgor_refiner_new_with_precision(path.as_ptr(), null(), DGOR_PRECISION_F16) };
+    assert!(r.is_null());
+    let message = last_error();
+    assert!(
+        message.starts_with("dgor_refiner_new_with_precision: loading the weights"),
+        "{message}"
+    );
+}
+
+#[test]
 fn null_refiner_in_the_other_calls() {
-    // SAFETY: NULL is allowed and answered with an error (adapter) or nothing (free).
+    // SAFETY: NULL is allowed and answered with an error (adapter, precision, fallback) or
+    // nothing (free).
     unsafe {
         assert!(dgor_refiner_adapter(null()).is_null());
         assert_eq!(last_error(), "dgor_refiner_adapter: r is NULL");
+        assert_eq!(dgor_refiner_precision(null()), -1);
+        assert_eq!(last_error(), "dgor_refiner_precision: r is NULL");
+        assert_eq!(dgor_last_status(), DGOR_ERROR_INPUT);
+        assert!(dgor_refiner_precision_fallback(null()).is_null());
+        assert_eq!(last_error(), "dgor_refiner_precision_fallback: r is NULL");
         dgor_refiner_free(null_mut());
     }
     assert_eq!(
@@ -406,7 +441,9 @@ fn api_output_equals_the_engine_bit_for_bit() {
     let Some(shared) = shared_refiner() else {
         return;
     };
-    let r = shared.lock().unwrap().0;
+    // Held to the end: the refiner serves one call at a time, so the GPU tests take turns.
+    let held = shared.lock().unwrap();
+    let r = held.0;
     // SAFETY: a live refiner; its name lives as long.
     let adapter = unsafe { CStr::from_ptr(dgor_refiner_adapter(r)) };
     assert!(!adapter.to_bytes().is_empty());
@@ -487,7 +524,9 @@ fn engine_input_errors_keep_their_status() {
     let Some(shared) = shared_refiner() else {
         return;
     };
-    let r = shared.lock().unwrap().0;
+    // Held to the end: the refiner serves one call at a time, so the GPU tests take turns.
+    let held = shared.lock().unwrap();
+    let r = held.0;
     let mut frame = TestFrame::new(6, 4);
     frame.disparity.fill(f32::NAN);
     let mut out = vec![0.0f32; frame.pixels()];
@@ -520,4 +559,131 @@ fn an_unknown_adapter_gives_null_and_a_device_error_message() {
         message.starts_with("dgor_refiner_new: opening the device: no usable Vulkan adapter"),
         "{message}"
     );
+}
+
+/// Max |Δ| allowed between the f16 and the f32 refined disparity and inverse depth (px): the
+/// tolerance of tests/precision_f16.rs on the golden fixtures, with a mean a tenth of it.
+const F16_MAX: f64 = 0.1;
+/// Max |Δ| allowed between f16's and f32's occlusion (1 − W, in [0, 1]).
+const F16_OCCLUSION_MAX: f64 = 5e-3;
+
+/// Max and mean |a − b| over the pixels where both are finite.
+fn errors(a: &[f32], b: &[f32]) -> (f64, f64) {
+    let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
+    for (&x, &y) in a.iter().zip(b) {
+        if x.is_finite() && y.is_finite() {
+            let e = (f64::from(x) - f64::from(y)).abs();
+            max = max.max(e);
+            sum += e;
+            n += 1;
+        }
+    }
+    (max, sum / n.max(1) as f64)
+}
+
+/// The three maps of `dgor_refine` on `r`.
+fn refine_through_the_api(r: *mut DgorRefiner, frame: &TestFrame, kind: c_int) -> [Vec<f32>; 3] {
+    let n = frame.pixels();
+    let mut out = [vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]];
+    let status = frame.refine(r, kind, out.each_mut().map(|o| o.as_mut_ptr()));
+    assert_eq!(status, DGOR_OK, "{}", last_error());
+    out
+}
+
+/// The precision and the fallback reason the API reports for `r`.
+fn reported_precision(r: *mut DgorRefiner) -> (c_int, String) {
+    // SAFETY: a live refiner; the reason lives as long.
+    unsafe {
+        let precision = dgor_refiner_precision(r);
+        let why = CStr::from_ptr(dgor_refiner_precision_fallback(r));
+        (precision, why.to_str().expect("UTF-8").to_owned())
+    }
+}
+
+#[test]
+fn f16_runs_as_the_engine_runs_it_and_close_to_f32() {
+    let Some(shared) = shared_refiner() else {
+        return;
+    };
+    let held = shared.lock().unwrap();
+    let r32 = held.0;
+    assert_eq!(reported_precision(r32), (DGOR_PRECISION_F32, String::new()));
+    // SAFETY: NULL weights and adapter select the defaults.
+    let r16 = unsafe { dgor_refiner_new_with_precision(null(), null(), DGOR_PRECISION_F16) };
+    assert!(!r16.is_null(), "{}", last_error());
+
+    let context = create_device(&AdapterSelection::Auto).expect("the API found an adapter");
+    let weights = dgor_gpu::default_weights::default_weights().unwrap();
+    let options = RefinerOptions {
+        precision: Precision::F16,
+        ..RefinerOptions::default()
+    };
+    let mut engine = Refiner::new(&context.device, &context.queue, &weights, options).unwrap();
+    let runs_f16 = engine.precision() == Precision::F16;
+    let expected = if runs_f16 {
+        DGOR_PRECISION_F16
+    } else {
+        DGOR_PRECISION_F32
+    };
+    let why = engine.precision_fallback().unwrap_or_default().to_owned();
+    assert_eq!(reported_precision(r16), (expected, why.clone()));
+    assert_eq!(why.is_empty(), runs_f16, "a reason exactly where f32 runs");
+    eprintln!("f16 asked, {} runs (fallback: {why:?})", engine.precision());
+
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (frame, kind, engine_kind) in [
+        (TestFrame::new(19, 11), DGOR_DEPTH, DepthKind::Depth),
+        (
+            TestFrame::new(48, 32),
+            DGOR_INVERSE_DEPTH,
+            DepthKind::InverseDepth,
+        ),
+    ] {
+        let f16 = refine_through_the_api(r16, &frame, kind);
+        let f32 = refine_through_the_api(r32, &frame, kind);
+        let reference: Refined = engine
+            .refine(&Frame {
+                width: frame.width as usize,
+                height: frame.height as usize,
+                rgb: &frame.rgb,
+                disparity: &frame.disparity,
+                depth: &frame.depth,
+                depth_kind: engine_kind,
+            })
+            .unwrap();
+        let engine_maps = [
+            &reference.refined_disparity,
+            &reference.occlusion,
+            &reference.refined_inverse_depth,
+        ];
+        let names = ["refined disparity", "occlusion", "inverse depth"];
+        let size = format!("{}x{}", frame.width, frame.height);
+        for ((name, ours), (theirs, engine_map)) in
+            names.iter().zip(&f16).zip(f32.iter().zip(engine_maps))
+        {
+            assert_eq!(
+                bits(ours),
+                bits(engine_map),
+                "{size} {name}: the engine's f16"
+            );
+            let (max, mean) = errors(ours, theirs);
+            eprintln!("{size} {name}: f16 vs f32 max |Δ| {max:.3e} mean {mean:.3e}");
+            let tol = if *name == "occlusion" {
+                F16_OCCLUSION_MAX
+            } else {
+                F16_MAX
+            };
+            assert!(
+                max <= tol && mean <= tol / 10.0,
+                "{size} {name}: f16 vs f32 max {max:e} mean {mean:e}, tolerance {tol:e}"
+            );
+        }
+        assert_eq!(
+            bits(&f16[0]) != bits(&f32[0]),
+            runs_f16,
+            "{size}: f16's bits differ from f32's exactly where f16 runs"
+        );
+    }
+    // SAFETY: created above, freed once.
+    unsafe { dgor_refiner_free(r16) };
 }

@@ -158,6 +158,20 @@ fn check_error_exits(refine: &Path, raw: &[PathBuf; 3], dir: &Path) {
             "/nonexistent/rgb.f32: No such file",
         ),
         (
+            "a bad precision",
+            vec![
+                "--precision".as_ref(),
+                "f8".as_ref(),
+                "320".as_ref(),
+                "256".as_ref(),
+                raw[0].as_os_str(),
+                raw[1].as_os_str(),
+                raw[2].as_os_str(),
+                out.as_os_str(),
+            ],
+            "--precision f8: expected f32 or f16",
+        ),
+        (
             "missing weights",
             vec![
                 "--weights".as_ref(),
@@ -169,7 +183,7 @@ fn check_error_exits(refine: &Path, raw: &[PathBuf; 3], dir: &Path) {
                 raw[2].as_os_str(),
                 out.as_os_str(),
             ],
-            "dgor_refiner_new: loading the weights: /nonexistent/w.safetensors",
+            "dgor_refiner_new_with_precision: loading the weights: /nonexistent/w.safetensors",
         ),
     ];
     for (name, args, expected) in cases {

@@ -6,7 +6,7 @@ use std::str::FromStr;
 use std::sync::Mutex;
 
 use dgor_gpu::{create_device, AdapterSelection, DepthKind, Frame, GpuContext, RefinerOptions};
-use dgor_gpu::{Resolution, Weights};
+use dgor_gpu::{Precision, Resolution, Weights};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -28,6 +28,9 @@ struct Engine {
 pub struct Refiner {
     engine: Mutex<Engine>,
     adapter: String,
+    /// What the Refiner runs, read without waiting for a refine in progress.
+    precision: Precision,
+    fallback: Option<String>,
 }
 
 /// The refined maps of one frame, each `float32 [H, W]`.
@@ -53,6 +56,18 @@ impl Refined {
     }
 }
 
+/// Parses the `precision` argument: "f32" or "f16" (case and surrounding blanks ignored, as for
+/// `resolution`).
+fn parse_precision(text: &str) -> PyResult<Precision> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "f32" => Ok(Precision::F32),
+        "f16" => Ok(Precision::F16),
+        _ => Err(PyValueError::new_err(format!(
+            "precision must be \"f32\" or \"f16\", got {text:?}"
+        ))),
+    }
+}
+
 fn same_size(name: &str, map: &MapValues, width: usize, height: usize) -> PyResult<()> {
     if (map.height, map.width) == (height, width) {
         Ok(())
@@ -69,16 +84,20 @@ impl Refiner {
     /// `weights`: a safetensors checkpoint (None: the built-in weights). `adapter`: a name
     /// substring or an index from `devices()` (None: `DGOR_ADAPTER`, else the best adapter).
     /// `resolution`: "full" or "half" (the network at half resolution, about 4× faster).
+    /// `precision`: "f32" or "f16" (the OPM's activations and weights in f16; where the device
+    /// or the weights cannot run it, f32 runs and `precision_fallback` says why).
     #[new]
-    #[pyo3(signature = (weights = None, adapter = None, resolution = "full"))]
+    #[pyo3(signature = (weights = None, adapter = None, resolution = "full", precision = "f32"))]
     fn new(
         py: Python<'_>,
         weights: Option<PathBuf>,
         adapter: Option<String>,
         resolution: &str,
+        precision: &str,
     ) -> PyResult<Self> {
         let resolution = Resolution::from_str(resolution)
             .map_err(|e| PyValueError::new_err(format!("resolution: {e}")))?;
+        let precision = parse_precision(precision)?;
         let selection = adapter
             .as_deref()
             .map(AdapterSelection::parse)
@@ -92,6 +111,7 @@ impl Refiner {
                 let context = create_device(&selection)?;
                 let options = RefinerOptions {
                     resolution,
+                    precision,
                     ..RefinerOptions::default()
                 };
                 let refiner =
@@ -100,9 +120,13 @@ impl Refiner {
             })
             .map_err(to_py)?;
         let adapter = engine.context.info.name.clone();
+        let precision = engine.refiner.precision();
+        let fallback = engine.refiner.precision_fallback().map(str::to_string);
         Ok(Self {
             engine: Mutex::new(engine),
             adapter,
+            precision,
+            fallback,
         })
     }
 
@@ -110,6 +134,20 @@ impl Refiner {
     #[getter]
     fn adapter(&self) -> &str {
         &self.adapter
+    }
+
+    /// The precision the network runs: "f32" or "f16" (f32 where "f16" was asked for and
+    /// cannot run here).
+    #[getter]
+    fn precision(&self) -> String {
+        self.precision.to_string()
+    }
+
+    /// Why f32 runs although "f16" was asked for, in one line; None where the Refiner runs the
+    /// precision it was given.
+    #[getter]
+    fn precision_fallback(&self) -> Option<&str> {
+        self.fallback.as_deref()
     }
 
     /// Refines one frame.
@@ -163,6 +201,10 @@ impl Refiner {
     }
 
     fn __repr__(&self) -> String {
-        format!("Refiner(adapter={:?})", self.adapter)
+        format!(
+            "Refiner(adapter={:?}, precision={:?})",
+            self.adapter,
+            self.precision.to_string()
+        )
     }
 }

@@ -36,9 +36,28 @@ def refiner() -> "dgor_gpu.Refiner":
 
 
 @pytest.fixture(scope="session")
+def f16_refiner() -> "dgor_gpu.Refiner":
+    """The built-in weights with ``precision="f16"`` (f32 where this adapter cannot run it)."""
+    try:
+        return dgor_gpu.Refiner(precision="f16")
+    except dgor_gpu.DeviceError as e:
+        _no_gpu(f"no adapter: {e}")
+
+
+@pytest.fixture(scope="session")
 def fixture_refiner(repo) -> "dgor_gpu.Refiner":
     try:
         return dgor_gpu.Refiner(weights=repo / "tests" / "fixtures" / "weights.safetensors")
+    except dgor_gpu.DeviceError as e:
+        _no_gpu(f"no adapter: {e}")
+
+
+@pytest.fixture(scope="session")
+def fixture_f16_refiner(repo) -> "dgor_gpu.Refiner":
+    try:
+        return dgor_gpu.Refiner(
+            weights=repo / "tests" / "fixtures" / "weights.safetensors", precision="f16"
+        )
     except dgor_gpu.DeviceError as e:
         _no_gpu(f"no adapter: {e}")
 

@@ -67,6 +67,16 @@ def test_bad_weights(tmp_path):
         dgor_gpu.Refiner(resolution="quarter")
 
 
+@pytest.mark.parametrize("precision", ["f8", "half", "fp16", "", "f16 f32"])
+def test_a_bad_precision_is_a_value_error_before_any_device_opens(precision):
+    # An adapter that does not exist: the precision is checked first, so no DeviceError.
+    with pytest.raises(ValueError) as e:
+        dgor_gpu.Refiner(adapter="no-such-adapter-anywhere", precision=precision)
+    assert str(e.value) == f'precision must be "f32" or "f16", got "{precision}"'
+    with pytest.raises(TypeError, match="precision"):
+        dgor_gpu.Refiner(precision=16)
+
+
 def test_an_unknown_adapter_is_a_device_error():
     with pytest.raises(dgor_gpu.DeviceError) as e:
         dgor_gpu.Refiner(adapter="no-such-adapter-anywhere")

@@ -52,14 +52,29 @@ class Refiner:
         weights: Optional[_Path] = None,
         adapter: Optional[str] = None,
         resolution: Literal["full", "half"] = "full",
+        precision: Literal["f32", "f16"] = "f32",
     ) -> None:
         """``weights``: a safetensors checkpoint exported from PyTorch (None: the built-in
         weights). ``adapter``: a name substring or an index from ``devices()`` (None:
         ``DGOR_ADAPTER``, else the best adapter). ``resolution``: ``"half"`` runs the network
-        at half resolution, about 4x faster."""
+        at half resolution, about 4x faster. ``precision``: ``"f16"`` keeps the OPM's
+        activations between layers and its weights in f16 (every sum in f32; the rest of the
+        network stays f32); the refined disparity differs from f32's by well under 0.1 px.
+        It needs the subgroup kernels and weights whose position map has a multiple of 4
+        channels per axis; where either is missing the Refiner runs f32 and
+        ``precision_fallback`` says why. Anything but ``"f32"`` or ``"f16"`` is a
+        ``ValueError``."""
     @property
     def adapter(self) -> str:
         """The adapter's name."""
+    @property
+    def precision(self) -> Literal["f32", "f16"]:
+        """The precision the network runs: the one asked for, or ``"f32"`` where ``"f16"``
+        cannot run here."""
+    @property
+    def precision_fallback(self) -> Optional[str]:
+        """Why ``"f32"`` runs although ``"f16"`` was asked for, in one line (e.g. the device
+        lacks the subgroup kernels); ``None`` where the Refiner runs what it was given."""
     def refine(
         self,
         left: _Left,

@@ -247,6 +247,7 @@ unsafe fn create(
         create_device(&selection).map_err(|e| Failure::engine("opening the device", e))?;
     let options = RefinerOptions {
         precision,
+        cooperative_tile: context.cooperative_tile,
         ..RefinerOptions::default()
     };
     let refiner = Refiner::new(&context.device, &context.queue, &weights, options)

@@ -112,6 +112,7 @@ impl Refiner {
                 let options = RefinerOptions {
                     resolution,
                     precision,
+                    cooperative_tile: context.cooperative_tile,
                     ..RefinerOptions::default()
                 };
                 let refiner =

@@ -58,7 +58,8 @@ def summarise(record: dict) -> dict:
 
 def markdown(summaries: list[dict]) -> str:
     n = summaries[0]["network"]["all"]["n"]
-    lines = [f"| set | coarse | fuse robust | aligned LS (failed) | network, {n} seeds: all | "
+    seeds = "1 seed" if n == 1 else f"{n} seeds"
+    lines = [f"| set | coarse | fuse robust | aligned LS (failed) | network, {seeds}: all | "
              "consistent | failed | no-harm ratio | failed / aligned LS | floors met (fuse, "
              "no harm, fill) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for s in summaries:

@@ -116,8 +116,10 @@ def test_run(binary: str, name: str | None) -> dict:
 def precisions() -> list[str] | None:
     """The precisions this build's `dgor-gpu bench --precision` offers; None where the build
     has no such option (f32 only)."""
-    r = run([str(BIN / "dgor-gpu"), "bench", "--help"], 30)
-    m = re.search(r"--precision <[^>]*>.*?\[possible values: ([^\]]+)\]", r["stdout"], re.S)
+    # The short help keeps each option and its values on one line (the long help lists the
+    # values with their descriptions instead).
+    r = run([str(BIN / "dgor-gpu"), "bench", "-h"], 30)
+    m = re.search(r"--precision <[^>]*>[^\n]*\[possible values: ([^\]]+)\]", r["stdout"])
     return [v.strip() for v in m.group(1).split(",")] if m else None
 
 

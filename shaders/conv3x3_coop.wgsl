@@ -6,8 +6,8 @@
 // define), checked by its naga tests.
 //
 // One workgroup is one subgroup (`LANES` lanes, the adapter's subgroup size: a subgroup-scope
-// matrix is spread over one subgroup's lanes) and computes one E×E tile of the output: E
-// neighbouring pixels of one row (the GEMM's M) × E output channels (N). K runs over the 9 taps
+// matrix is spread over one subgroup's lanes) and computes E neighbouring pixels of one row (the
+// GEMM's M) × every output channel, one E×E tile (E channels, N) after another. K runs over the 9 taps
 // × the input channels in blocks of E: for tap (dy, dx) and channels [c0, c0 + E), A is the E
 // pixels' channels read from a workgroup copy of the 3 input rows the tile needs (zeros outside
 // the image, which is the padding), B the weights `[tap][ci][co]` read straight from storage.
@@ -65,7 +65,8 @@ fn bias(co: u32, weights0: u32, cin: u32, cout: u32) -> f32 {
     return f32(weights[at]) + f32(weights[at + 1u]);
 }
 
-// Workgroups: (ceil(out_width / E), out_rows, cout / E).
+// Workgroups: (ceil(out_width / E), out_rows, 1). Each copies its 3 input rows once and computes
+// every E-channel block of its E pixels from that copy.
 @compute @workgroup_size(LANES)
 fn conv3x3_coop(
     @builtin(workgroup_id) group: vec3<u32>,
@@ -73,7 +74,6 @@ fn conv3x3_coop(
 ) {
     let x0 = group.x * TILE;
     let row = params.out_row0 + group.y;
-    let n0 = group.z * TILE;
     let cin = params.cin_groups * 4u;
     let cout = params.cout_groups * 4u;
     let weights0 = params.weight_offset * 8u;
@@ -91,33 +91,37 @@ fn conv3x3_coop(
         }
         input_rows[i] = value;
     }
-    for (var i = lane; i < TILE * TILE; i += LANES) {
-        tile_out[i] = bias(n0 + i % TILE, weights0, cin, cout);
-    }
-    workgroupBarrier();
-
-    var acc = coopLoadT<TileC>(&tile_out[0], TILE);
-    for (var tap = 0u; tap < 9u; tap++) {
-        let row0 = (tap / 3u * PATCH_PIXELS + tap % 3u) * cin;
-        for (var c0 = 0u; c0 < cin; c0 += TILE) {
-            let a = coopLoadT<TileA>(&input_rows[row0 + c0], cin);
-            let b = coopLoadT<TileB>(&weights[weights0 + (tap * cin + c0) * cout + n0], cout);
-            acc = coopMultiplyAdd(a, b, acc);
+    for (var n0 = 0u; n0 < cout; n0 += TILE) {
+        for (var i = lane; i < TILE * TILE; i += LANES) {
+            tile_out[i] = bias(n0 + i % TILE, weights0, cin, cout);
         }
-    }
-    workgroupBarrier();
-    coopStoreT(acc, &tile_out[0], TILE);
-    workgroupBarrier();
+        workgroupBarrier();
 
-    for (var i = lane; i < TILE * TILE; i += LANES) {
-        let x = x0 + i / TILE;
-        if x < params.out_width {
-            var v = tile_out[i];
-            if params.leaky != 0u {
-                v = select(LEAKY_SLOPE * v, v, v >= 0.0);
+        var acc = coopLoadT<TileC>(&tile_out[0], TILE);
+        for (var tap = 0u; tap < 9u; tap++) {
+            let row0 = (tap / 3u * PATCH_PIXELS + tap % 3u) * cin;
+            for (var c0 = 0u; c0 < cin; c0 += TILE) {
+                let a = coopLoadT<TileA>(&input_rows[row0 + c0], cin);
+                let b = coopLoadT<TileB>(&weights[weights0 + (tap * cin + c0) * cout + n0], cout);
+                acc = coopMultiplyAdd(a, b, acc);
             }
-            let at = (row - params.out_buf_row0) * params.out_width + x;
-            output[at * cout + n0 + i % TILE] = f16(v);
         }
+        workgroupBarrier();
+        coopStoreT(acc, &tile_out[0], TILE);
+        workgroupBarrier();
+
+        for (var i = lane; i < TILE * TILE; i += LANES) {
+            let x = x0 + i / TILE;
+            if x < params.out_width {
+                var v = tile_out[i];
+                if params.leaky != 0u {
+                    v = select(LEAKY_SLOPE * v, v, v >= 0.0);
+                }
+                let at = (row - params.out_buf_row0) * params.out_width + x;
+                output[at * cout + n0 + i % TILE] = f16(v);
+            }
+        }
+        // The next block's bias goes where this block's results were read.
+        workgroupBarrier();
     }
 }

@@ -285,7 +285,7 @@ fn run(
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &group, &[]);
-        let [x, y, z] = workgroups(layer.width, layer.height, params.cout_groups, edge);
+        let [x, y, z] = workgroups(layer.width, layer.height, edge);
         for _ in 0..repeat {
             pass.dispatch_workgroups(x, y, z);
         }

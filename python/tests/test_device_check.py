@@ -25,10 +25,18 @@ def test_reads_each_tests_result(check):
 
 
 def test_finds_the_precisions_bench_offers(check, monkeypatch):
-    help_text = ("      --precision <PRECISION>\n          Arithmetic\n\n"
-                 "          [default: f32]\n          [possible values: f32, f16]\n")
-    monkeypatch.setattr(check, "run", lambda cmd, timeout: {"stdout": help_text, "rc": 0})
+    # `bench -h`: each option on one line, the next option's values after it.
+    help_text = ("      --precision <PRECISION>          The OPM's activations [default: f32] "
+                 "[possible values: f32, f16]\n"
+                 "      --resolution <RESOLUTION>        [default: full] [possible values: full, half]\n")
+    commands = []
+    monkeypatch.setattr(check, "run", lambda cmd, timeout: commands.append(cmd) or {"stdout": help_text, "rc": 0})
     assert check.precisions() == ["f32", "f16"]
+    assert commands[-1][-1] == "-h"
+    # Values on another line belong to another option, never to --precision.
+    other = "      --precision <PRECISION>  f16 docs\n      --resolution <R>  [possible values: full, half]\n"
+    monkeypatch.setattr(check, "run", lambda cmd, timeout: {"stdout": other, "rc": 0})
+    assert check.precisions() is None
     monkeypatch.setattr(check, "run", lambda cmd, timeout: {"stdout": "--size <WxH>", "rc": 0})
     assert check.precisions() is None
 

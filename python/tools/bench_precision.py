@@ -9,8 +9,8 @@ A configuration is `PRECISION:CONV[:TILE]` (`dgor-gpu bench --precision`, `--con
 `--cooperative-tile`). The CLI can be wrapped (`--wrap scripts/in-mesa26.sh` runs it on Mesa 26
 lavapipe). Each round records every configuration's median end-to-end and GPU-resident frame
 times over `--frames` frames and the 1-minute load average before it; the summary gives the
-median over rounds of each, and each configuration's ratio to the first, paired by round.
-Standard library only.
+median over rounds of each, and each configuration's ratio to the first, paired by round. The JSON
+is rewritten after every round. Standard library only.
 """
 
 from __future__ import annotations
@@ -52,6 +52,39 @@ def bench(cmd_prefix: list[str], size: str, frames: int, config: str) -> dict:
     }
 
 
+def summarise(rounds: list, configs: list[str]) -> list[dict]:
+    summary = []
+    for i, config in enumerate(configs):
+        runs = [row[i] for row in rounds]
+        ratio = [row[i]["median_ms"] / row[0]["median_ms"] for row in rounds]
+        summary.append({
+            "config": config,
+            "ran": f"{runs[0]['precision_ran']} {runs[0]['conv_ran']}",
+            "precision_fallback": runs[0]["precision_fallback"],
+            "median_ms": statistics.median(e["median_ms"] for e in runs),
+            "gpu_frame_ms": statistics.median(e["gpu_frame_ms"] for e in runs),
+            "ratio_to_first": statistics.median(ratio),
+            "ratio_range": [min(ratio), max(ratio)],
+        })
+    return summary
+
+
+def write(path: str, args, rounds: list, summary: list) -> None:
+    out = {
+        "tool": "python/tools/bench_precision.py",
+        "size": args.size,
+        "frames": args.frames,
+        "rounds_planned": args.rounds,
+        "rounds": rounds,
+        "summary": summary,
+        "adapter": rounds[0][0]["adapter"],
+        "machine": {"cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count()},
+        "env": {k: v for k, v in os.environ.items() if k.startswith(("LP_", "GALLIUM_", "DGOR_"))},
+    }
+    with open(path, "w") as f:
+        json.dump(out, f, indent=1)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cli", required=True, help="the dgor-gpu binary")
@@ -71,38 +104,14 @@ def main() -> int:
         print(f"round {r + 1}: " + ", ".join(
             f"{e['config']} {e['median_ms']:.0f} ms (GPU-resident {e['gpu_frame_ms']:.0f}, "
             f"load {e['load_1min_before']:.1f})" for e in row), flush=True)
-    summary = []
-    for i, config in enumerate(args.config):
-        runs = [row[i] for row in rounds]
-        ratio = [row[i]["median_ms"] / row[0]["median_ms"] for row in rounds]
-        summary.append({
-            "config": config,
-            "ran": f"{runs[0]['precision_ran']} {runs[0]['conv_ran']}",
-            "precision_fallback": runs[0]["precision_fallback"],
-            "median_ms": statistics.median(e["median_ms"] for e in runs),
-            "gpu_frame_ms": statistics.median(e["gpu_frame_ms"] for e in runs),
-            "ratio_to_first": statistics.median(ratio),
-            "ratio_range": [min(ratio), max(ratio)],
-        })
+        if args.json:
+            # Written after every round, so a run stopped early keeps what it measured.
+            write(args.json, args, rounds, summarise(rounds, args.config))
+    summary = summarise(rounds, args.config)
     for s in summary:
         print(f"{s['config']} ({s['ran']}): median {s['median_ms']:.0f} ms, GPU-resident "
               f"{s['gpu_frame_ms']:.0f} ms, {s['ratio_to_first']:.3f}× the first "
               f"({s['ratio_range'][0]:.3f}–{s['ratio_range'][1]:.3f})")
-    if args.json:
-        out = {
-            "tool": "python/tools/bench_precision.py",
-            "size": args.size,
-            "frames": args.frames,
-            "rounds": rounds,
-            "summary": summary,
-            "adapter": rounds[0][0]["adapter"],
-            "machine": {"cpu": platform.processor() or platform.machine(),
-                        "cpus": os.cpu_count()},
-            "env": {k: v for k, v in os.environ.items()
-                    if k.startswith(("LP_", "GALLIUM_", "DGOR_"))},
-        }
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=1)
     return 0
 
 

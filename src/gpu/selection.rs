@@ -83,7 +83,7 @@ pub enum Grid {
     Deconv,
     /// `deconv_tiled::workgroups`: 2-row blocks from an even row.
     DeconvTiled,
-    /// `coop::workgroups`: E pixels × E channels per workgroup at tile edge E.
+    /// `coop::workgroups`: E pixels × every channel per workgroup at tile edge E.
     Coop(u32),
 }
 
@@ -97,7 +97,7 @@ impl Grid {
             Self::Tiled => tiled::workgroups(width, rows, cout_groups),
             Self::Deconv => deconv::workgroups(width, rows, cout_groups),
             Self::DeconvTiled => deconv_tiled::workgroups(width, row0, rows, cout_groups),
-            Self::Coop(edge) => coop::workgroups(width, rows, cout_groups, edge),
+            Self::Coop(edge) => coop::workgroups(width, rows, edge),
         }
     }
 }

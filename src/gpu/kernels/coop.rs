@@ -90,14 +90,11 @@ pub fn eligible(layer: &LayerSpec, edge: u32) -> bool {
         && layer.cin <= MAX_CIN as usize
 }
 
-/// Workgroups computing `rows` output rows of a `width`-wide layer of `cout_groups` channel
-/// groups at edge `edge`: `(⌈width / E⌉, rows, 4·cout_groups / E)`.
-pub fn workgroups(width: usize, rows: usize, cout_groups: u32, edge: u32) -> [u32; 3] {
-    [
-        width.div_ceil(edge as usize) as u32,
-        rows as u32,
-        cout_groups * 4 / edge,
-    ]
+/// Workgroups computing `rows` output rows of a `width`-wide layer at edge `edge`:
+/// `(⌈width / E⌉, rows, 1)`, each E pixels × every output channel (one copy of its input rows
+/// serves all `cout / E` tiles).
+pub fn workgroups(width: usize, rows: usize, edge: u32) -> [u32; 3] {
+    [width.div_ceil(edge as usize) as u32, rows as u32, 1]
 }
 
 /// The tile edges the shader can run at on a device of `info` whose adapter lists `listed`
@@ -315,7 +312,7 @@ mod tests {
             );
         }
         assert!(!crate::model::drm_layers().iter().any(|l| eligible(l, 16)));
-        assert_eq!(workgroups(21, 13, 4, 8), [3, 13, 2]);
-        assert_eq!(workgroups(21, 13, 4, 16), [2, 13, 1]);
+        assert_eq!(workgroups(21, 13, 8), [3, 13, 1]);
+        assert_eq!(workgroups(21, 13, 16), [2, 13, 1]);
     }
 }

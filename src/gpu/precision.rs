@@ -53,7 +53,8 @@ pub(crate) struct Resolved {
 impl Resolved {
     /// Resolves `options` on `device` (created with `subgroups`) for weights of `config`.
     /// `Cooperative` fails where it cannot run (with f32, or without cooperative matrices);
-    /// `F16` falls back to f32, saying why, where no f16 kernels can run the network.
+    /// `Tiled` or `Winograd` without subgroups are left to the first frame's plan, which refuses
+    /// them; `F16` falls back to f32, saying why, where no f16 kernels can run the network.
     pub fn new(
         options: &RefinerOptions,
         device: &wgpu::Device,
@@ -81,7 +82,20 @@ impl Resolved {
             ConvAlgorithm::Auto if half && gpu && cooperative.is_ok() && broadcasts.is_ok() => {
                 ConvAlgorithm::Cooperative
             }
-            other => other.resolve(broadcasts)?,
+            other => match other.resolve(broadcasts) {
+                Ok(algorithm) => algorithm,
+                // The plan of the first frame refuses it with this error, as it always has; no
+                // f16 kernels are compiled for it.
+                Err(e) => {
+                    return Ok(Self {
+                        conv: other,
+                        precision: Precision::F32,
+                        cooperative_tile: coop::TILE_EDGES[0],
+                        variants: Vec::new(),
+                        fallback: half.then(|| e.to_string()),
+                    })
+                }
+            },
         };
         let tile = cooperative.unwrap_or(coop::TILE_EDGES[0]);
         let f32 = |fallback| Self {

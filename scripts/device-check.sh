@@ -52,8 +52,11 @@ for line in sys.stdin:
     except ValueError:
         continue
     t = m.get("target", {})
+    # A bin target is listed twice, as itself and as its unit-test harness: take the binary.
+    harness = kind == "bin" and m.get("profile", {}).get("test", False)
     if m.get("reason") == "compiler-artifact" and m.get("executable") and t.get("name") == name \
-            and kind in t.get("kind", []) and m.get("package_id", "").find("dgor-gpu-c") < 0:
+            and kind in t.get("kind", []) and m.get("package_id", "").find("dgor-gpu-c") < 0 \
+            and not harness:
         print(m["executable"])
 ' "$1" "$2" | tail -n 1
 }

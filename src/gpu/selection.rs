@@ -210,11 +210,7 @@ pub fn layer_kernel(spec: &LayerSpec, caps: Capabilities) -> LayerKernel {
 fn activation_halves(id: LayerId) -> Halves {
     match id {
         LayerId::OpmBlock(0) => Halves::OUTPUT,
-        LayerId::OpmBlock(_) => Halves {
-            input: true,
-            output: true,
-            extra: false,
-        },
+        LayerId::OpmBlock(_) => Halves::INPUT_OUTPUT,
         LayerId::OpmHead => Halves::INPUT,
         LayerId::Drm(_) => Halves::NONE,
     }

@@ -106,12 +106,16 @@ impl DeviceWeights {
                 packed,
             }
         };
+        let rounded: Vec<FoldedLayer>;
+        let opm_layers = match precision {
+            Precision::F32 => weights.opm(),
+            Precision::F16 => {
+                rounded = weights.opm().iter().map(rounded_to_f16).collect();
+                &rounded
+            }
+        };
         // The lanes of the tensor each layer reads: the packed frame's for OPM block 0 and DRM
         // conv1, the previous layer's channels otherwise.
-        let opm_layers: Vec<FoldedLayer> = match precision {
-            Precision::F32 => weights.opm().to_vec(),
-            Precision::F16 => weights.opm().iter().map(rounded_to_f16).collect(),
-        };
         let opm = opm_layers
             .iter()
             .map(|l| match l.spec.id {

@@ -31,6 +31,18 @@ struct TestFrame {
 }
 
 impl TestFrame {
+    /// The same frame as the engine takes it.
+    fn engine_frame(&self, depth_kind: DepthKind) -> Frame<'_> {
+        Frame {
+            width: self.width as usize,
+            height: self.height as usize,
+            rgb: &self.rgb,
+            disparity: &self.disparity,
+            depth: &self.depth,
+            depth_kind,
+        }
+    }
+
     fn new(width: u32, height: u32) -> Self {
         let mut state = 0x2545_f491_4f6c_dd1d_u64;
         let mut uniform = move || {
@@ -467,16 +479,7 @@ fn api_output_equals_the_engine_bit_for_bit() {
         ),
     ] {
         let n = frame.pixels();
-        let expected = engine
-            .refine(&Frame {
-                width: frame.width as usize,
-                height: frame.height as usize,
-                rgb: &frame.rgb,
-                disparity: &frame.disparity,
-                depth: &frame.depth,
-                depth_kind: engine_kind,
-            })
-            .unwrap();
+        let expected = engine.refine(&frame.engine_frame(engine_kind)).unwrap();
         let mut out = [vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]];
         let pointers = out.each_mut().map(|o| o.as_mut_ptr());
         let status = frame.refine(r, kind, pointers);
@@ -641,16 +644,7 @@ fn f16_runs_as_the_engine_runs_it_and_close_to_f32() {
     ] {
         let f16 = refine_through_the_api(r16, &frame, kind);
         let f32 = refine_through_the_api(r32, &frame, kind);
-        let reference: Refined = engine
-            .refine(&Frame {
-                width: frame.width as usize,
-                height: frame.height as usize,
-                rgb: &frame.rgb,
-                disparity: &frame.disparity,
-                depth: &frame.depth,
-                depth_kind: engine_kind,
-            })
-            .unwrap();
+        let reference: Refined = engine.refine(&frame.engine_frame(engine_kind)).unwrap();
         let engine_maps = [
             &reference.refined_disparity,
             &reference.occlusion,

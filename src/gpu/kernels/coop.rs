@@ -21,11 +21,7 @@ pub const TILE_EDGES: [u32; 2] = [8, 16];
 
 /// The shader's tensors are always f16 (it declares them so itself); the row says so, and a plan
 /// dispatches it only with these bindings in f16.
-const HALVES: Halves = Halves {
-    input: true,
-    output: true,
-    extra: false,
-};
+const HALVES: Halves = Halves::INPUT_OUTPUT;
 
 /// conv3x3_coop.wgsl at tile edge 8.
 pub const EDGE_8: Family = Family {

@@ -86,6 +86,13 @@ impl Halves {
         extra: false,
     };
 
+    /// The input and the output in f16 (a layer between two f16 layers).
+    pub const INPUT_OUTPUT: Self = Self {
+        input: true,
+        output: true,
+        extra: false,
+    };
+
     /// No binding is f16.
     pub fn is_none(self) -> bool {
         self == Self::NONE

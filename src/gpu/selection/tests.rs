@@ -189,6 +189,12 @@ fn f16_plans_run_the_f32_kernels_with_the_opm_tensors_between_layers_in_f16() {
             assert!(k.halves.is_none(), "the DRM stays f32: {k:?}");
         }
         let variants = half_precision(algorithm, 8, &config).expect("f16 runs");
+        // What ARCHITECTURE.md says a Refiner compiles for f16.
+        let expected = match algorithm {
+            ConvAlgorithm::Winograd => 6,
+            _ => 3,
+        };
+        assert_eq!(variants.len(), expected, "{algorithm:?}: {variants:?}");
         let dispatched: Vec<(Kernel, Halves)> = f16
             .iter()
             .flat_map(LayerKernel::variants)
@@ -230,13 +236,12 @@ fn cooperative_f16_plans_run_blocks_one_to_five_on_cooperative_matrices() {
     let config = ModelConfig::default();
     for edge in [8, 16] {
         let variants = half_precision(ConvAlgorithm::Cooperative, edge, &config).unwrap();
+        assert_eq!(variants.len(), 3, "{variants:?}");
         let kernel = crate::gpu::kernels::coop::kernel(edge);
-        let both = Halves {
-            input: true,
-            output: true,
-            extra: false,
-        };
-        assert!(variants.contains(&(kernel, both)), "{variants:?}");
+        assert!(
+            variants.contains(&(kernel, Halves::INPUT_OUTPUT)),
+            "{variants:?}"
+        );
         let caps = Capabilities {
             cooperative_tile: edge,
             ..caps(ConvAlgorithm::Cooperative, 4)

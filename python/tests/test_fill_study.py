@@ -103,3 +103,33 @@ def test_one_frame_end_to_end():
     # exact stereo and exact inverse depth: every refit is (close to) the identity
     for v, (a, c) in fits.items():
         assert a == pytest.approx(1.0, abs=1e-6) and c == pytest.approx(0.0, abs=1e-6), v
+
+
+def test_dense_gate():
+    c = np.ones((10, 10))
+    assert fill_study.is_dense(c)
+    c[0, :3] = 0.0                      # 97 % valid: below DENSE_FRACTION
+    assert not fill_study.is_dense(c)
+    c[0, :3] = 1.0
+    c[0, 0] = np.nan                    # 99 % valid
+    assert fill_study.is_dense(c)
+    assert fill_study.ROUNDS["dense"][0] == (fill_study.SHIPPED, *fill_study.DENSE_ROUND)
+    assert not set(fill_study.DENSE_ROUND) & set(fill_study.ROUNDS["refit"][0])
+
+
+def test_dense_gated_variants_follow_the_gate():
+    from dgornet.export import load
+
+    model, _ = load(ROOT / "weights" / "dgornet-synthetic.safetensors")
+    rng = np.random.default_rng(4)
+    h, w = 18, 22
+    gt = rng.uniform(10, 20, (h, w))
+    mono = 100.0 / gt * (1 + 0.2 * rng.standard_normal((h, w)))
+    args = (rng.random((h, w, 3)), (0.5339, 0.3666, 0.4537), (0.2006, 0.1978, 0.2128))
+    holed = np.where(rng.random((h, w)) < 0.8, gt, 0.0)
+    maps, fits = fill_study.frame_variants(model, args[0], holed, mono, *args[1:])
+    for v in fill_study.DENSE_ROUND:    # holes: the shipped map, no refit
+        assert np.array_equal(maps[v], maps[fill_study.SHIPPED]) and fits[v] == [1.0, 0.0]
+    maps, fits = fill_study.frame_variants(model, args[0], gt, mono, *args[1:])
+    assert np.array_equal(maps["dense-gated refit robust (W>0.5)"], maps["refit robust (W>0.5)"])
+    assert fits["dense-gated refit robust (W)"] == fits["refit robust (W)"] != [1.0, 0.0]

@@ -74,8 +74,17 @@ VARIANTS = {
     "refit robust (W>0.5)": "fill a·d̂ + c, (a, c) by the §2-3b robust fit on the pixels with W > 0.5",
     "alternate robust (W), 2 rounds": "refit d as in 'refit robust (W)', rerun the network on it, "
                                       "refit its d̂ weighted by the new W; twice (3 network passes)",
+    "dense-gated refit robust (W)": "'refit robust (W)' on a frame whose stereo input is dense "
+                                    "(DENSE_FRACTION of its pixels valid), 'shipped' elsewhere",
+    "dense-gated refit robust (W>0.5)": "'refit robust (W>0.5)' on a dense frame, 'shipped' elsewhere",
 }
+DENSE_FRACTION = 0.98
 ALTERNATE_ROUNDS = 2
+# Each round of the study: its candidates and its rule (the rule's text is recorded with the
+# choice). Round "refit" came first; round "dense" was written after its validation numbers
+# (every refit helped the dense `synthetic` validation set and harmed the consistent pixels of
+# the holed `layered` one) and before any run of it.
+DENSE_ROUND = ("dense-gated refit robust (W)", "dense-gated refit robust (W>0.5)")
 REGIONS_SHOWN = ("all", "consistent", "failed")
 CHOICE_RULE = (
     "Written before any validation number was seen. Candidates: every variant, 'shipped' "
@@ -86,6 +95,14 @@ CHOICE_RULE = (
     "validation sets (unweighted), of the pooled EPE over all labelled pixels; a variant within "
     "0.001 px of a simpler one (earlier in VARIANTS) loses to it. If the choice is 'shipped', "
     "format version 3 should not change the fill.")
+DENSE_RULE = (
+    "Round 'dense', written after round 'refit' (results/quality/fill_study.json) and before "
+    "any run of this round: candidates 'shipped' and the two dense-gated refits (a refit only "
+    "where at least DENSE_FRACTION = 0.98 of the frame's pixels have valid stereo: a stereo "
+    "network's dense output, whose failures the unmasked §2-3b fit sees as data; with holes the "
+    "surviving stereo is mostly trusted already). Steps (1)-(3) of round 'refit' unchanged.")
+ROUNDS = {"refit": (tuple(v for v in VARIANTS if v not in DENSE_ROUND), CHOICE_RULE),
+          "dense": ((SHIPPED, *DENSE_ROUND), DENSE_RULE)}
 ELIGIBLE_NO_HARM = 1.02
 FAILED_FLOOR = 1.05
 TIE_PX = 1e-3
@@ -139,9 +156,16 @@ def network_pass(model, res: dict, d_canvas: np.ndarray) -> dict:
                                                        "refined_inverse_depth_normalized")}
 
 
+def is_dense(coarse) -> bool:
+    """Whether at least DENSE_FRACTION of the frame's stereo pixels are valid (finite, > 0)."""
+    c = np.asarray(coarse, np.float64)
+    return float(np.mean(np.isfinite(c) & (c > 0))) >= DENSE_FRACTION
+
+
 def frame_variants(model, rgb, coarse, mono, mean, std, variants=tuple(VARIANTS)) -> tuple[dict, dict]:
     """({variant: refined disparity in px, H×W}, {variant: [a, c] of its last refit}) of one frame."""
     h, w = np.shape(coarse)
+    dense = is_dense(coarse)
     res = refine(model, rgb, coarse, mono, "depth", mean, std)
     mu = float(res["mu_s"][0])
     s = res["s"][:h, :w]
@@ -153,9 +177,9 @@ def frame_variants(model, rgb, coarse, mono, mean, std, variants=tuple(VARIANTS)
         "the §4.3 fusion recomputed here differs from the reference's"
     maps, fits = {}, {}
     for v in variants:
-        if v == SHIPPED:
+        if v == SHIPPED or (v.startswith("dense-gated") and not dense):
             maps[v], fits[v] = res["refined_disparity"], [1.0, 0.0]
-        elif v.startswith("refit"):
+        elif v.startswith(("refit", "dense-gated")):
             prior = (weight > 0.5).astype(np.float64) if "W>0.5" in v else weight
             fill, a, c = refit_fill(s, dhat, prior, robust="robust" in v)
             maps[v], fits[v] = mu * fuse(s, weight, fill), [a, c]
@@ -226,8 +250,9 @@ def run_set(path, model, mean, std, variants) -> dict:
 
 # --- the choice -------------------------------------------------------------------------------
 
-def choose(records: dict) -> dict:
-    """CHOICE_RULE applied to {set: record} of the validation sets."""
+def choose(records: dict, rule: str = CHOICE_RULE) -> dict:
+    """CHOICE_RULE (or a round's rule with the same steps) applied to {set: record} of the
+    validation sets, over the variants every record has."""
     variants = [v for v in VARIANTS if all(v in r["floors"] for r in records.values())]
     no_harm = {v: [r["floors"][v]["no_harm_ratio"]["ratio"] for r in records.values()] for v in variants}
     failed = {v: [r["floors"][v]["failed_vs_aligned_ls_ratio"]["ratio"] for r in records.values()]
@@ -241,7 +266,7 @@ def choose(records: dict) -> dict:
     for v in pool:                       # VARIANTS order: simpler first
         if choice is None or mean_all[v] < mean_all[choice] - TIE_PX:
             choice = v
-    return dict(rule=CHOICE_RULE, sets=list(records), mean_epe_all=mean_all, no_harm_ratios=no_harm,
+    return dict(rule=rule, sets=list(records), mean_epe_all=mean_all, no_harm_ratios=no_harm,
                 failed_vs_aligned_ls_ratios=failed, eligible=eligible,
                 meeting_failed_floor=meets_failed, failed_floor_met_on_validation=bool(meets_failed),
                 choice=choice)
@@ -291,14 +316,18 @@ def main(argv=None) -> None:
     p.add_argument("--weights", default=str(DEFAULT_WEIGHTS))
     p.add_argument("--json", required=True)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--round", choices=tuple(ROUNDS), default="refit",
+                   help="which round's candidates and rule (default: refit, the first)")
     a = p.parse_args(argv)
+    round_variants, rule = ROUNDS[a.round]
     out = Path(a.json)
     t0 = time.time()
     if a.stage == "validate":
-        records, w = stage(a.set, a.weights, tuple(VARIANTS), a.threads)
-        choice = choose(records)
-        doc = dict(format=FORMAT, study=__doc__.split("\n\n")[0], weights=w,
-                   environment=baselines.environment(), variants=VARIANTS,
+        records, w = stage(a.set, a.weights, round_variants, a.threads)
+        choice = choose(records, rule)
+        doc = dict(format=FORMAT, study=__doc__.split("\n\n")[0], round=a.round, weights=w,
+                   environment=baselines.environment(),
+                   variants={v: VARIANTS[v] for v in round_variants}, dense_fraction=DENSE_FRACTION,
                    alternate_rounds=ALTERNATE_ROUNDS,
                    bootstrap=dict(reps=baselines.REPS, seed=baselines.BOOTSTRAP_SEED,
                                   unit="sequence (cluster)", interval="percentile 2.5-97.5"),

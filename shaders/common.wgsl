@@ -52,6 +52,19 @@ fn stereo_weight(m: f32, s: f32) -> f32 {
 // The fusion (paper eqs. 1–2) at one pixel: the aligned inverse depth d̂ = K·d + B and the
 // refined disparity ŝ = M·s + (1 − M)·d̂, returned as (ŝ, d̂), both still normalised by μS.
 fn fuse_pixel(m: f32, s: f32, d: f32, k: f32, b: f32) -> vec2<f32> {
-    let inverse_depth = k * d + b;
-    return vec2<f32>(m * s + (1.0 - m) * inverse_depth, inverse_depth);
+    return fuse_fill(m, s, k * d + b);
+}
+
+// ŝ = M·s + (1 − M)·fill, returned as (ŝ, fill).
+fn fuse_fill(m: f32, s: f32, fill: f32) -> vec2<f32> {
+    return vec2<f32>(m * s + (1.0 - m) * fill, fill);
+}
+
+// The fill of MODEL.md §4.4 for d̂ under the fill fit (a, c, σ, state) of fill_fit.wgsl (centred
+// coordinates): 1 + a·(d̂ − 1) + c where the fit succeeded with a positive finite slope and a
+// finite shift and d̂ > 0, d̂ elsewhere.
+fn aligned_fill(fit: vec4<f32>, dh: f32) -> f32 {
+    let finite_shift = (bitcast<u32>(fit.y) & 0x7f800000u) != 0x7f800000u;
+    let fitted = fit.w == 1.0 && is_valid(fit.x) && finite_shift;
+    return select(dh, 1.0 + fit.x * (dh - 1.0) + fit.y, fitted && dh > 0.0);
 }

@@ -158,7 +158,7 @@ pub use gpu::{
     OutputTexture, PlanSummary, Precision, RefinedTextures, Refiner, RefinerOptions, Resolution,
     StorageWords, COOPERATIVE_MATRIX_FEATURES, OPTIONAL_FEATURES,
 };
-pub use model::{DepthAlignment, ModelConfig};
+pub use model::{DepthAlignment, FillAlignment, ModelConfig};
 pub use weights::Weights;
 
 /// Engine internals that tests and tools may inspect; not part of the stable surface.

@@ -53,6 +53,36 @@ impl DepthAlignment {
     }
 }
 
+/// How the fusion's fill is aligned after the network (docs/MODEL.md §4.4), from the
+/// checkpoint's `dgornet.fill_alignment`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FillAlignment {
+    /// The fill is `d̂ = K·d + B` (format versions 1 and 2).
+    #[default]
+    None,
+    /// On a frame with dense stereo, `d̂` refitted to the stereo the network trusts (W > 0.5)
+    /// by §2 step 3b's robust fit (format version 3).
+    TrustedDense,
+}
+
+impl FillAlignment {
+    /// Every fill alignment, in metadata order.
+    pub const ALL: [Self; 2] = [Self::None, Self::TrustedDense];
+
+    /// The fill alignment whose metadata value is `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.as_str() == name)
+    }
+
+    /// The metadata value (`"none"`, `"trusted-dense"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::TrustedDense => "trusted-dense",
+        }
+    }
+}
+
 /// Settings a checkpoint carries in its metadata (docs/MODEL.md §6.2).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelConfig {
@@ -64,6 +94,8 @@ pub struct ModelConfig {
     pub position_channels_per_axis: usize,
     /// §2 step 3b.
     pub depth_alignment: DepthAlignment,
+    /// §4.4.
+    pub fill_alignment: FillAlignment,
 }
 
 impl Default for ModelConfig {
@@ -73,6 +105,7 @@ impl Default for ModelConfig {
             image_std: DEFAULT_IMAGE_STD,
             position_channels_per_axis: DEFAULT_POSITION_CHANNELS_PER_AXIS,
             depth_alignment: DepthAlignment::None,
+            fill_alignment: FillAlignment::None,
         }
     }
 }

@@ -4,7 +4,7 @@
 //! the CPU reference.
 
 use crate::frame::{is_valid_sample, DepthKind, Frame};
-use crate::model::DepthAlignment;
+use crate::model::{DepthAlignment, FillAlignment};
 use crate::{Error, Result};
 
 /// The scale-normalisation statistics of one frame.
@@ -156,6 +156,46 @@ fn fit_with_passes(pairs: &[(f64, f64)], passes: usize) -> DepthFit {
     } else {
         DepthFit::IDENTITY
     }
+}
+
+/// §4.4 refits the fill only where at least this share of the frame's pixels has valid stereo.
+pub const FILL_DENSE_FRACTION: f64 = 0.98;
+/// §4.4 fits on the pixels whose stereo weight `W` exceeds this.
+pub const FILL_TRUST: f64 = 0.5;
+
+impl DepthFit {
+    /// §4.4's fill for a refined inverse depth `d̂`: `a·d̂ + c` where `d̂ > 0`, `d̂` elsewhere.
+    pub fn apply_fill(&self, dh: f64) -> f64 {
+        if dh > 0.0 {
+            self.slope * dh + self.offset
+        } else {
+            dh
+        }
+    }
+}
+
+/// docs/MODEL.md §4.4 for one frame: with [`FillAlignment::TrustedDense`] and at least
+/// [`FILL_DENSE_FRACTION`] of the frame's pixels with valid stereo, §2 step 3b's robust fit of
+/// `s ≈ a·d̂ + c` over the pixels whose stereo weight exceeds [`FILL_TRUST`]; otherwise the
+/// identity. `pixels` are the cropped frame's `(s, d̂, W)`, normalised; `stats` tells how many
+/// of them had valid stereo.
+pub fn fill_fit(
+    alignment: FillAlignment,
+    stats: &FrameStats,
+    pixels: &[(f64, f64, f64)],
+) -> DepthFit {
+    let valid = pixels.len().saturating_sub(stats.invalid_disparity);
+    if alignment == FillAlignment::None
+        || (valid as f64) < FILL_DENSE_FRACTION * pixels.len() as f64
+    {
+        return DepthFit::IDENTITY;
+    }
+    let trusted: Vec<(f64, f64)> = pixels
+        .iter()
+        .filter(|&&(_, _, w)| w > FILL_TRUST)
+        .map(|&(s, dh, _)| (s, dh))
+        .collect();
+    robust_depth_fit(&trusted)
 }
 
 /// §2 step 3b for one frame: the fit its checkpoint's alignment asks for.

@@ -11,14 +11,16 @@ use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 
 use crate::model::{
-    drm_layers, opm_layers, DepthAlignment, LayerKind, LayerSpec, ModelConfig, BN_EPS,
+    drm_layers, opm_layers, DepthAlignment, FillAlignment, LayerKind, LayerSpec, ModelConfig,
+    BN_EPS,
 };
 use crate::{Error, Result};
 
 /// The format version a checkpoint without `dgornet.version` is taken to be.
 pub const FORMAT_VERSION: &str = "1";
-/// The format versions this crate reads: 2 adds `dgornet.depth_alignment` (MODEL.md §6.2).
-pub const FORMAT_VERSIONS: [&str; 2] = ["1", "2"];
+/// The format versions this crate reads: 2 adds `dgornet.depth_alignment`, 3
+/// `dgornet.fill_alignment` (MODEL.md §6.2).
+pub const FORMAT_VERSIONS: [&str; 3] = ["1", "2", "3"];
 
 /// One layer with BatchNorm folded in: `conv(weight) + bias`, then the spec's activation.
 #[derive(Clone, Debug)]
@@ -200,6 +202,37 @@ impl SplitMix64 {
     }
 }
 
+/// A key whose value names one of `choices` (the first is the default when it is absent);
+/// any other than the first needs one of the format versions `needs.1` (`needs.0` is the
+/// file's).
+fn parse_choice<T: Copy>(
+    meta: &BTreeMap<String, String>,
+    key: &str,
+    choices: &[(&str, T)],
+    needs: (&str, &[&str]),
+) -> Result<T> {
+    let Some(v) = meta.get(key) else {
+        return Ok(choices[0].1);
+    };
+    let bad = |reason: String| Error::Metadata {
+        key: key.into(),
+        reason,
+    };
+    let names: Vec<&str> = choices.iter().map(|c| c.0).collect();
+    let index = names
+        .iter()
+        .position(|n| *n == v.trim())
+        .ok_or_else(|| bad(format!("expected one of {names:?}, got {v:?}")))?;
+    let (version, versions) = needs;
+    if index > 0 && !versions.contains(&version) {
+        return Err(bad(format!(
+            "{v:?} needs format version {} (`dgornet.version` is {version:?})",
+            versions.join(" or ")
+        )));
+    }
+    Ok(choices[index].1)
+}
+
 fn parse_metadata(
     meta: &BTreeMap<String, String>,
     warnings: &mut Vec<String>,
@@ -222,21 +255,18 @@ fn parse_metadata(
             })
         }
     };
-    if let Some(v) = meta.get("dgornet.depth_alignment") {
-        let bad = |reason: String| Error::Metadata {
-            key: "dgornet.depth_alignment".into(),
-            reason,
-        };
-        config.depth_alignment = DepthAlignment::from_name(v.trim()).ok_or_else(|| {
-            let names: Vec<&str> = DepthAlignment::ALL.iter().map(|a| a.as_str()).collect();
-            bad(format!("expected one of {names:?}, got {v:?}"))
-        })?;
-        if config.depth_alignment != DepthAlignment::None && version != "2" {
-            return Err(bad(format!(
-                "{v:?} needs format version \"2\" (`dgornet.version` is {version:?})"
-            )));
-        }
-    }
+    config.depth_alignment = parse_choice(
+        meta,
+        "dgornet.depth_alignment",
+        &DepthAlignment::ALL.map(|a| (a.as_str(), a)),
+        (version, &["2", "3"]),
+    )?;
+    config.fill_alignment = parse_choice(
+        meta,
+        "dgornet.fill_alignment",
+        &FillAlignment::ALL.map(|a| (a.as_str(), a)),
+        (version, &["3"]),
+    )?;
     if let Some(v) = meta.get("dgornet.image_mean") {
         config.image_mean = parse_triplet("dgornet.image_mean", v, false)?;
     }
@@ -262,9 +292,10 @@ fn parse_metadata(
             });
         }
     }
-    const KNOWN: [&str; 10] = [
+    const KNOWN: [&str; 11] = [
         "dgornet.version",
         "dgornet.depth_alignment",
+        "dgornet.fill_alignment",
         "dgornet.image_mean",
         "dgornet.image_std",
         "dgornet.position_channels_per_axis",

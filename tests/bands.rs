@@ -254,3 +254,78 @@ fn a_4k_frame_refines() {
     assert!(out.refined_disparity.iter().all(|v| v.is_finite()));
     assert!(out.occlusion.iter().all(|v| (0.0..=1.0).contains(v)));
 }
+
+/// The fill fit (MODEL.md §4.4) sums its moments per fusion chunk: with row windows that
+/// split the fusion, the fit and the outputs must still match the CPU reference (and the whole
+/// frame, up to the order of the f32 sums), on a dense frame where the fit runs.
+#[test]
+fn row_windows_keep_the_fill_fit() {
+    let weights = common::filled_weights();
+    let Some(mut whole) = refiner(BandOptions::default(), &weights) else {
+        return;
+    };
+    let (w, h) = (41, 57);
+    let mut data = RandomFrame::new(w, h, 57).with_correlated_depth(0.02, 0.3, 58);
+    for v in data.disparity.iter_mut() {
+        if !(v.is_finite() && *v > 0.0) {
+            *v = 20.0; // dense stereo: the fit's gate opens
+        }
+    }
+    let frame = data.frame(DepthKind::Depth);
+    let oracle = cpu::trace(&weights, &frame).expect("cpu trace");
+    assert_ne!(
+        oracle.fill_fit,
+        dgor_gpu::preprocess::DepthFit::IDENTITY,
+        "the fill fit must run on this frame"
+    );
+    let reference = whole.refine(&frame).expect("whole frame");
+    let canvas_row = 32 * w.next_multiple_of(4) as u64;
+    let options = BandOptions {
+        max_band_rows: Some(2),
+        max_window_bytes: Some(16 * canvas_row),
+        ..Default::default()
+    };
+    let mut windowed = refiner(options, &weights).unwrap();
+    let out = windowed.refine(&frame).expect("row windows");
+    // ALIGN_PASSES × (a moments dispatch per fusion chunk + one solve) more than without §4.4
+    let without = refiner(options, &common::aligned_weights())
+        .unwrap()
+        .prepare(Size::new(w, h), DepthKind::Depth)
+        .expect("plan without the fill fit");
+    let fill_dispatches = windowed.plan().unwrap().dispatches - without.dispatches;
+    report(&format!(
+        "fill fit {w}×{h}, 16-row windows: {fill_dispatches} fill-fit dispatches"
+    ));
+    assert!(
+        fill_dispatches > 4 * 2,
+        "the windows must split the fill fit into chunks"
+    );
+    for (name, got, whole_frame, cpu) in [
+        (
+            "disparity",
+            &out.refined_disparity,
+            &reference.refined_disparity,
+            &oracle.refined.refined_disparity,
+        ),
+        (
+            "inverse depth",
+            &out.refined_inverse_depth,
+            &reference.refined_inverse_depth,
+            &oracle.refined.refined_inverse_depth,
+        ),
+    ] {
+        let (e_whole, e_cpu) = (max_abs_diff(got, whole_frame), max_abs_diff(got, cpu));
+        let e_ref = max_abs_diff(whole_frame, cpu);
+        report(&format!(
+            "fill fit {w}×{h}, 16-row windows: {name} vs whole {e_whole:.2e}, vs cpu {e_cpu:.2e} (whole vs cpu {e_ref:.2e})"
+        ));
+        assert!(
+            e_cpu <= 1e-3 && e_ref <= 1e-3,
+            "{name}: {e_cpu:e} / {e_ref:e} > 1e-3"
+        );
+        assert!(
+            e_whole <= 1e-4,
+            "{name}: windows moved the fit by {e_whole:e}"
+        );
+    }
+}

@@ -44,6 +44,10 @@ fn ours<'t>(t: &'t Trace, name: &str, scalar: &'t mut [f32; 2]) -> (Vec<usize>, 
             *scalar = [t.depth_fit.slope as f32, t.depth_fit.offset as f32];
             (vec![2], &scalar[..])
         }
+        "fill_alignment" => {
+            *scalar = [t.fill_fit.slope as f32, t.fill_fit.offset as f32];
+            (vec![2], &scalar[..])
+        }
         "image_normalized" => planes(&t.image_normalized),
         "position_map" => planes(&t.position_map),
         "s" => plane(&t.s),

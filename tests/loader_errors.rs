@@ -8,7 +8,9 @@
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 
-use dgor_gpu::model::{drm_layers, opm_layers, DepthAlignment, LayerKind, LayerSpec, ModelConfig};
+use dgor_gpu::model::{
+    drm_layers, opm_layers, DepthAlignment, FillAlignment, LayerKind, LayerSpec, ModelConfig,
+};
 use dgor_gpu::weights::FoldedLayer;
 use dgor_gpu::{Error, Weights};
 use safetensors::tensor::{Dtype, View};
@@ -594,6 +596,51 @@ fn a_bad_depth_alignment_or_one_a_version_1_file_claims_is_a_metadata_error() {
     );
 }
 
+#[test]
+fn version_3_reads_the_fill_alignment() {
+    let w = Checkpoint::valid()
+        .with_meta("dgornet.version", "3")
+        .with_meta("dgornet.depth_alignment", "robust-affine")
+        .with_meta("dgornet.fill_alignment", "trusted-dense")
+        .load()
+        .unwrap();
+    assert_eq!(w.config().fill_alignment, FillAlignment::TrustedDense);
+    assert_eq!(w.config().depth_alignment, DepthAlignment::RobustAffine);
+    assert!(w.warnings().is_empty(), "{:?}", w.warnings());
+    for version in ["1", "2", "3"] {
+        let w = Checkpoint::valid()
+            .with_meta("dgornet.version", version)
+            .with_meta("dgornet.fill_alignment", "none")
+            .load()
+            .unwrap();
+        assert_eq!(w.config().fill_alignment, FillAlignment::None, "{version}");
+    }
+    let w = Checkpoint::valid().load().unwrap();
+    assert_eq!(
+        w.config().fill_alignment,
+        FillAlignment::None,
+        "absent = none"
+    );
+}
+
+#[test]
+fn a_bad_fill_alignment_or_one_an_older_file_claims_is_a_metadata_error() {
+    assert_metadata_error(
+        &Checkpoint::valid()
+            .with_meta("dgornet.version", "3")
+            .with_meta("dgornet.fill_alignment", "trusted"),
+        "dgornet.fill_alignment",
+    );
+    for version in ["1", "2"] {
+        assert_metadata_error(
+            &Checkpoint::valid()
+                .with_meta("dgornet.version", version)
+                .with_meta("dgornet.fill_alignment", "trusted-dense"),
+            "dgornet.fill_alignment",
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Tensor errors.
 
@@ -724,7 +771,7 @@ fn assert_metadata_error(ckpt: &Checkpoint, key: &str) {
 #[test]
 fn unsupported_version_is_a_metadata_error() {
     assert_metadata_error(
-        &Checkpoint::valid().with_meta("dgornet.version", "3"),
+        &Checkpoint::valid().with_meta("dgornet.version", "4"),
         "dgornet.version",
     );
     assert_metadata_error(

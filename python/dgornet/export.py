@@ -20,16 +20,17 @@ from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
 from .model import DGORNet
-from .preprocess import DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD, DEPTH_ALIGNMENTS
+from .preprocess import DEFAULT_IMAGE_MEAN, DEFAULT_IMAGE_STD, DEPTH_ALIGNMENTS, FILL_ALIGNMENTS
 
 FORMAT_VERSION = "1"
 # Version 2 adds `depth_alignment` (MODEL.md §2 step 3b); a checkpoint without alignment is
 # written as version 1, so readers that predate it still read it.
-FORMAT_VERSIONS = ("1", "2")
+# Version 3 adds `fill_alignment` (MODEL.md §4.4); it is written only when that is set.
+FORMAT_VERSIONS = ("1", "2", "3")
 PREFIX = "dgornet."
 PROVENANCE_KEYS = ("description", "training_data", "commit", "final_losses")
 KNOWN_KEYS = ("version", "image_mean", "image_std", "position_channels_per_axis",
-              "depth_alignment", "placeholder") + PROVENANCE_KEYS
+              "depth_alignment", "fill_alignment", "placeholder") + PROVENANCE_KEYS
 
 
 def metadata_strings(model: DGORNet, metadata: dict | None = None) -> dict[str, str]:
@@ -43,14 +44,15 @@ def metadata_strings(model: DGORNet, metadata: dict | None = None) -> dict[str, 
     for key, value in (metadata or {}).items():
         bare = key[len(PREFIX):] if key.startswith(PREFIX) else key
         if bare not in KNOWN_KEYS or bare in ("version", "position_channels_per_axis",
-                                              "depth_alignment"):
+                                              "depth_alignment", "fill_alignment"):
             raise ValueError(f"metadata key {key!r} cannot be set (known: {KNOWN_KEYS[2:]})")
         given[bare] = value
     mean = [float(v) for v in given.pop("image_mean", DEFAULT_IMAGE_MEAN)]
     std = [float(v) for v in given.pop("image_std", DEFAULT_IMAGE_STD)]
     aligned = model.depth_alignment != "none"
+    filled = getattr(model, "fill_alignment", "none") != "none"
     out = {
-        "version": "2" if aligned else FORMAT_VERSION,
+        "version": "3" if filled else "2" if aligned else FORMAT_VERSION,
         "image_mean": json.dumps(mean),
         "image_std": json.dumps(std),
         "position_channels_per_axis": json.dumps(int(model.position_channels_per_axis)),
@@ -58,6 +60,8 @@ def metadata_strings(model: DGORNet, metadata: dict | None = None) -> dict[str, 
     }
     if aligned:
         out["depth_alignment"] = model.depth_alignment
+    if filled:
+        out["fill_alignment"] = model.fill_alignment
     out.update({k: str(v) for k, v in given.items()})
     parse_metadata({PREFIX + k: v for k, v in out.items()})  # refuse to write what we can't read
     return {PREFIX + k: v for k, v in sorted(out.items())}
@@ -124,14 +128,21 @@ def parse_metadata(meta: dict[str, str]) -> dict:
         warnings.warn("checkpoint has no dgornet.version; assuming \"1\"")
     elif version not in FORMAT_VERSIONS:
         raise ValueError(f"metadata dgornet.version: unsupported {version!r} "
-                         f"(expected \"1\" or \"2\")")
+                         f"(expected one of {FORMAT_VERSIONS})")
     alignment = meta.get(PREFIX + "depth_alignment", "none")
     if alignment not in DEPTH_ALIGNMENTS:
         raise ValueError(f"metadata dgornet.depth_alignment: expected \"none\" or "
                          f"\"robust-affine\", got {alignment!r}")
-    if alignment != "none" and version != "2":
+    if alignment != "none" and version not in ("2", "3"):
         raise ValueError(f"metadata dgornet.depth_alignment: {alignment!r} needs "
-                         f"dgornet.version \"2\", got {version!r}")
+                         f"dgornet.version \"2\" or later, got {version!r}")
+    fill = meta.get(PREFIX + "fill_alignment", "none")
+    if fill not in FILL_ALIGNMENTS:
+        raise ValueError(f"metadata dgornet.fill_alignment: expected one of {FILL_ALIGNMENTS}, "
+                         f"got {fill!r}")
+    if fill != "none" and version != "3":
+        raise ValueError(f"metadata dgornet.fill_alignment: {fill!r} needs dgornet.version "
+                         f"\"3\", got {version!r}")
     n = _json(meta, PREFIX + "position_channels_per_axis", 4)
     if isinstance(n, bool) or not isinstance(n, int) or n < 0 or n > 64 or n % 2:
         raise ValueError(f"metadata dgornet.position_channels_per_axis: expected an even JSON "
@@ -146,6 +157,7 @@ def parse_metadata(meta: dict[str, str]) -> dict:
     return {
         "version": version or FORMAT_VERSION,
         "depth_alignment": alignment,
+        "fill_alignment": fill,
         "image_mean": _triple(meta, PREFIX + "image_mean", DEFAULT_IMAGE_MEAN, False),
         "image_std": _triple(meta, PREFIX + "image_std", DEFAULT_IMAGE_STD, True),
         "position_channels_per_axis": n,
@@ -159,7 +171,8 @@ def load(path) -> tuple[DGORNet, dict[str, str]]:
     with safe_open(str(path), framework="pt") as f:
         meta = dict(f.metadata() or {})
     info = parse_metadata(meta)
-    model = DGORNet(info["position_channels_per_axis"], info["depth_alignment"])
+    model = DGORNet(info["position_channels_per_axis"], info["depth_alignment"],
+                    info["fill_alignment"])
     state = {k: (v.float() if v.is_floating_point() else v) for k, v in load_file(str(path)).items()}
     model.load_state_dict(state, strict=True)
     return model.eval(), meta
@@ -194,6 +207,20 @@ def shift_opm_bias(src, out, delta: float) -> dict[str, str]:
     return export(model, out, keep)
 
 
+def set_fill_alignment(src, out, fill_alignment: str) -> dict[str, str]:
+    """Copy checkpoint `src` to `out` with MODEL.md §4.4's `fill_alignment` (format version 3
+    when it is not "none"); the tensors and provenance keys are unchanged."""
+    model, meta = load(src)
+    model.fill_alignment = fill_alignment
+    info = parse_metadata(meta)
+    keep = {k: info[k] for k in PROVENANCE_KEYS + ("image_mean", "image_std", "placeholder")
+            if k in info}
+    keep["description"] = (info.get("description", "") +
+                           f" Then fill_alignment set to {fill_alignment!r} (dgornet.export "
+                           f"--fill-alignment).").strip()
+    return export(model, out, keep)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m dgornet.export", description=__doc__)
     parser.add_argument("--placeholder", metavar="OUT",
@@ -201,8 +228,18 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--shift-opm-bias", nargs=3, metavar=("DELTA", "IN", "OUT"),
                         help="copy IN to OUT with DELTA added to the OPM head's bias")
+    parser.add_argument("--fill-alignment", nargs=3, metavar=("KIND", "IN", "OUT"),
+                        help="copy IN to OUT with MODEL.md §4.4's fill alignment KIND "
+                             f"(one of {FILL_ALIGNMENTS})")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    if args.fill_alignment:
+        kind, src, out = args.fill_alignment
+        meta = set_fill_alignment(src, out, kind)
+        print(f"wrote {out}")
+        for k, v in meta.items():
+            print(f"  {k} = {v}")
+        return
     if args.shift_opm_bias:
         delta, src, out = args.shift_opm_bias
         meta = shift_opm_bias(src, out, float(delta))
@@ -211,7 +248,8 @@ def main(argv=None) -> None:
             print(f"  {k} = {v}")
         return
     if not args.placeholder:
-        parser.error("give --placeholder OUT or --shift-opm-bias DELTA IN OUT")
+        parser.error("give --placeholder OUT, --shift-opm-bias DELTA IN OUT or "
+                     "--fill-alignment KIND IN OUT")
     meta = write_placeholder(args.placeholder, args.seed)
     print(f"wrote {args.placeholder}")
     for k, v in meta.items():

@@ -42,6 +42,15 @@ ALIGNED_CASES = (
     ("3x5", 3, 5, "depth", False),
 )
 ALIGNED_SEED = 8
+# Cases for the same tensors read as a version-3 checkpoint that also aligns the fill
+# (`fill_alignment` = trusted-dense, MODEL.md §4.4), files `filled_<name>.safetensors`: two
+# dense inputs (the fit runs) and one with holes (fewer than 98 % valid: no refit).
+FILLED_CASES = (
+    ("16x20", 16, 20, "depth", False),
+    ("10x8_inverse", 10, 8, "inverse", False),
+    ("12x12_holes", 12, 12, "depth", True),
+)
+FILLED_SEED = 9
 # Tensors of a case file (§8) in addition to the raw inputs.
 OUTPUT_KEYS = (
     "mu_s", "mu_d", "image_normalized", "position_map", "s", "d", "mask_logit", "mask",
@@ -95,6 +104,18 @@ def generate(out: Path) -> dict[str, dict]:
         save_file(tensors, str(out / f"aligned_{name}.safetensors"),
                   metadata={"depth_kind": kind})
         stats[f"aligned_{name}"] = case_stats(res)
+    model.fill_alignment = "trusted-dense"
+    for index, (name, h, w, kind, with_invalid) in enumerate(FILLED_CASES):
+        rng = np.random.default_rng([FILLED_SEED, index])
+        inputs = synthetic.frame(rng, h, w, kind, with_invalid)
+        res = refine(model, inputs["rgb"], inputs["disparity"], inputs["depth"], kind)
+        tensors = dict(inputs)
+        tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32)
+                        for k in OUTPUT_KEYS + ("depth_alignment", "fill_alignment")})
+        save_file(tensors, str(out / f"filled_{name}.safetensors"),
+                  metadata={"depth_kind": kind})
+        stats[f"filled_{name}"] = case_stats(res)
+    model.fill_alignment = "none"
     model.depth_alignment = "none"
     write_readme(out, stats)
     return stats
@@ -102,7 +123,8 @@ def generate(out: Path) -> dict[str, dict]:
 
 def write_readme(out: Path, stats: dict[str, dict]) -> None:
     files = (["weights.safetensors"] + [f"case_{c[0]}.safetensors" for c in CASES]
-             + [f"aligned_{c[0]}.safetensors" for c in ALIGNED_CASES])
+             + [f"aligned_{c[0]}.safetensors" for c in ALIGNED_CASES]
+             + [f"filled_{c[0]}.safetensors" for c in FILLED_CASES])
     lines = [
         "# DGORNet golden fixtures",
         "",
@@ -125,6 +147,10 @@ def write_readme(out: Path, stats: dict[str, dict]) -> None:
         "  (MODEL.md §2 step 3b; the tests rewrite the metadata), numpy seed `[8, case index]`;",
         "  they also store the fit `depth_alignment` = `[a, c]` (`3x5` has too few pixels:",
         "  the identity).",
+        "- `filled_<name>.safetensors`: the same tensors read as a format-version-3 checkpoint",
+        "  that also sets `dgornet.fill_alignment = \"trusted-dense\"` (MODEL.md §4.4), numpy",
+        f"  seed `[{FILLED_SEED}, case index]`; they store the fill fit `fill_alignment` = `[a, c]`",
+        "  too (`12x12_holes` has holes, so its fill is not refitted: `[1, 0]`).",
         "  Inputs are smooth random images in [0, 1], disparity ≈ 5..60 px, depth ≈ 40..150",
         "  (inverse depth for `9x16_inverse`), with NaN, +Inf, −Inf, 0 and negative pixels",
         f"  in disparity and depth (except `1x1`); numpy seed `[{CASE_SEED}, case index]`.",
@@ -138,6 +164,8 @@ def write_readme(out: Path, stats: dict[str, dict]) -> None:
     lines += [f"| `{n}` | {h}×{w} | {k} | {'yes' if inv else 'no'} |" for n, h, w, k, inv in CASES]
     lines += [f"| `aligned_{n}` | {h}×{w} | {k} | {'yes' if inv else 'no'} |"
               for n, h, w, k, inv in ALIGNED_CASES]
+    lines += [f"| `filled_{n}` | {h}×{w} | {k} | {'yes' if inv else 'no'} |"
+              for n, h, w, k, inv in FILLED_CASES]
     lines += ["", "Statistics on the padded canvas:", "",
               "| case | M min | M max | M mean | M in (0.05, 0.95) | K min | K max | K mean "
               "| B min | B max | B mean |", "|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -86,12 +86,17 @@ class DisparityRefinement(nn.Module):
 class DGORNet(nn.Module):
     """OPM + DRM + fusion. `position_channels_per_axis` is N of §2 step 5 (even, 0 disables)."""
 
-    def __init__(self, position_channels_per_axis: int = 4, depth_alignment: str = "none"):
+    def __init__(self, position_channels_per_axis: int = 4, depth_alignment: str = "none",
+                 fill_alignment: str = "none"):
         super().__init__()
         if depth_alignment not in ("none", "robust-affine"):
             raise ValueError(f"depth_alignment must be 'none' or 'robust-affine', got {depth_alignment!r}")
+        if fill_alignment not in ("none", "trusted-dense"):
+            raise ValueError(f"fill_alignment must be 'none' or 'trusted-dense', got {fill_alignment!r}")
         # §2 step 3b, applied by the preprocessing (dgornet.preprocess), not by forward()
         self.depth_alignment = depth_alignment
+        # §4.4, applied after forward() by dgornet.preprocess.refine (a per-frame global fit)
+        self.fill_alignment = fill_alignment
         n = position_channels_per_axis
         if n < 0 or n % 2 != 0:
             raise ValueError(f"position_channels_per_axis must be even and >= 0, got {n}")

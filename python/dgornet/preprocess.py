@@ -17,6 +17,10 @@ DEFAULT_IMAGE_STD = (0.2006, 0.1978, 0.2128)
 DEPTH_KINDS = ("depth", "inverse")
 # MODEL.md §2 step 3b: "none" (format version 1) or "robust-affine" (version 2).
 DEPTH_ALIGNMENTS = ("none", "robust-affine")
+# MODEL.md §4.4: "none" (format versions 1, 2) or "trusted-dense" (version 3).
+FILL_ALIGNMENTS = ("none", "trusted-dense")
+FILL_DENSE_FRACTION = 0.98  # §4.4 runs only where this share of the frame has valid stereo
+FILL_TRUST = 0.5            # §4.4 fits on the pixels whose stereo weight W exceeds this
 # Network outputs with one channel; `refine` returns them as `[Hp, Wp]` planes (MODEL.md §8).
 SINGLE_PLANE = ("mask_logit", "mask", "stereo_weight", "scale", "shift",
                 "refined_inverse_depth_normalized", "refined_disparity_normalized")
@@ -132,6 +136,26 @@ def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASS
     return float(a), float(c)
 
 
+def fill_alignment_fit(s: np.ndarray, dhat: np.ndarray, weight: np.ndarray, valid_stereo: int,
+                       fill_alignment: str) -> tuple[float, float]:
+    """`(a, c)` of MODEL.md §4.4 on the cropped `H×W` frame, float64: §2 step 3b's robust fit
+    of `s ≈ a·d̂ + c` over the pixels with `W > FILL_TRUST`, when at least FILL_DENSE_FRACTION
+    of the frame's pixels had valid stereo (`valid_stereo` of them); (1, 0) otherwise."""
+    if fill_alignment not in FILL_ALIGNMENTS:
+        raise ValueError(f"fill_alignment must be one of {FILL_ALIGNMENTS}, got {fill_alignment!r}")
+    s = np.asarray(s, np.float64)
+    if fill_alignment == "none" or valid_stereo < FILL_DENSE_FRACTION * s.size:
+        return 1.0, 0.0
+    trusted = (np.asarray(weight, np.float64) > FILL_TRUST).astype(np.float64)
+    return align_depth_to_stereo(s, dhat, prior=trusted)
+
+
+def aligned_fill(dhat: np.ndarray, a: float, c: float) -> np.ndarray:
+    """§4.4's fill `a·d̂ + c` where `d̂ > 0`, `d̂` elsewhere."""
+    dhat = np.asarray(dhat, np.float64)
+    return np.where(dhat > 0, a * dhat + c, dhat)
+
+
 def align_depth(s: np.ndarray, d: np.ndarray, depth_alignment: str) -> tuple[np.ndarray, float, float]:
     """`(d', a, c)`: §2 step 3b applied to the normalised `d` (`d' = a·d + c` where d is valid,
     0 elsewhere); with "none", `d' = d`, `a = 1`, `c = 0`."""
@@ -226,6 +250,16 @@ def refine(model: DGORNet, rgb, disparity, depth, depth_kind="depth",
         res[k] = v.detach().cpu().double().numpy()
     h, w = np.shape(disparity)
     mu_s = res["mu_s"][0]
+    # §4.4 (format version 3): the fill refitted to the stereo the network trusts
+    s, weight = res["s"], res["stereo_weight"]
+    valid_stereo = int(np.count_nonzero(crop(s, h, w) > 0))
+    a, c = fill_alignment_fit(crop(s, h, w), crop(res["refined_inverse_depth_normalized"], h, w),
+                              crop(weight, h, w), valid_stereo, model.fill_alignment)
+    res["fill_alignment"] = np.array([a, c])
+    if (a, c) != (1.0, 0.0):
+        fill = aligned_fill(res["refined_inverse_depth_normalized"], a, c)
+        res["refined_inverse_depth_normalized"] = fill
+        res["refined_disparity_normalized"] = weight * s + (1.0 - weight) * fill
     res["refined_disparity"] = mu_s * crop(res["refined_disparity_normalized"], h, w)
     res["occlusion"] = 1.0 - crop(res["stereo_weight"], h, w)
     res["refined_inverse_depth"] = mu_s * crop(res["refined_inverse_depth_normalized"], h, w)

@@ -2,6 +2,7 @@
 
 import json
 import struct
+from pathlib import Path
 
 import pytest
 import torch
@@ -10,6 +11,8 @@ from safetensors.torch import load_file, save_file
 
 from dgornet.export import export, load, main
 from dgornet.model import DGORNet
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
@@ -82,8 +85,10 @@ def test_half_precision_checkpoint_loads(tmp_path, model):
 
 
 @pytest.mark.parametrize("key,value", [
-    ("dgornet.version", "3"),
+    ("dgornet.version", "4"),
     ("dgornet.depth_alignment", "robust-affine"),   # needs version 2
+    ("dgornet.fill_alignment", "trusted-dense"),    # needs version 3
+    ("dgornet.fill_alignment", "trusted"),
     ("dgornet.depth_alignment", "affine"),
     ("dgornet.image_mean", "[0.5, 0.5]"),
     ("dgornet.image_std", "[0.2, 0.0, 0.2]"),
@@ -123,3 +128,30 @@ def test_placeholder_cli(tmp_path):
     assert meta["dgornet.placeholder"] == "true"
     assert "PLACEHOLDER" in meta["dgornet.description"]
     assert int(loaded.opm.blocks[0].bn.num_batches_tracked) > 0
+
+
+def test_fill_alignment_round_trip_and_gate(tmp_path):
+    """`--fill-alignment` writes format version 3; `refine` refits the fill (MODEL.md §4.4) on a
+    dense frame only, and a holed frame gets the version-2 output bit for bit."""
+    import numpy as np
+    from dgornet.export import set_fill_alignment
+    from dgornet.preprocess import refine
+
+    src = ROOT / "weights" / "dgornet-synthetic.safetensors"
+    out = tmp_path / "v3.safetensors"
+    meta = set_fill_alignment(src, out, "trusted-dense")
+    assert meta["dgornet.version"] == "3" and meta["dgornet.fill_alignment"] == "trusted-dense"
+    v3, _ = load(out)
+    v2, _ = load(src)
+    assert v3.fill_alignment == "trusted-dense" and v2.fill_alignment == "none"
+    rng = np.random.default_rng(5)
+    h, w = 24, 30
+    gt = rng.uniform(10, 30, (h, w))
+    mono = 100.0 / gt * (1 + 0.3 * rng.standard_normal((h, w))) + 2.0
+    rgb = rng.random((h, w, 3))
+    dense = refine(v3, rgb, gt, mono)
+    assert tuple(dense["fill_alignment"]) != (1.0, 0.0)
+    holed_input = np.where(rng.random((h, w)) < 0.9, gt, 0.0)     # ~10 % holes: below 98 %
+    holed, plain = refine(v3, rgb, holed_input, mono), refine(v2, rgb, holed_input, mono)
+    assert tuple(holed["fill_alignment"]) == (1.0, 0.0)
+    assert np.array_equal(holed["refined_disparity"], plain["refined_disparity"])

@@ -31,7 +31,7 @@ def test_regeneration_is_byte_identical(regenerated, fixtures_dir):
 
 
 def test_fixtures_are_small(fixtures_dir):
-    assert sum(p.stat().st_size for p in fixtures_dir.iterdir()) < 2_000_000
+    assert sum(p.stat().st_size for p in fixtures_dir.iterdir()) < 2_100_000
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@
 use crate::frame::{is_valid_sample, Frame, Refined};
 use crate::model::{canvas_size, DrmLayer, LayerKind, ModelConfig, LEAKY_SLOPE};
 use crate::preprocess::{
-    depth_fit, frame_stats, inverse_depth, position_map, DepthFit, FrameStats,
+    depth_fit, fill_fit, frame_stats, inverse_depth, position_map, DepthFit, FrameStats,
 };
 use crate::weights::{FoldedLayer, Weights};
 use crate::Result;
@@ -63,6 +63,8 @@ pub struct Trace {
     pub stats: FrameStats,
     /// §2 step 3b's affine map of `d` (identity without alignment).
     pub depth_fit: DepthFit,
+    /// §4.4's fill fit (the identity unless the checkpoint aligns the fill on a dense frame).
+    pub fill_fit: DepthFit,
     /// Padded normalised image `[3, Hp, Wp]`.
     pub image_normalized: Tensor,
     /// `[2N, Hp, Wp]`.
@@ -130,22 +132,18 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         data: kb.plane(1).to_vec(),
     };
 
-    // §4.3 fusion.
-    let mut refined_inverse_depth_normalized = Tensor::zeros(1, hp, wp);
-    let mut refined_disparity_normalized = Tensor::zeros(1, hp, wp);
-    let mut stereo_weight = Tensor::zeros(1, hp, wp);
-    for p in 0..hp * wp {
-        let dh = scale.data[p] as f64 * d.data[p] as f64 + shift.data[p] as f64;
-        // a pixel without a stereo value is never trusted
-        let m = if s.data[p] > 0.0 {
-            net.mask.data[p] as f64
-        } else {
-            0.0
-        };
-        stereo_weight.data[p] = m as f32;
-        refined_inverse_depth_normalized.data[p] = dh as f32;
-        refined_disparity_normalized.data[p] = (m * s.data[p] as f64 + (1.0 - m) * dh) as f32;
-    }
+    let Fused {
+        stereo_weight,
+        refined_inverse_depth_normalized,
+        refined_disparity_normalized,
+        fill_fit,
+    } = fuse(
+        weights,
+        &stats,
+        (&s, &d, &net.mask),
+        (&scale, &shift),
+        (h, w),
+    );
 
     // §5 crop and rescale.
     let crop = |t: &Tensor, f: &dyn Fn(f64) -> f64| -> Vec<f32> {
@@ -165,6 +163,7 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
     Ok(Trace {
         stats,
         depth_fit: fit,
+        fill_fit,
         image_normalized,
         position_map,
         s,
@@ -182,6 +181,61 @@ pub fn trace(weights: &Weights, frame: &Frame<'_>) -> Result<Trace> {
         refined_disparity_normalized,
         refined,
     })
+}
+
+/// §4.3's fusion on the canvas, with §4.4's fill fit.
+struct Fused {
+    stereo_weight: Tensor,
+    refined_inverse_depth_normalized: Tensor,
+    refined_disparity_normalized: Tensor,
+    fill_fit: DepthFit,
+}
+
+/// §4.3 and §4.4 from the canvas's `s`, `d`, `M`, `K`, `B`; the fill fit over the cropped
+/// `h×w` frame.
+fn fuse(
+    weights: &Weights,
+    stats: &FrameStats,
+    (s, d, mask): (&Tensor, &Tensor, &Tensor),
+    (scale, shift): (&Tensor, &Tensor),
+    (h, w): (usize, usize),
+) -> Fused {
+    let (hp, wp) = (s.height, s.width);
+    // §4.3 fusion, with §4.4's fill fit (identity unless the checkpoint asks for it).
+    let mut refined_inverse_depth_normalized = Tensor::zeros(1, hp, wp);
+    let mut refined_disparity_normalized = Tensor::zeros(1, hp, wp);
+    let mut stereo_weight = Tensor::zeros(1, hp, wp);
+    let mut dhat = vec![0.0f64; hp * wp];
+    for (p, dh) in dhat.iter_mut().enumerate() {
+        *dh = scale.data[p] as f64 * d.data[p] as f64 + shift.data[p] as f64;
+        // a pixel without a stereo value is never trusted
+        let m = if s.data[p] > 0.0 {
+            mask.data[p] as f64
+        } else {
+            0.0
+        };
+        stereo_weight.data[p] = m as f32;
+    }
+    let cropped: Vec<(f64, f64, f64)> = (0..h)
+        .flat_map(|i| (0..w).map(move |j| i * wp + j))
+        .map(|p| {
+            let at = |t: &Tensor| t.data[p] as f64;
+            (at(s), dhat[p], at(&stereo_weight))
+        })
+        .collect();
+    let fill_fit = fill_fit(weights.config().fill_alignment, stats, &cropped);
+    for (p, &dh) in dhat.iter().enumerate() {
+        let fill = fill_fit.apply_fill(dh);
+        let m = stereo_weight.data[p] as f64;
+        refined_inverse_depth_normalized.data[p] = fill as f32;
+        refined_disparity_normalized.data[p] = (m * s.data[p] as f64 + (1.0 - m) * fill) as f32;
+    }
+    Fused {
+        stereo_weight,
+        refined_inverse_depth_normalized,
+        refined_disparity_normalized,
+        fill_fit,
+    }
 }
 
 /// §2: a frame's statistics, depth fit and padded network inputs.

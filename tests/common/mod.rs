@@ -72,22 +72,42 @@ pub fn weights_path() -> PathBuf {
 /// rewritten in memory, as `python -m dgornet.fixtures` does when it computes the
 /// `aligned_*` cases.
 pub fn aligned_weights() -> dgor_gpu::Weights {
+    rewritten_weights(&[
+        ("dgornet.version", "2"),
+        ("dgornet.depth_alignment", "robust-affine"),
+    ])
+}
+
+/// The tensors of `weights.safetensors` read as a format-version-3 checkpoint that aligns the
+/// depth and the fill (MODEL.md §2 step 3b, §4.4), for the `filled_*` cases.
+pub fn filled_weights() -> dgor_gpu::Weights {
+    rewritten_weights(&[
+        ("dgornet.version", "3"),
+        ("dgornet.depth_alignment", "robust-affine"),
+        ("dgornet.fill_alignment", "trusted-dense"),
+    ])
+}
+
+/// `weights.safetensors` with `metadata` set in its header, in memory.
+fn rewritten_weights(keys: &[(&str, &str)]) -> dgor_gpu::Weights {
     let path = weights_path();
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let (_, header) = SafeTensors::read_metadata(&bytes).expect("fixture header");
     let mut metadata = header.metadata().clone().unwrap_or_default();
-    metadata.insert("dgornet.version".into(), "2".into());
-    metadata.insert("dgornet.depth_alignment".into(), "robust-affine".into());
+    for (key, value) in keys {
+        metadata.insert((*key).into(), (*value).into());
+    }
     let tensors = SafeTensors::deserialize(&bytes).expect("fixture tensors");
     let list = tensors.tensors();
     let rewritten =
         safetensors::serialize(list.iter().map(|(n, v)| (n.as_str(), v)), Some(metadata))
             .expect("serialize");
-    dgor_gpu::Weights::from_bytes(&rewritten).expect("aligned fixture weights load")
+    dgor_gpu::Weights::from_bytes(&rewritten).expect("rewritten fixture weights load")
 }
 
-/// The two fixture sets: (name, weights, its cases, the extra tensors its cases store). The
-/// cases of the depth-aligning weights are `aligned_*.safetensors` and store the fit.
+/// The three fixture sets: (name, weights, its cases, the extra tensors its cases store). The
+/// cases of the depth-aligning weights are `aligned_*.safetensors` and store the fit; those of
+/// the fill-aligning ones `filled_*.safetensors`, with both fits.
 pub fn fixture_sets(
     min_cases: usize,
 ) -> Vec<(
@@ -106,6 +126,12 @@ pub fn fixture_sets(
             aligned_weights(),
             prefixed_case_paths("aligned_", min_cases),
             &["depth_alignment"],
+        ),
+        (
+            "weights.safetensors as version 3, depth and fill alignment on",
+            filled_weights(),
+            prefixed_case_paths("filled_", min_cases),
+            &["depth_alignment", "fill_alignment"],
         ),
     ]
 }

@@ -39,6 +39,7 @@ const FILES: &[(&str, &str)] = &[
         "deconv4x4_tiled",
         include_str!("../../../shaders/deconv4x4_tiled.wgsl"),
     ),
+    ("fill_fit", include_str!("../../../shaders/fill_fit.wgsl")),
     ("fuse", include_str!("../../../shaders/fuse.wgsl")),
     (
         "head_block",
@@ -48,6 +49,10 @@ const FILES: &[(&str, &str)] = &[
     ("position", include_str!("../../../shaders/position.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),
     ("resample", include_str!("../../../shaders/resample.wgsl")),
+    (
+        "robust_fit",
+        include_str!("../../../shaders/robust_fit.wgsl"),
+    ),
     ("row6", include_str!("../../../shaders/row6.wgsl")),
     ("storage", include_str!("../../../shaders/storage.wgsl")),
     (
@@ -70,6 +75,7 @@ const FILES: &[(&str, &str)] = &[
         "tiled_input",
         include_str!("../../../shaders/tiled_input.wgsl"),
     ),
+    ("tree_sum", include_str!("../../../shaders/tree_sum.wgsl")),
     (
         "weight_texels",
         include_str!("../../../shaders/weight_texels.wgsl"),

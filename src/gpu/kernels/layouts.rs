@@ -16,6 +16,8 @@ pub enum LayoutKind {
     PackTextures,
     /// [`Layouts::position`].
     Position,
+    /// [`Layouts::fill_fit`].
+    FillFit,
     /// [`Layouts::fuse`].
     Fuse,
     /// [`Layouts::downsample`].
@@ -26,13 +28,14 @@ pub enum LayoutKind {
 
 impl LayoutKind {
     /// Every kind, in declaration order (`kind as usize` indexes it).
-    pub const ALL: [LayoutKind; 9] = [
+    pub const ALL: [LayoutKind; 10] = [
         LayoutKind::Layer,
         LayoutKind::ReduceBuffers,
         LayoutKind::ReduceTextures,
         LayoutKind::PackBuffers,
         LayoutKind::PackTextures,
         LayoutKind::Position,
+        LayoutKind::FillFit,
         LayoutKind::Fuse,
         LayoutKind::Downsample,
         LayoutKind::FuseUpsampled,
@@ -67,6 +70,8 @@ pub struct Layouts {
     pub pack_textures: wgpu::BindGroupLayout,
     /// position: params, table.
     pub position: wgpu::BindGroupLayout,
+    /// fill_fit: params, stats, frame, scale_shift, partials.
+    pub fill_fit: wgpu::BindGroupLayout,
     /// fuse: params, stats, frame, scale_shift, three output storage textures.
     pub fuse: wgpu::BindGroupLayout,
     /// downsample: params, full-resolution frame, half-resolution frame.
@@ -113,6 +118,11 @@ impl Layouts {
             pack_buffers: layout(device, "dgor.bgl.pack_buffers", &pack(4, Read)),
             pack_textures: layout(device, "dgor.bgl.pack_textures", &pack(6, Texture)),
             position: layout(device, "dgor.bgl.position", &[(1, ReadWrite)]),
+            fill_fit: layout(
+                device,
+                "dgor.bgl.fill_fit",
+                &[(1, ReadWrite), (2, Read), (3, Read), (4, ReadWrite)],
+            ),
             fuse: layout(device, "dgor.bgl.fuse", &fuse),
             downsample: layout(device, "dgor.bgl.downsample", &[(1, Read), (2, ReadWrite)]),
             fuse_upsampled: layout(device, "dgor.bgl.fuse_upsampled", &fuse_upsampled),
@@ -128,6 +138,7 @@ impl Layouts {
             LayoutKind::PackBuffers => &self.pack_buffers,
             LayoutKind::PackTextures => &self.pack_textures,
             LayoutKind::Position => &self.position,
+            LayoutKind::FillFit => &self.fill_fit,
             LayoutKind::Fuse => &self.fuse,
             LayoutKind::Downsample => &self.downsample,
             LayoutKind::FuseUpsampled => &self.fuse_upsampled,

@@ -14,6 +14,7 @@ pub mod coop;
 pub mod deconv;
 pub mod deconv_tiled;
 pub mod direct;
+pub mod fill_fit;
 pub mod fuse;
 mod layouts;
 pub mod pack;
@@ -56,6 +57,10 @@ pub enum Kernel {
     AlignFinishBuffers,
     /// reduce.wgsl `finish_align` (layout of the texture inputs).
     AlignFinishTextures,
+    /// fill_fit.wgsl `fill_partials` (fill alignment, docs/MODEL.md §4.4).
+    FillPartials,
+    /// fill_fit.wgsl `finish_fill`.
+    FillFinish,
     /// pack.wgsl `pack_frame_buffers`.
     PackBuffers,
     /// pack.wgsl `pack_frame_textures`.
@@ -226,8 +231,9 @@ impl Family {
 }
 
 /// Every shader variant of the engine, family module by family module, in compilation order.
-pub const FAMILIES: [&[Family]; 11] = [
+pub const FAMILIES: [&[Family]; 12] = [
     &[reduce::FAMILY],
+    &[fill_fit::FAMILY],
     &[pack::FAMILY],
     &[position::FAMILY],
     direct::FAMILIES,

@@ -67,8 +67,9 @@ pub const PIXELS_PER_WORKGROUP: u32 = 4096;
 /// moments), the means one.
 pub const PARTIAL_BYTES: u64 = 32;
 
-/// Bytes of the stats buffer: (μS, μD, nS, nD) and the depth fit (a, c, σ, state).
-pub const STATS_BYTES: u64 = 32;
+/// Bytes of the stats buffer: (μS, μD, nS, nD), the depth fit and the fill fit (each
+/// (a, c, σ, state), shaders/robust_fit.wgsl).
+pub const STATS_BYTES: u64 = 48;
 
 /// Parameters of the valid-pixel mean reduction; keep in sync with `ReduceParams` in shaders/reduce.wgsl
 /// (checked by the kernel tests).

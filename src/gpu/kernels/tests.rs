@@ -5,6 +5,7 @@
 use std::mem::{offset_of, size_of};
 
 use super::direct::ConvParams;
+use super::fill_fit::FillFitParams;
 use super::fuse::FuseParams;
 use super::pack::PackParams;
 use super::position::PositionParams;
@@ -219,6 +220,10 @@ fn uniform_structs_match_rust() {
     let (size, members) = layout!(PositionParams; canvas_height, canvas_width, per_axis, _pad);
     check_family(&super::position::FAMILY, "PositionParams", size, &members);
 
+    let (size, members) = layout!(FillFitParams; width, rows, canvas_width,
+        pixels_per_workgroup, partial_offset, partial_count, pixel_count, _pad);
+    check_family(&super::fill_fit::FAMILY, "FillFitParams", size, &members);
+
     let (size, members) = layout!(FuseParams; width, row_end, canvas_width, row0);
     check_family(&super::fuse::FAMILY, "FuseParams", size, &members);
 
@@ -280,6 +285,24 @@ fn constants_shared_with_the_host_agree() {
         assert!(
             (wgsl - host).abs() <= 1e-6 * host.abs(),
             "{name}: {wgsl} in reduce.wgsl, {host} on the host"
+        );
+    }
+    let (_, fill) = module(&super::fill_fit::FAMILY);
+    for (name, host) in [
+        (
+            "FILL_DENSE_FRACTION",
+            crate::preprocess::FILL_DENSE_FRACTION,
+        ),
+        ("FILL_TRUST", crate::preprocess::FILL_TRUST),
+        (
+            "ALIGN_MIN_PIXELS",
+            crate::preprocess::ALIGN_MIN_PIXELS as f64,
+        ),
+    ] {
+        let wgsl = constant(&fill, "fill_fit.wgsl", name);
+        assert!(
+            (wgsl - host).abs() <= 1e-6 * host.abs(),
+            "{name}: {wgsl} in fill_fit.wgsl, {host} on the host"
         );
     }
     for (label, src) in source::all() {

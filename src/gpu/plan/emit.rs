@@ -10,6 +10,7 @@ use super::layout::BandLayout;
 use super::{Binding, Dispatch, Step};
 use crate::frame::DepthKind;
 use crate::gpu::kernels::direct::ConvParams;
+use crate::gpu::kernels::fill_fit::FillFitParams;
 use crate::gpu::kernels::fuse::FuseParams;
 use crate::gpu::kernels::pack::PackParams;
 use crate::gpu::kernels::position::PositionParams;
@@ -19,7 +20,7 @@ use crate::gpu::kernels::winograd::{WinogradParams, TILE as WINOGRAD_TILE};
 use crate::gpu::kernels::{fuse, pack, position, resample, winograd, Halves, Kernel};
 use crate::gpu::selection::{self, Capabilities, Grid, LayerKernel, Passes};
 use crate::gpu::weights::{DeviceWeights, LayerSlot};
-use crate::model::{DepthAlignment, LayerId, LayerKind, LayerSpec};
+use crate::model::{DepthAlignment, FillAlignment, LayerId, LayerKind, LayerSpec};
 use crate::preprocess::ALIGN_PASSES;
 
 /// Multiply-accumulates per output pixel of a layer with `taps` kernel taps.
@@ -409,6 +410,53 @@ impl<'a> Emitter<'a> {
                 let label = chunk_label(&step.name(), &c.rows, chunks.len());
                 self.dispatches.push(work.into_dispatch(step, label));
             }
+        }
+    }
+
+    /// §4.4's fill fit, for checkpoints that align the fill (not in half mode, an
+    /// approximation that fuses upsampled maps): per pass, the moments of every fusion chunk,
+    /// then one solve.
+    pub fn fill_alignment(&mut self, half_resolution: bool) {
+        if self.weights.config.fill_alignment != FillAlignment::TrustedDense || half_resolution {
+            return;
+        }
+        let (frame, canvas) = (self.layout.frame, self.layout.canvas);
+        let counts = &self.layout.fill_partials;
+        let total: usize = counts.iter().sum();
+        let mut chunk_params = Vec::with_capacity(counts.len());
+        let mut offset = 0;
+        for (c, &count) in self.layout.windows.fuse.iter().zip(counts) {
+            let params = self.params.push(&FillFitParams {
+                width: frame.width as u32,
+                rows: c.rows.len() as u32,
+                canvas_width: canvas.width as u32,
+                pixels_per_workgroup: PIXELS_PER_WORKGROUP,
+                partial_offset: offset as u32,
+                partial_count: total as u32,
+                pixel_count: frame.pixels() as u32,
+                _pad: 0,
+            });
+            chunk_params.push((params, count, c.rows.clone()));
+            offset += count;
+        }
+        let work = |kernel, chunk, params_offset, workgroups| Work {
+            kernel,
+            halves: Halves::NONE,
+            binding: Binding::Plan(GroupId::FillFit(chunk)),
+            params_offset,
+            workgroups,
+            macs: 0,
+        };
+        for pass in 0..ALIGN_PASSES {
+            let step = Step::FillMoments(pass);
+            for (chunk, (params, count, rows)) in chunk_params.iter().enumerate() {
+                let label = chunk_label(&step.name(), rows, chunk_params.len());
+                let moments = work(Kernel::FillPartials, chunk, *params, [*count as u32, 1, 1]);
+                self.push(step, label, moments);
+            }
+            let step = Step::FillFit(pass);
+            let solve = work(Kernel::FillFinish, 0, chunk_params[0].0, [1, 1, 1]);
+            self.push(step, step.name(), solve);
         }
     }
 

@@ -55,6 +55,8 @@ pub enum GroupId {
     Drm(usize, usize),
     /// Half mode: the packed canvas into its 2×2 means.
     Downsample,
+    /// The fill fit's moments (and, chunk 0, its solve) over fusion row chunk `0`.
+    FillFit(usize),
     /// Fusion into the output textures, row chunk `0`.
     Fuse(usize),
 }
@@ -90,6 +92,7 @@ pub(super) struct PlanBindGroups {
     opm_head: Vec<wgpu::BindGroup>,
     drm: Vec<Vec<wgpu::BindGroup>>,
     downsample: Option<wgpu::BindGroup>,
+    fill_fit: Vec<wgpu::BindGroup>,
     fuse: Vec<wgpu::BindGroup>,
 }
 
@@ -235,6 +238,12 @@ impl PlanBindGroups {
                     &[&buffers.frame, half],
                 )
             }),
+            fill_fit: windows
+                .fuse
+                .iter()
+                .enumerate()
+                .map(|(chunk, c)| fill_fit_group(res, kernels, layout, buffers, params, (chunk, c)))
+                .collect(),
             fuse: windows
                 .fuse
                 .iter()
@@ -264,6 +273,7 @@ impl PlanBindGroups {
                 .downsample
                 .as_ref()
                 .expect("only half-resolution plans downsample"),
+            GroupId::FillFit(chunk) => &self.fill_fit[chunk],
             GroupId::Fuse(chunk) => &self.fuse[chunk],
         }
     }
@@ -312,6 +322,39 @@ fn drm_groups(
                 .collect()
         })
         .collect()
+}
+
+/// The fill fit reads the packed frame and K/B of chunk `c`'s rows (as the fusion binds them)
+/// and writes the partials and stats.
+fn fill_fit_group(
+    res: &Resources,
+    kernels: &Kernels,
+    layout: &BandLayout,
+    buffers: &PlanBuffers,
+    params: &wgpu::Buffer,
+    (chunk, c): (usize, &super::windows::Chunk),
+) -> wgpu::BindGroup {
+    let windows = &layout.windows;
+    let kb = windows.drm_tensors.last().expect("the DRM has layers");
+    let inputs = [
+        buffers.stats.as_entire_binding(),
+        rows(&buffers.frame, &windows.frame, &c.input),
+        rows(buffers.drm.scale_shift(), kb, &c.output),
+        buffers.partials.as_entire_binding(),
+    ];
+    let entries: Vec<_> = std::iter::once(params_entry(params))
+        .chain(
+            inputs
+                .into_iter()
+                .zip(1..)
+                .map(|(resource, binding)| wgpu::BindGroupEntry { binding, resource }),
+        )
+        .collect();
+    res.bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(&format!("dgor.bg.fill_fit.chunk{chunk}")),
+        layout: &kernels.layouts.fill_fit,
+        entries: &entries,
+    })
 }
 
 /// Fusion reads stats, the packed frame and K/B (and in half mode the half frame, binding 7)

@@ -186,6 +186,9 @@ pub(crate) struct BandLayout {
     pub row_bytes: u64,
     /// Workgroups of the mean reduction's first pass (one partial sum each).
     pub partial_count: usize,
+    /// Workgroups of one fill-fit moments pass (docs/MODEL.md §4.4), over every fusion chunk:
+    /// its chunks' partials, in chunk order.
+    pub fill_partials: Vec<usize>,
     /// The Winograd chunks.
     pub winograd: WinogradLayout,
     /// The row windows of the whole-canvas buffers.
@@ -265,8 +268,13 @@ impl BandLayout {
         )
         .map_err(too_large)?;
         let band_bytes = band_buffer_rows as u64 * row_bytes;
+        let fill_partials: Vec<usize> = windows
+            .fuse
+            .iter()
+            .map(|c| (frame.width * c.rows.len()).div_ceil(pixels_per_partial as usize))
+            .collect();
         let buffers = buffer_needs(BufferSizes {
-            partial_count,
+            partial_count: partial_count.max(fill_partials.iter().sum()),
             position: position_bytes(shape, network),
             band: band_bytes,
             winograd: &winograd,
@@ -293,6 +301,7 @@ impl BandLayout {
             band_buffer_rows,
             row_bytes,
             partial_count,
+            fill_partials,
             winograd,
             windows,
             buffers,

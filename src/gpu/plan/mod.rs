@@ -92,6 +92,10 @@ pub enum Step {
     Downsample,
     /// A layer of the OPM or the DRM.
     Layer(LayerId),
+    /// Fill alignment (§4.4): the weighted moments of fit `0..ALIGN_PASSES`.
+    FillMoments(usize),
+    /// Fill alignment: solving fit `0..ALIGN_PASSES`.
+    FillFit(usize),
     /// Fusion and crop.
     Fuse,
     /// Half mode: upsampling M, K and B, fusion and crop.
@@ -111,6 +115,8 @@ impl Step {
             Self::Pack => "normalise and pad".into(),
             Self::Downsample => "downsample to half resolution".into(),
             Self::Layer(layer) => layer.prefix(),
+            Self::FillMoments(pass) => format!("fill alignment moments {pass}"),
+            Self::FillFit(pass) => format!("fill alignment fit {pass}"),
             Self::Fuse => "fuse and crop".into(),
             Self::FuseUpsampled => "upsample, fuse and crop".into(),
         }
@@ -273,6 +279,7 @@ impl Plan {
         if constant_drm.is_none() {
             emit.drm();
         }
+        emit.fill_alignment(resample.is_some());
         emit.fusion(resample);
         let Emitter {
             params, dispatches, ..

@@ -1,0 +1,89 @@
+// The fill alignment of docs/MODEL.md §4.4 (checkpoints with fill_alignment = trusted-dense):
+// after the DRM, §2 step 3b's robust fit of s ≈ a·d̂ + c over the frame pixels whose stereo
+// weight W exceeds FILL_TRUST, on a frame where at least FILL_DENSE_FRACTION of the pixels have
+// valid stereo. ALIGN_PASSES pairs of dispatches: `fill_partials` runs once per fusion chunk
+// (the packed frame and K/B bound from the chunk's first row, as fuse.wgsl binds them) and
+// writes per workgroup the six weighted moments (two vec4) from `partial_offset` on;
+// `finish_fill` folds every chunk's partials and solves the fit into stats[2]
+// (robust_fit.wgsl's (a, c, σ, state); reduce.wgsl's finish_means reset it). fuse.wgsl applies
+// it. Keep the constants in sync with src/preprocess.rs (the kernel tests check them).
+#import common
+#import robust_fit
+#import tree_sum
+
+// Keep in sync with `FillFitParams` in src/gpu/kernels/ (checked by the kernel tests).
+struct FillFitParams {
+    width: u32,
+    rows: u32,
+    canvas_width: u32,
+    pixels_per_workgroup: u32,
+    partial_offset: u32,
+    partial_count: u32,
+    pixel_count: u32,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: FillFitParams;
+@group(0) @binding(1) var<storage, read_write> stats: array<vec4<f32>, 3>;
+@group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> scale_shift: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> partials: array<vec4<f32>>;
+
+const FILL_DENSE_FRACTION: f32 = 0.98;
+const FILL_TRUST: f32 = 0.5;
+
+// The moments of the chunk's pixel `i`: zero unless its stereo is trusted and s, d̂ > 0.
+fn fill_moments(i: u32) -> array<vec4<f32>, 2> {
+    let canvas = (i / params.width) * params.canvas_width + i % params.width;
+    let d = frame[canvas * 2u].w;
+    let sm = frame[canvas * 2u + 1u];
+    let kb = scale_shift[canvas];
+    let dh = kb.x * d + kb.y;
+    if !(stereo_weight(sm.y, sm.x) > FILL_TRUST) || !(sm.x > 0.0) || !(dh > 0.0) {
+        return array<vec4<f32>, 2>(vec4<f32>(0.0), vec4<f32>(0.0));
+    }
+    return fit_moments(sm.x, dh, stats[2]);
+}
+
+@compute @workgroup_size(256, 1, 1)
+fn fill_partials(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let start = wg.x * params.pixels_per_workgroup;
+    let end = min(start + params.pixels_per_workgroup, params.width * params.rows);
+    var lo = vec4<f32>(0.0);
+    var hi = vec4<f32>(0.0);
+    for (var i = start + lane; i < end; i += WORKGROUP) {
+        let m = fill_moments(i);
+        lo += m[0];
+        hi += m[1];
+    }
+    scratch[lane] = lo;
+    scratch_hi[lane] = hi;
+    tree_reduce(lane);
+    if lane == 0u {
+        let group = params.partial_offset + wg.x;
+        partials[2u * group] = scratch[0];
+        partials[2u * group + 1u] = scratch_hi[0];
+    }
+}
+
+@compute @workgroup_size(256, 1, 1)
+fn finish_fill(@builtin(local_invocation_index) lane: u32) {
+    var lo = vec4<f32>(0.0);
+    var hi = vec4<f32>(0.0);
+    for (var i = lane; i < params.partial_count; i += WORKGROUP) {
+        lo += partials[2u * i];
+        hi += partials[2u * i + 1u];
+    }
+    scratch[lane] = lo;
+    scratch_hi[lane] = hi;
+    tree_reduce(lane);
+    if lane != 0u {
+        return;
+    }
+    // Too few valid stereo pixels (nS of reduce.wgsl): not a dense frame, no refit.
+    if stats[2].w == 0.0 && stats[0].z < FILL_DENSE_FRACTION * f32(params.pixel_count) {
+        stats[2] = vec4<f32>(1.0, 0.0, 0.0, 2.0);
+        return;
+    }
+    stats[2] = solve_fit(scratch[0], scratch_hi[0], stats[2]);
+}

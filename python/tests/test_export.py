@@ -137,8 +137,9 @@ def test_fill_alignment_round_trip_and_gate(tmp_path):
     from dgornet.export import set_fill_alignment
     from dgornet.preprocess import refine
 
-    src = ROOT / "weights" / "dgornet-synthetic.safetensors"
-    out = tmp_path / "v3.safetensors"
+    shipped = ROOT / "weights" / "dgornet-synthetic.safetensors"
+    src, out = tmp_path / "v2.safetensors", tmp_path / "v3.safetensors"
+    assert set_fill_alignment(shipped, src, "none")["dgornet.version"] == "2"
     meta = set_fill_alignment(src, out, "trusted-dense")
     assert meta["dgornet.version"] == "3" and meta["dgornet.fill_alignment"] == "trusted-dense"
     v3, _ = load(out)

@@ -55,12 +55,12 @@ def test_the_results_table_has_every_baseline_and_the_current_files(results):
     for method in ("coarse", "aligned LS", "aligned robust", "fuse LS", "fuse robust", "network"):
         assert f"| {readme_tables.METHODS[method]} |" in text, method
     sha = hashlib.sha256(readme_tables.DEFAULT_WEIGHTS.read_bytes()).hexdigest()
-    synthetic = json.loads((results / "quality" / "synthetic_baselines.json").read_text())
+    synthetic = json.loads((results / "quality" / "synthetic_baselines_v3.json").read_text())
     refined = synthetic["results"][f"network:{sha}"]
     expected = f"**{refined['all']['epe']:.3f} / {refined['consistent']['epe']:.3f}**"
     assert expected in text, f"{expected} not in the DGORNet row"
     assert "`independent`: made by no training code" in text
-    assert "`results/quality/layered_baselines.json`" in text
+    assert "`results/quality/layered_baselines_v3.json`" in text
 
 
 def test_each_size_comes_from_the_newest_bench_file_with_all_four_engines(results):
@@ -165,7 +165,8 @@ def test_baselines_files_give_every_baseline_under_the_same_names(results):
     sha = hashlib.sha256(readme_tables.DEFAULT_WEIGHTS.read_bytes()).hexdigest()
     index = (results / "INDEX.md").read_text()
     rows = ""
-    for current in ("synthetic_baselines", "samples_baselines", "layered_baselines", "independent"):
+    for current in ("synthetic_baselines_v3", "samples_baselines_v3", "layered_baselines_v3",
+                    "independent_v3"):
         index = index.replace(f"| `quality/{current}.json` | current", f"| `quality/{current}.json` | superseded")
     for name in ("synthetic", "samples", "layered", "independent"):
         (results / "quality" / f"{name}_test.json").write_text(json.dumps(baselines_file(name, sha)))

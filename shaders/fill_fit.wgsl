@@ -1,7 +1,8 @@
 // The fill alignment of docs/MODEL.md §4.4 (checkpoints with fill_alignment = trusted-dense):
 // after the DRM, §2 step 3b's robust fit of s ≈ a·d̂ + c over the frame pixels whose stereo
 // weight W exceeds FILL_TRUST, on a frame where at least FILL_DENSE_FRACTION of the pixels have
-// valid stereo. ALIGN_PASSES pairs of dispatches: `fill_partials` runs once per fusion chunk
+// valid stereo. ALIGN_PASSES pairs of dispatches: `fill_partials` (half mode:
+// `fill_partials_upsampled`, M, K and B sampled up as resample.wgsl does) runs once per fusion chunk
 // (the packed frame and K/B bound from the chunk's first row, as fuse.wgsl binds them) and
 // writes per workgroup the six weighted moments (two vec4) from `partial_offset` on;
 // `finish_fill` folds every chunk's partials and solves the fit into stats[2]
@@ -10,6 +11,7 @@
 #import common
 #import robust_fit
 #import tree_sum
+#import upsample
 
 // Keep in sync with `FillFitParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct FillFitParams {
@@ -20,7 +22,11 @@ struct FillFitParams {
     partial_offset: u32,
     partial_count: u32,
     pixel_count: u32,
-    _pad: u32,
+    half_width: u32,
+    half_height: u32,
+    half_canvas_width: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: FillFitParams;
@@ -28,21 +34,59 @@ struct FillFitParams {
 @group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> scale_shift: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> partials: array<vec4<f32>>;
+// Half mode: the network's half-resolution packed canvas (its lane M), with K/B at binding 3
+// the half-resolution ones.
+@group(0) @binding(5) var<storage, read> half_network_frame: array<vec4<f32>>;
 
 const FILL_DENSE_FRACTION: f32 = 0.98;
 const FILL_TRUST: f32 = 0.5;
 
-// The moments of the chunk's pixel `i`: zero unless its stereo is trusted and s, d̂ > 0.
-fn fill_moments(i: u32) -> array<vec4<f32>, 2> {
+// The moments of one pixel with stereo weight `w`, s and d̂: zero unless its stereo is
+// trusted and s, d̂ > 0.
+fn fill_moments(w: f32, s: f32, dh: f32) -> array<vec4<f32>, 2> {
+    if !(w > FILL_TRUST) || !(s > 0.0) || !(dh > 0.0) {
+        return array<vec4<f32>, 2>(vec4<f32>(0.0), vec4<f32>(0.0));
+    }
+    return fit_moments(s, dh, stats[2]);
+}
+
+// The chunk's pixel `i` at full resolution: M, s, d from the packed frame, K/B of its canvas.
+fn chunk_moments(i: u32) -> array<vec4<f32>, 2> {
     let canvas = (i / params.width) * params.canvas_width + i % params.width;
     let d = frame[canvas * 2u].w;
     let sm = frame[canvas * 2u + 1u];
     let kb = scale_shift[canvas];
-    let dh = kb.x * d + kb.y;
-    if !(stereo_weight(sm.y, sm.x) > FILL_TRUST) || !(sm.x > 0.0) || !(dh > 0.0) {
-        return array<vec4<f32>, 2>(vec4<f32>(0.0), vec4<f32>(0.0));
+    return fill_moments(stereo_weight(sm.y, sm.x), sm.x, kb.x * d + kb.y);
+}
+
+// (M, K, B) at half-canvas pixel (i, j).
+fn half_mkb(i: u32, j: u32) -> vec3<f32> {
+    let p = i * params.half_canvas_width + j;
+    let kb = scale_shift[p];
+    return vec3<f32>(half_network_frame[p * 2u + 1u].y, kb.x, kb.y);
+}
+
+// Half mode's frame pixel `i`: M, K and B sampled up as resample.wgsl's fusion samples them.
+fn upsampled_moments(i: u32) -> array<vec4<f32>, 2> {
+    let x = i % params.width;
+    let y = i / params.width;
+    let b = bilinear_at(x, y, params.half_width, params.half_height);
+    let v = bilinear_mix(b, half_mkb(b.y0, b.x0), half_mkb(b.y0, b.x1), half_mkb(b.y1, b.x0), half_mkb(b.y1, b.x1));
+    let canvas = y * params.canvas_width + x;
+    let d = frame[canvas * 2u].w;
+    let s = frame[canvas * 2u + 1u].x;
+    return fill_moments(stereo_weight(v.x, s), s, v.y * d + v.z);
+}
+
+fn write_fill_partial(group: u32, lane: u32, lo: vec4<f32>, hi: vec4<f32>) {
+    scratch[lane] = lo;
+    scratch_hi[lane] = hi;
+    tree_reduce(lane);
+    if lane == 0u {
+        let at = params.partial_offset + group;
+        partials[2u * at] = scratch[0];
+        partials[2u * at + 1u] = scratch_hi[0];
     }
-    return fit_moments(sm.x, dh, stats[2]);
 }
 
 @compute @workgroup_size(256, 1, 1)
@@ -52,18 +96,25 @@ fn fill_partials(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation
     var lo = vec4<f32>(0.0);
     var hi = vec4<f32>(0.0);
     for (var i = start + lane; i < end; i += WORKGROUP) {
-        let m = fill_moments(i);
+        let m = chunk_moments(i);
         lo += m[0];
         hi += m[1];
     }
-    scratch[lane] = lo;
-    scratch_hi[lane] = hi;
-    tree_reduce(lane);
-    if lane == 0u {
-        let group = params.partial_offset + wg.x;
-        partials[2u * group] = scratch[0];
-        partials[2u * group + 1u] = scratch_hi[0];
+    write_fill_partial(wg.x, lane, lo, hi);
+}
+
+@compute @workgroup_size(256, 1, 1)
+fn fill_partials_upsampled(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let start = wg.x * params.pixels_per_workgroup;
+    let end = min(start + params.pixels_per_workgroup, params.width * params.rows);
+    var lo = vec4<f32>(0.0);
+    var hi = vec4<f32>(0.0);
+    for (var i = start + lane; i < end; i += WORKGROUP) {
+        let m = upsampled_moments(i);
+        lo += m[0];
+        hi += m[1];
     }
+    write_fill_partial(wg.x, lane, lo, hi);
 }
 
 @compute @workgroup_size(256, 1, 1)

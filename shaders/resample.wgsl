@@ -1,8 +1,10 @@
 // Half-resolution mode (Resolution::Half, ARCHITECTURE.md "Half-resolution mode"):
 // `downsample_frame` box-filters the packed full-resolution canvas 2×2 into the network's
 // half-resolution canvas; `fuse_upsampled` samples M, K and B bilinearly back up and fuses them
-// with the full-resolution s and d (the fusion and crop of fuse.wgsl).
+// with the full-resolution s and d (the fusion and crop of fuse.wgsl, with the fill fit of
+// fill_fit.wgsl's `fill_partials_upsampled` where it ran).
 #import common
+#import upsample
 
 // Keep in sync with `ResampleParams` in src/gpu/kernels/ (checked by the kernel tests).
 struct ResampleParams {
@@ -44,7 +46,7 @@ fn downsample_frame(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 // fuse_upsampled bindings (the first ones as in fuse.wgsl).
-@group(0) @binding(1) var<storage, read> stats: vec4<f32>;
+@group(0) @binding(1) var<storage, read> stats: array<vec4<f32>, 3>;
 @group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> half_scale_shift: array<vec4<f32>>;
 @group(0) @binding(4) var refined_disparity: texture_storage_2d<r32float, write>;
@@ -59,13 +61,10 @@ fn mkb(i: u32, j: u32) -> vec3<f32> {
     return vec3<f32>(half_network_frame[p * 2u + 1u].y, kb.x, kb.y);
 }
 
-// Bilinear sampling with half-pixel centres (PyTorch `align_corners=False`), clamped to the
-// half frame: full pixel y samples half row y/2 − 1/4.
-fn axis(o: u32, n: u32) -> vec3<f32> {
-    let f = clamp(f32(o) * 0.5 - 0.25, 0.0, f32(n - 1u));
-    let i0 = floor(f);
-    let i1 = min(i0 + 1.0, f32(n - 1u));
-    return vec3<f32>(i0, i1, f - i0);
+// (M, K, B) at frame pixel (x, y), sampled up (upsample.wgsl).
+fn upsampled_mkb(x: u32, y: u32) -> vec3<f32> {
+    let b = bilinear_at(x, y, params.half_width, params.half_height);
+    return bilinear_mix(b, mkb(b.y0, b.x0), mkb(b.y0, b.x1), mkb(b.y1, b.x0), mkb(b.y1, b.x1));
 }
 
 @compute @workgroup_size(8, 8, 1)
@@ -73,22 +72,14 @@ fn fuse_upsampled(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= params.width || id.y >= params.height {
         return;
     }
-    let ay = axis(id.y, params.half_height);
-    let ax = axis(id.x, params.half_width);
-    let y0 = u32(ay.x);
-    let y1 = u32(ay.y);
-    let x0 = u32(ax.x);
-    let x1 = u32(ax.y);
-    let top = mix(mkb(y0, x0), mkb(y0, x1), ax.z);
-    let bottom = mix(mkb(y1, x0), mkb(y1, x1), ax.z);
-    let v = mix(top, bottom, ay.z);
+    let v = upsampled_mkb(id.x, id.y);
     let canvas = id.y * params.canvas_width + id.x;
     let d = frame[canvas * 2u].w;
     let s = frame[canvas * 2u + 1u].x;
     let m = stereo_weight(v.x, s);
-    let fused = fuse_pixel(m, s, d, v.y, v.z);
+    let fused = fuse_fill(m, s, aligned_fill(stats[2], v.y * d + v.z));
     let xy = id.xy;
-    textureStore(refined_disparity, xy, vec4<f32>(stats.x * fused.x, 0.0, 0.0, 1.0));
+    textureStore(refined_disparity, xy, vec4<f32>(stats[0].x * fused.x, 0.0, 0.0, 1.0));
     textureStore(occlusion, xy, vec4<f32>(1.0 - m, 0.0, 0.0, 1.0));
-    textureStore(refined_inverse_depth, xy, vec4<f32>(stats.x * fused.y, 0.0, 0.0, 1.0));
+    textureStore(refined_inverse_depth, xy, vec4<f32>(stats[0].x * fused.y, 0.0, 0.0, 1.0));
 }

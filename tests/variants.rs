@@ -390,6 +390,44 @@ fn half_resolution_matches_its_cpu_definition() {
     }
 }
 
+/// Half mode with a fill-aligning checkpoint (MODEL.md §4.4 over the upsampled W and d̂): the
+/// GPU's fill fit over the upsampled maps equals the CPU definition's, on dense frames where it
+/// runs (it must move the output: checked against the same tensors without the fill fit).
+#[test]
+fn half_resolution_fill_fit_matches_its_cpu_definition() {
+    let Some(ctx) = gpu() else { return };
+    let (filled, aligned) = (common::filled_weights(), common::aligned_weights());
+    for (i, &(w, h)) in [(37, 50), (64, 40)].iter().enumerate() {
+        let mut data = RandomFrame::new(w, h, 70 + i as u64).with_correlated_depth(0.02, 0.3, 80);
+        for v in data.disparity.iter_mut() {
+            if !(v.is_finite() && *v > 0.0) {
+                *v = 20.0; // dense stereo: the fit's gate opens
+            }
+        }
+        let frame = data.frame(DepthKind::Depth);
+        let reference = cpu::refine_half(&filled, &frame).unwrap();
+        let without = cpu::refine_half(&aligned, &frame).unwrap();
+        let (moved, _, _) = errors(&reference, &without);
+        assert!(
+            moved > 1e-2,
+            "{w}×{h}: the fill fit must change the output ({moved:e})"
+        );
+        for variant in variants(&ctx.device, &ctx.queue) {
+            let options = RefinerOptions {
+                resolution: Resolution::Half,
+                ..variant.options()
+            };
+            let out = refiner(&filled, options).unwrap().refine(&frame).unwrap();
+            let (ed, eo, ei) = errors(&out, &reference);
+            report(&format!(
+                "half resolution, fill fit, {variant} {w}×{h} vs its cpu definition: disparity {ed:.2e} occlusion {eo:.2e} inverse depth {ei:.2e} (the fit moves it {moved:.2e})"
+            ));
+            assert!(ed <= 1e-3 && ei <= 1e-3, "{w}×{h}: {ed:e} / {ei:e} > 1e-3");
+            assert!(eo <= 1e-4, "{w}×{h}: occlusion {eo:e} > 1e-4");
+        }
+    }
+}
+
 /// The shaders run at a subgroup size the adapter reports (measured by the engine's own probe,
 /// `Subgroups::probe`, from lane ids). On lavapipe a shader cache filled at another vector width
 /// would break this (Mesa's cache key leaves `LP_NATIVE_VECTOR_WIDTH` out, src/gpu/lavapipe.rs):

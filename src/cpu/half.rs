@@ -4,13 +4,15 @@
 use super::{network, position_tensor, prepare, Prepared, Tensor};
 use crate::frame::{Frame, Refined, Size};
 use crate::model::{canvas_size, DrmLayer};
+use crate::preprocess::fill_fit;
 use crate::weights::Weights;
 use crate::Result;
 
 /// The half-resolution mode, written out: the 2×2 box filter of the full canvas, replicate
 /// padding to a multiple of 4, the network there, bilinear (half-pixel centres, clamped)
 /// upsampling of M, K and B over the Hp/2 × Wp/2 half frame, and the fusion with the
-/// full-resolution `s` and `d` (§4.3: a pixel without a stereo value is never trusted).
+/// full-resolution `s` and `d` (§4.3: a pixel without a stereo value is never trusted), with
+/// §4.4's fill fit over those full-resolution `s`, `d̂` and `W`.
 pub fn refine_half(weights: &Weights, frame: &Frame<'_>) -> Result<Refined> {
     let Prepared {
         stats,
@@ -44,17 +46,23 @@ pub fn refine_half(weights: &Weights, frame: &Frame<'_>) -> Result<Refined> {
         refined_inverse_depth: Vec::with_capacity(h * w),
     };
     let at = |t: &Tensor, c: usize, y: usize, x: usize| t.data[(c * t.height + y) * t.width + x];
-    for y in 0..h {
-        for x in 0..w {
+    // (s, d̂, W) at every frame pixel, then §4.4's fill fit over them (as the full mode does).
+    let pixels: Vec<(f64, f64, f64)> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (y, x)))
+        .map(|(y, x)| {
             let up = |t: &Tensor, c: usize| bilinear(t, c, (y, x), (h2, w2));
             let (sv, dv) = (at(&s, 0, y, x) as f64, at(&d, 0, y, x) as f64);
             let m = if sv > 0.0 { up(&net.mask, 0) } else { 0.0 };
-            let dh = up(kb, 0) * dv + up(kb, 1);
-            let sh = m * sv + (1.0 - m) * dh;
-            out.refined_disparity.push((stats.mu_s * sh) as f32);
-            out.occlusion.push((1.0 - m) as f32);
-            out.refined_inverse_depth.push((stats.mu_s * dh) as f32);
-        }
+            (sv, up(kb, 0) * dv + up(kb, 1), m)
+        })
+        .collect();
+    let fit = fill_fit(weights.config().fill_alignment, &stats, &pixels);
+    for &(sv, dh, m) in &pixels {
+        let fill = fit.apply_fill(dh);
+        let sh = m * sv + (1.0 - m) * fill;
+        out.refined_disparity.push((stats.mu_s * sh) as f32);
+        out.occlusion.push((1.0 - m) as f32);
+        out.refined_inverse_depth.push((stats.mu_s * fill) as f32);
     }
     Ok(out)
 }

@@ -76,6 +76,7 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../../shaders/tiled_input.wgsl"),
     ),
     ("tree_sum", include_str!("../../../shaders/tree_sum.wgsl")),
+    ("upsample", include_str!("../../../shaders/upsample.wgsl")),
     (
         "weight_texels",
         include_str!("../../../shaders/weight_texels.wgsl"),

@@ -1,6 +1,7 @@
 //! The fill alignment (fill_fit.wgsl, docs/MODEL.md §4.4): the robust fit of the DRM's `d̂` to
 //! the trusted stereo of a dense frame, in [`ALIGN_PASSES`](crate::preprocess::ALIGN_PASSES)
-//! pairs of partial-moment and solve dispatches over the fusion's row chunks.
+//! pairs of partial-moment and solve dispatches over the fusion's row chunks (in half mode one
+//! chunk, with M, K and B sampled up as the fusion samples them).
 
 use super::storage::Halves;
 use bytemuck::{Pod, Zeroable};
@@ -22,9 +23,19 @@ pub const FAMILY: Family = Family {
             layout: LayoutKind::FillFit,
         },
         EntryPoint {
+            kernel: Kernel::FillPartialsUpsampled,
+            name: "fill_partials_upsampled",
+            layout: LayoutKind::FillFitUpsampled,
+        },
+        EntryPoint {
             kernel: Kernel::FillFinish,
             name: "finish_fill",
             layout: LayoutKind::FillFit,
+        },
+        EntryPoint {
+            kernel: Kernel::FillFinishUpsampled,
+            name: "finish_fill",
+            layout: LayoutKind::FillFitUpsampled,
         },
     ],
 };
@@ -48,6 +59,13 @@ pub struct FillFitParams {
     pub partial_count: u32,
     /// Pixels in the frame (the dense-stereo gate).
     pub pixel_count: u32,
+    /// Half mode: the half frame's width and height (of the full canvas, halved) and the half
+    /// canvas's width; 0 otherwise.
+    pub half_width: u32,
+    /// See `half_width`.
+    pub half_height: u32,
+    /// See `half_width`.
+    pub half_canvas_width: u32,
     /// Padding to 16-byte multiples.
-    pub _pad: u32,
+    pub _pad: [u32; 2],
 }

@@ -18,6 +18,8 @@ pub enum LayoutKind {
     Position,
     /// [`Layouts::fill_fit`].
     FillFit,
+    /// [`Layouts::fill_fit_upsampled`].
+    FillFitUpsampled,
     /// [`Layouts::fuse`].
     Fuse,
     /// [`Layouts::downsample`].
@@ -28,7 +30,7 @@ pub enum LayoutKind {
 
 impl LayoutKind {
     /// Every kind, in declaration order (`kind as usize` indexes it).
-    pub const ALL: [LayoutKind; 10] = [
+    pub const ALL: [LayoutKind; 11] = [
         LayoutKind::Layer,
         LayoutKind::ReduceBuffers,
         LayoutKind::ReduceTextures,
@@ -36,6 +38,7 @@ impl LayoutKind {
         LayoutKind::PackTextures,
         LayoutKind::Position,
         LayoutKind::FillFit,
+        LayoutKind::FillFitUpsampled,
         LayoutKind::Fuse,
         LayoutKind::Downsample,
         LayoutKind::FuseUpsampled,
@@ -72,6 +75,8 @@ pub struct Layouts {
     pub position: wgpu::BindGroupLayout,
     /// fill_fit: params, stats, frame, scale_shift, partials.
     pub fill_fit: wgpu::BindGroupLayout,
+    /// fill_fit_upsampled: fill_fit's bindings plus the half-resolution frame (5).
+    pub fill_fit_upsampled: wgpu::BindGroupLayout,
     /// fuse: params, stats, frame, scale_shift, three output storage textures.
     pub fuse: wgpu::BindGroupLayout,
     /// downsample: params, full-resolution frame, half-resolution frame.
@@ -98,6 +103,9 @@ impl Layouts {
             (5, StoreR32),
             (6, StoreR32),
         ];
+        let fill_fit = [(1, ReadWrite), (2, Read), (3, Read), (4, ReadWrite)];
+        let mut fill_fit_upsampled = fill_fit.to_vec();
+        fill_fit_upsampled.push((5, Read));
         let mut fuse_upsampled = fuse.to_vec();
         fuse_upsampled.push((7, Read));
         let reduce =
@@ -118,11 +126,8 @@ impl Layouts {
             pack_buffers: layout(device, "dgor.bgl.pack_buffers", &pack(4, Read)),
             pack_textures: layout(device, "dgor.bgl.pack_textures", &pack(6, Texture)),
             position: layout(device, "dgor.bgl.position", &[(1, ReadWrite)]),
-            fill_fit: layout(
-                device,
-                "dgor.bgl.fill_fit",
-                &[(1, ReadWrite), (2, Read), (3, Read), (4, ReadWrite)],
-            ),
+            fill_fit: layout(device, "dgor.bgl.fill_fit", &fill_fit),
+            fill_fit_upsampled: layout(device, "dgor.bgl.fill_fit_upsampled", &fill_fit_upsampled),
             fuse: layout(device, "dgor.bgl.fuse", &fuse),
             downsample: layout(device, "dgor.bgl.downsample", &[(1, Read), (2, ReadWrite)]),
             fuse_upsampled: layout(device, "dgor.bgl.fuse_upsampled", &fuse_upsampled),
@@ -139,6 +144,7 @@ impl Layouts {
             LayoutKind::PackTextures => &self.pack_textures,
             LayoutKind::Position => &self.position,
             LayoutKind::FillFit => &self.fill_fit,
+            LayoutKind::FillFitUpsampled => &self.fill_fit_upsampled,
             LayoutKind::Fuse => &self.fuse,
             LayoutKind::Downsample => &self.downsample,
             LayoutKind::FuseUpsampled => &self.fuse_upsampled,

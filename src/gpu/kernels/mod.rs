@@ -59,8 +59,12 @@ pub enum Kernel {
     AlignFinishTextures,
     /// fill_fit.wgsl `fill_partials` (fill alignment, docs/MODEL.md §4.4).
     FillPartials,
+    /// fill_fit.wgsl `fill_partials_upsampled` (half-resolution mode).
+    FillPartialsUpsampled,
     /// fill_fit.wgsl `finish_fill`.
     FillFinish,
+    /// fill_fit.wgsl `finish_fill` (layout of the half-resolution mode's bindings).
+    FillFinishUpsampled,
     /// pack.wgsl `pack_frame_buffers`.
     PackBuffers,
     /// pack.wgsl `pack_frame_textures`.

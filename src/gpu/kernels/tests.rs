@@ -221,7 +221,9 @@ fn uniform_structs_match_rust() {
     check_family(&super::position::FAMILY, "PositionParams", size, &members);
 
     let (size, members) = layout!(FillFitParams; width, rows, canvas_width,
-        pixels_per_workgroup, partial_offset, partial_count, pixel_count, _pad);
+        pixels_per_workgroup, partial_offset, partial_count, pixel_count, half_width,
+        half_height, half_canvas_width, _pad);
+    let members = expand_pad(members, "_pad", 2);
     check_family(&super::fill_fit::FAMILY, "FillFitParams", size, &members);
 
     let (size, members) = layout!(FuseParams; width, row_end, canvas_width, row0);

@@ -413,14 +413,21 @@ impl<'a> Emitter<'a> {
         }
     }
 
-    /// §4.4's fill fit, for checkpoints that align the fill (not in half mode, an
-    /// approximation that fuses upsampled maps): per pass, the moments of every fusion chunk,
-    /// then one solve.
+    /// §4.4's fill fit, for checkpoints that align the fill: per pass, the moments of every
+    /// fusion chunk, then one solve (in half mode over the upsampled M, K and B).
     pub fn fill_alignment(&mut self, half_resolution: bool) {
-        if self.weights.config.fill_alignment != FillAlignment::TrustedDense || half_resolution {
+        if self.weights.config.fill_alignment != FillAlignment::TrustedDense {
             return;
         }
-        let (frame, canvas) = (self.layout.frame, self.layout.canvas);
+        let (frame, canvas, network) = (self.layout.frame, self.layout.canvas, self.layout.network);
+        let (half, moments, finish) = match half_resolution {
+            true => (
+                [canvas.width / 2, canvas.height / 2, network.width].map(|v| v as u32),
+                Kernel::FillPartialsUpsampled,
+                Kernel::FillFinishUpsampled,
+            ),
+            false => ([0; 3], Kernel::FillPartials, Kernel::FillFinish),
+        };
         let counts = &self.layout.fill_partials;
         let total: usize = counts.iter().sum();
         let mut chunk_params = Vec::with_capacity(counts.len());
@@ -434,7 +441,10 @@ impl<'a> Emitter<'a> {
                 partial_offset: offset as u32,
                 partial_count: total as u32,
                 pixel_count: frame.pixels() as u32,
-                _pad: 0,
+                half_width: half[0],
+                half_height: half[1],
+                half_canvas_width: half[2],
+                _pad: [0; 2],
             });
             chunk_params.push((params, count, c.rows.clone()));
             offset += count;
@@ -451,11 +461,11 @@ impl<'a> Emitter<'a> {
             let step = Step::FillMoments(pass);
             for (chunk, (params, count, rows)) in chunk_params.iter().enumerate() {
                 let label = chunk_label(&step.name(), rows, chunk_params.len());
-                let moments = work(Kernel::FillPartials, chunk, *params, [*count as u32, 1, 1]);
-                self.push(step, label, moments);
+                let dispatch = work(moments, chunk, *params, [*count as u32, 1, 1]);
+                self.push(step, label, dispatch);
             }
             let step = Step::FillFit(pass);
-            let solve = work(Kernel::FillFinish, 0, chunk_params[0].0, [1, 1, 1]);
+            let solve = work(finish, 0, chunk_params[0].0, [1, 1, 1]);
             self.push(step, step.name(), solve);
         }
     }

@@ -324,8 +324,8 @@ fn drm_groups(
         .collect()
 }
 
-/// The fill fit reads the packed frame and K/B of chunk `c`'s rows (as the fusion binds them)
-/// and writes the partials and stats.
+/// The fill fit reads the packed frame and K/B of chunk `c`'s rows (as the fusion binds them;
+/// in half mode also the half frame, binding 5) and writes the partials and stats.
 fn fill_fit_group(
     res: &Resources,
     kernels: &Kernels,
@@ -336,12 +336,23 @@ fn fill_fit_group(
 ) -> wgpu::BindGroup {
     let windows = &layout.windows;
     let kb = windows.drm_tensors.last().expect("the DRM has layers");
-    let inputs = [
+    let mut inputs = vec![
         buffers.stats.as_entire_binding(),
         rows(&buffers.frame, &windows.frame, &c.input),
         rows(buffers.drm.scale_shift(), kb, &c.output),
         buffers.partials.as_entire_binding(),
     ];
+    // Half mode: K/B above are the half-resolution ones, M comes from the half frame.
+    inputs.extend(
+        buffers
+            .half_frame
+            .as_ref()
+            .map(|half| half.as_entire_binding()),
+    );
+    let layout = match buffers.half_frame {
+        Some(_) => &kernels.layouts.fill_fit_upsampled,
+        None => &kernels.layouts.fill_fit,
+    };
     let entries: Vec<_> = std::iter::once(params_entry(params))
         .chain(
             inputs
@@ -352,7 +363,7 @@ fn fill_fit_group(
         .collect();
     res.bind_group(&wgpu::BindGroupDescriptor {
         label: Some(&format!("dgor.bg.fill_fit.chunk{chunk}")),
-        layout: &kernels.layouts.fill_fit,
+        layout,
         entries: &entries,
     })
 }

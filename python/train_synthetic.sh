@@ -15,7 +15,10 @@
 #     (a stereo-correctness classifier, trust class ×2): 200 steps of a 600-step schedule;
 #  2. M trained by the fusion L1 as well, 350 steps;
 #  3. the OPM head bias shifted by +0.5, the value chosen on the validation sets (never on
-#     the evaluation sets).
+#     the evaluation sets);
+#  4. format version 3: MODEL.md §4.4's fill alignment (`export --fill-alignment
+#     trusted-dense`, same tensors), chosen on the validation sets by
+#     python/tools/fill_study.py --round dense.
 # RECIPE=seeds trains the shipped recipe with four more seed pairs and scores all five (below).
 # RECIPE=budget trains the larger-budget candidate instead (weights issue, item 3: at least 20×
 # the first weights' 18 M pixel-steps, crops of 256 px and a whole-frame phase): stage 1 as
@@ -71,9 +74,13 @@ if [ "${RECIPE:-default}" = seeds ]; then
     $PY -m dgornet.export --shift-opm-bias 0.5 "$S/s${b}_stage2.safetensors" "$S/s${a}_$b.safetensors"
   done
   [ -f "$DATA/eval/independent/set.json" ] || $PY -m dgornet.independent --out "$DATA/eval/independent"
+  # scored as the shipped weights are: format version 3 (step 4), copies in $S/v3/
+  mkdir -p "$S/v3"
   weights=(--weights weights/dgornet-synthetic.safetensors)
   for f in "$S"/s*_*.safetensors; do
-    case $f in *stage*) ;; *) weights+=(--weights "$f") ;; esac
+    case $f in *stage*) continue ;; esac
+    $PY -m dgornet.export --fill-alignment trusted-dense "$f" "$S/v3/${f##*/}" > /dev/null
+    weights+=(--weights "$S/v3/${f##*/}")
   done
   for set in synthetic samples layered independent; do
     $PY -m dgornet.baselines --data "$DATA/eval/$set" "${weights[@]}" --threads "$THREADS" \
@@ -107,7 +114,8 @@ $PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$FIRST" --depth-alignm
     --checkpoint "$DATA/stage1.pt" --log "$DATA/stage1.jsonl" --out "$DATA/stage1.safetensors"
 $PY -m dgornet.train "${TRAIN[@]}" "${COMMON[@]}" --init "$DATA/stage1.safetensors" --steps 350 --seed 11 \
     --checkpoint "$DATA/stage2.pt" --log "$DATA/stage2.jsonl" --out "$DATA/stage2.safetensors"
-$PY -m dgornet.export --shift-opm-bias 0.5 "$DATA/stage2.safetensors" "$OUT"
+$PY -m dgornet.export --shift-opm-bias 0.5 "$DATA/stage2.safetensors" "$DATA/shifted.safetensors"
+$PY -m dgornet.export --fill-alignment trusted-dense "$DATA/shifted.safetensors" "$OUT"
 for set in synthetic samples layered; do
   extra=()
   [ "$OUT" = weights/dgornet-synthetic.safetensors ] && [ "$set" = synthetic ] &&

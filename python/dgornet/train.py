@@ -89,7 +89,7 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
           depth_alignment: str | None = None,
           keep_checkpoints: bool = False,
           reset_drm_head: bool = False,
-          drm_lr_scale: float = 1.0) -> tuple[DGORNet, list[dict]]:
+          drm_lr_scale: float = 1.0, opm_lr_scale: float = 1.0) -> tuple[DGORNet, list[dict]]:
     """Run `steps` optimiser steps; returns the model (eval mode, on the CPU) and the per-step
     log. The batches are drawn on the CPU with numpy (deterministic by `seed`) and moved to
     `device`. With `checkpoint` and `resume`, a run continues where its checkpoint ended;
@@ -107,8 +107,15 @@ def train(stores: list[FrameStore], steps: int, batch_pairs: int = 4, crop=(96, 
     model.to(device).train()
     # the DRM may learn more slowly than the OPM (`drm_lr_scale`): its local corrections of
     # the aligned depth are what generalises worst out of the training domain
-    groups = [dict(params=list(model.opm.parameters()), lr_scale=1.0),
+    # `opm_lr_scale` 0 freezes the OPM (its BatchNorm statistics too: it stays in eval mode)
+    # to train the DRM alone around a trained stereo weight
+    groups = [dict(params=list(model.opm.parameters()), lr_scale=opm_lr_scale),
               dict(params=list(model.drm.parameters()), lr_scale=drm_lr_scale)]
+    if opm_lr_scale == 0.0:
+        model.opm.eval()
+        for q in model.opm.parameters():
+            q.requires_grad_(False)
+        groups = groups[1:]
     opt = torch.optim.AdamW(groups, lr=lr, weight_decay=weight_decay)
     rng = np.random.default_rng(seed)
     log, start = [], 0
@@ -240,6 +247,8 @@ def main(argv=None) -> None:
     p.add_argument("--description", default=None)
     p.add_argument("--drm-lr-scale", type=float, default=1.0,
                    help="the DRM's learning rate relative to --lr")
+    p.add_argument("--opm-lr-scale", type=float, default=1.0,
+                   help="the OPM's learning rate × this; 0 freezes it (and its BatchNorm)")
     p.add_argument("--reset-drm-head", action="store_true",
                    help="start the DRM head at K = 1, B = 0 (with --depth-alignment: d̂ starts "
                         "as the aligned depth)")
@@ -296,7 +305,7 @@ def main(argv=None) -> None:
                        depth_alignment=a.depth_alignment,
                        keep_checkpoints=a.keep_checkpoints,
                        reset_drm_head=a.reset_drm_head,
-                       drm_lr_scale=a.drm_lr_scale)
+                       drm_lr_scale=a.drm_lr_scale, opm_lr_scale=a.opm_lr_scale)
     wall = log[-1]["elapsed_s"] if log else time.time() - t0
     final = summarise(log)
     data_desc = "; ".join(
@@ -316,6 +325,7 @@ def main(argv=None) -> None:
                mask_balance=not a.no_mask_balance, opm_bias=a.opm_bias, bf16=a.bf16,
                init=a.init, depth_alignment=model.depth_alignment,
                reset_drm_head=a.reset_drm_head, drm_lr_scale=a.drm_lr_scale,
+               opm_lr_scale=a.opm_lr_scale,
                warmup=a.warmup, weight_decay=a.weight_decay, ofd=not a.no_ofd,
                position_channels_per_axis=n_pos, seed=a.seed, device=a.device,
                wall_s=round(wall, 1))

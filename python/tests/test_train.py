@@ -202,3 +202,18 @@ def test_dropping_the_position_map_keeps_the_other_input_weights():
     assert w0.shape[1] == 5
     assert torch.equal(w0[:, :3], w[:, :3]) and torch.equal(w0[:, 3:], w[:, 11:])
     assert torch.equal(out.drm.head.weight, m.drm.head.weight)
+
+
+def test_a_frozen_opm_keeps_its_weights_and_batchnorm_statistics(tiny):
+    """--opm-lr-scale 0 trains the DRM alone: the OPM's state, BatchNorm included, is unchanged."""
+    from dgornet.init_weights import seeded_model
+
+    st = load_synthetic(tiny)
+    start = seeded_model(3).float()
+    before = {k: v.clone() for k, v in start.opm.state_dict().items()}
+    drm_before = start.drm.head.weight.clone()
+    model, _ = train([st], steps=3, batch_pairs=1, crop=(32, 32), lr=1e-3, warmup=1, seed=6,
+                     model=start, opm_lr_scale=0.0)
+    after = model.opm.state_dict()
+    assert all(torch.equal(before[k], after[k].cpu()) for k in before)
+    assert not torch.equal(model.drm.head.weight, drm_before)

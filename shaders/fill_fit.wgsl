@@ -78,10 +78,21 @@ fn upsampled_moments(i: u32) -> array<vec4<f32>, 2> {
     return fill_moments(stereo_weight(v.x, s), s, v.y * d + v.z);
 }
 
+// Whether this frame's fit is off: given up, or the frame is not dense (too few valid stereo
+// pixels, nS of reduce.wgsl). The moments passes then read nothing.
+fn fill_skipped() -> bool {
+    return stats[2].w == 2.0 || stats[0].z < FILL_DENSE_FRACTION * f32(params.pixel_count);
+}
+
+// The chunk pixels workgroup `group` sums: none where the fit is off.
+fn workgroup_pixels(group: u32) -> vec2<u32> {
+    let start = group * params.pixels_per_workgroup;
+    let end = min(start + params.pixels_per_workgroup, params.width * params.rows);
+    return vec2<u32>(start, select(end, start, fill_skipped()));
+}
+
 fn write_fill_partial(group: u32, lane: u32, lo: vec4<f32>, hi: vec4<f32>) {
-    scratch[lane] = lo;
-    scratch_hi[lane] = hi;
-    tree_reduce(lane);
+    reduce_pair(lane, lo, hi);
     if lane == 0u {
         let at = params.partial_offset + group;
         partials[2u * at] = scratch[0];
@@ -91,11 +102,10 @@ fn write_fill_partial(group: u32, lane: u32, lo: vec4<f32>, hi: vec4<f32>) {
 
 @compute @workgroup_size(256, 1, 1)
 fn fill_partials(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
-    let start = wg.x * params.pixels_per_workgroup;
-    let end = min(start + params.pixels_per_workgroup, params.width * params.rows);
+    let pixels = workgroup_pixels(wg.x);
     var lo = vec4<f32>(0.0);
     var hi = vec4<f32>(0.0);
-    for (var i = start + lane; i < end; i += WORKGROUP) {
+    for (var i = pixels.x + lane; i < pixels.y; i += WORKGROUP) {
         let m = chunk_moments(i);
         lo += m[0];
         hi += m[1];
@@ -105,11 +115,10 @@ fn fill_partials(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation
 
 @compute @workgroup_size(256, 1, 1)
 fn fill_partials_upsampled(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
-    let start = wg.x * params.pixels_per_workgroup;
-    let end = min(start + params.pixels_per_workgroup, params.width * params.rows);
+    let pixels = workgroup_pixels(wg.x);
     var lo = vec4<f32>(0.0);
     var hi = vec4<f32>(0.0);
-    for (var i = start + lane; i < end; i += WORKGROUP) {
+    for (var i = pixels.x + lane; i < pixels.y; i += WORKGROUP) {
         let m = upsampled_moments(i);
         lo += m[0];
         hi += m[1];
@@ -125,15 +134,12 @@ fn finish_fill(@builtin(local_invocation_index) lane: u32) {
         lo += partials[2u * i];
         hi += partials[2u * i + 1u];
     }
-    scratch[lane] = lo;
-    scratch_hi[lane] = hi;
-    tree_reduce(lane);
+    reduce_pair(lane, lo, hi);
     if lane != 0u {
         return;
     }
-    // Too few valid stereo pixels (nS of reduce.wgsl): not a dense frame, no refit.
-    if stats[2].w == 0.0 && stats[0].z < FILL_DENSE_FRACTION * f32(params.pixel_count) {
-        stats[2] = vec4<f32>(1.0, 0.0, 0.0, 2.0);
+    if fill_skipped() {
+        stats[2] = vec4<f32>(1.0, 0.0, 0.0, 2.0);  // no refit
         return;
     }
     stats[2] = solve_fit(scratch[0], scratch_hi[0], stats[2]);

@@ -53,9 +53,7 @@ fn contribution(s: f32, raw: f32) -> vec4<f32> {
 }
 
 fn write_partial(group: u32, lane: u32, acc: vec4<f32>) {
-    scratch[lane] = acc;
-    scratch_hi[lane] = vec4<f32>(0.0);
-    tree_reduce(lane);
+    reduce_pair(lane, acc, vec4<f32>(0.0));
     if lane == 0u {
         partials[group] = scratch[0];
     }
@@ -90,9 +88,7 @@ fn finish_means(@builtin(local_invocation_index) lane: u32) {
     for (var i = lane; i < params.partial_count; i += WORKGROUP) {
         acc += partials[i];
     }
-    scratch[lane] = acc;
-    scratch_hi[lane] = vec4<f32>(0.0);
-    tree_reduce(lane);
+    reduce_pair(lane, acc, vec4<f32>(0.0));
     if lane == 0u {
         let t = scratch[0];
         // An empty map gives NaN here; the CPU path refuses such frames before dispatch.
@@ -112,9 +108,7 @@ fn moments(raw_s: f32, raw_d: f32) -> array<vec4<f32>, 2> {
 }
 
 fn write_align_partial(group: u32, lane: u32, lo: vec4<f32>, hi: vec4<f32>) {
-    scratch[lane] = lo;
-    scratch_hi[lane] = hi;
-    tree_reduce(lane);
+    reduce_pair(lane, lo, hi);
     if lane == 0u {
         partials[2u * group] = scratch[0];
         partials[2u * group + 1u] = scratch_hi[0];
@@ -158,9 +152,7 @@ fn finish_align(@builtin(local_invocation_index) lane: u32) {
         lo += partials[2u * i];
         hi += partials[2u * i + 1u];
     }
-    scratch[lane] = lo;
-    scratch_hi[lane] = hi;
-    tree_reduce(lane);
+    reduce_pair(lane, lo, hi);
     if lane == 0u {
         stats[1] = solve_fit(scratch[0], scratch_hi[0], stats[1]);
     }

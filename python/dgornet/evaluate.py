@@ -218,6 +218,17 @@ def figure(store, keep: dict, frames: list[int], model_name: str, path: Path) ->
     plt.close(fig)
 
 
+def subset_epe(pred: np.ndarray, gt: np.ndarray, occlusion: np.ndarray) -> tuple[dict, dict]:
+    """({region: EPE or None}, {region: (error sum, pixels)}) of one subset crop: all labelled
+    pixels (gt > 0), and those GT-occluded or not."""
+    err = np.abs(np.asarray(pred, np.float64) - gt)
+    valid = gt > 0
+    masks = {"all": valid, "occluded": valid & (occlusion == 1),
+             "non_occluded": valid & (occlusion == 0)}
+    epe = {r: float(err[m].mean()) if m.any() else None for r, m in masks.items()}
+    return epe, {r: (float(err[m].sum()), int(m.sum())) for r, m in masks.items()}
+
+
 def write_eval_subset(store, model, weights_path: Path, out_dir: Path, frames: list[int],
                       crop=(102, 147)) -> dict:
     """Crops of test frames + the PyTorch float32 EPE on them, for the Rust engine check."""
@@ -256,22 +267,18 @@ def write_eval_subset(store, model, weights_path: Path, out_dir: Path, frames: l
         occ_c = occ[sl].astype(np.uint8)
         res = refine(model, rgb, disp, depth, "depth")
         ref = res["refined_disparity"].astype(np.float32)
-        v = gt > 0
-        err = np.abs(ref.astype(np.float64) - gt)
-        cerr = np.abs(disp.astype(np.float64) - gt)
-        masks = {"all": v, "occluded": v & (occ_c == 1), "non_occluded": v & (occ_c == 0)}
-        epe = {r: float(err[m].mean()) if m.any() else None for r, m in masks.items()}
-        cepe = {r: float(cerr[m].mean()) if m.any() else None for r, m in masks.items()}
-        for r, m in masks.items():
-            sums[r][0] += float(err[m].sum())
-            sums[r][1] += int(m.sum())
+        epe, frame_sums = subset_epe(ref, gt, occ_c)
+        cepe, _ = subset_epe(disp, gt, occ_c)
+        for r, (s, count) in frame_sums.items():
+            sums[r][0] += s
+            sums[r][1] += count
         name = f"frame_{n}.safetensors"
         save_file({"rgb": np.ascontiguousarray(rgb), "disparity": disp, "depth": depth,
                    "gt_disparity": gt, "occlusion": occ_c, "refined_disparity": ref},
                   str(out_dir / name), metadata={"depth_kind": "depth",
                                                  "source": f"{store.names[i]} crop y{y0} x{x0}"})
         manifest["frames"].append(dict(file=name, source=store.names[i], crop=[int(y0), int(x0), ch, cw],
-                                       pixels={r: int(m.sum()) for r, m in masks.items()},
+                                       pixels={r: count for r, (_, count) in frame_sums.items()},
                                        refined_epe=epe, coarse_epe=cepe))
     manifest["pooled"] = {"refined_epe": {r: s / max(n, 1) for r, (s, n) in sums.items()}}
     manifest["tolerance_px"] = 0.01

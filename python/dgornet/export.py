@@ -191,6 +191,16 @@ def write_placeholder(path, seed: int = 0) -> dict[str, str]:
     })
 
 
+def _copy_with_note(model: DGORNet, meta: dict[str, str], out, note: str) -> dict[str, str]:
+    """Export `model` (loaded with `meta`) to `out`, keeping the provenance keys, the image
+    statistics and the placeholder flag, with `note` appended to the description."""
+    info = parse_metadata(meta)
+    keep = {k: info[k] for k in PROVENANCE_KEYS + ("image_mean", "image_std", "placeholder")
+            if k in info}
+    keep["description"] = (info.get("description", "") + " " + note).strip()
+    return export(model, out, keep)
+
+
 def shift_opm_bias(src, out, delta: float) -> dict[str, str]:
     """Copy checkpoint `src` to `out` with `delta` added to the OPM head's bias: every logit of
     M moves by `delta`, as retraining with the trust class weighted e^delta times more would
@@ -198,13 +208,8 @@ def shift_opm_bias(src, out, delta: float) -> dict[str, str]:
     model, meta = load(src)
     with torch.no_grad():
         model.opm.head.bias += delta
-    info = parse_metadata(meta)
-    keep = {k: info[k] for k in PROVENANCE_KEYS + ("image_mean", "image_std", "placeholder")
-            if k in info}
-    keep["description"] = (info.get("description", "") +
-                           f" Then the OPM head bias shifted by {delta:+g} (dgornet.export "
-                           f"--shift-opm-bias).").strip()
-    return export(model, out, keep)
+    return _copy_with_note(model, meta, out, f"Then the OPM head bias shifted by {delta:+g} "
+                                             "(dgornet.export --shift-opm-bias).")
 
 
 def set_fill_alignment(src, out, fill_alignment: str) -> dict[str, str]:
@@ -212,13 +217,8 @@ def set_fill_alignment(src, out, fill_alignment: str) -> dict[str, str]:
     when it is not "none"); the tensors and provenance keys are unchanged."""
     model, meta = load(src)
     model.fill_alignment = fill_alignment
-    info = parse_metadata(meta)
-    keep = {k: info[k] for k in PROVENANCE_KEYS + ("image_mean", "image_std", "placeholder")
-            if k in info}
-    keep["description"] = (info.get("description", "") +
-                           f" Then fill_alignment set to {fill_alignment!r} (dgornet.export "
-                           f"--fill-alignment).").strip()
-    return export(model, out, keep)
+    return _copy_with_note(model, meta, out, f"Then fill_alignment set to {fill_alignment!r} "
+                                             "(dgornet.export --fill-alignment).")
 
 
 def main(argv=None) -> None:

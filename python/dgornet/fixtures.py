@@ -77,6 +77,25 @@ def case_stats(res: dict) -> dict[str, float]:
     }
 
 
+def write_cases(model, out: Path, cases, seed: int, file_prefix: str, stats_prefix: str,
+                extra_keys: tuple[str, ...] = ()) -> dict[str, dict]:
+    """Write `<file_prefix><name>.safetensors` for each case (inputs from numpy seed
+    `[seed, case index]`, every §8 tensor and `extra_keys` as `model` computes them); return
+    their statistics keyed `<stats_prefix><name>`."""
+    stats = {}
+    for index, (name, h, w, kind, with_invalid) in enumerate(cases):
+        rng = np.random.default_rng([seed, index])
+        inputs = synthetic.frame(rng, h, w, kind, with_invalid)
+        res = refine(model, inputs["rgb"], inputs["disparity"], inputs["depth"], kind)
+        tensors = dict(inputs)
+        tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32)
+                        for k in OUTPUT_KEYS + extra_keys})
+        save_file(tensors, str(out / f"{file_prefix}{name}.safetensors"),
+                  metadata={"depth_kind": kind})
+        stats[f"{stats_prefix}{name}"] = case_stats(res)
+    return stats
+
+
 def generate(out: Path) -> dict[str, dict]:
     """Write weights, cases and README into `out`; return per-case statistics."""
     torch.set_num_threads(1)
@@ -84,37 +103,13 @@ def generate(out: Path) -> dict[str, dict]:
     model = seeded_model(WEIGHTS_SEED, n=4, perturb=True)
     export(model, out / "weights.safetensors",
            {"placeholder": True, "description": WEIGHTS_DESCRIPTION, "training_data": "none"})
-    stats = {}
-    for index, (name, h, w, kind, with_invalid) in enumerate(CASES):
-        rng = np.random.default_rng([CASE_SEED, index])
-        inputs = synthetic.frame(rng, h, w, kind, with_invalid)
-        res = refine(model, inputs["rgb"], inputs["disparity"], inputs["depth"], kind)
-        tensors = dict(inputs)
-        tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32) for k in OUTPUT_KEYS})
-        save_file(tensors, str(out / f"case_{name}.safetensors"), metadata={"depth_kind": kind})
-        stats[name] = case_stats(res)
+    stats = write_cases(model, out, CASES, CASE_SEED, "case_", "")
     model.depth_alignment = "robust-affine"
-    for index, (name, h, w, kind, with_invalid) in enumerate(ALIGNED_CASES):
-        rng = np.random.default_rng([ALIGNED_SEED, index])
-        inputs = synthetic.frame(rng, h, w, kind, with_invalid)
-        res = refine(model, inputs["rgb"], inputs["disparity"], inputs["depth"], kind)
-        tensors = dict(inputs)
-        tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32)
-                        for k in OUTPUT_KEYS + ("depth_alignment",)})
-        save_file(tensors, str(out / f"aligned_{name}.safetensors"),
-                  metadata={"depth_kind": kind})
-        stats[f"aligned_{name}"] = case_stats(res)
+    stats |= write_cases(model, out, ALIGNED_CASES, ALIGNED_SEED, "aligned_", "aligned_",
+                         ("depth_alignment",))
     model.fill_alignment = "trusted-dense"
-    for index, (name, h, w, kind, with_invalid) in enumerate(FILLED_CASES):
-        rng = np.random.default_rng([FILLED_SEED, index])
-        inputs = synthetic.frame(rng, h, w, kind, with_invalid)
-        res = refine(model, inputs["rgb"], inputs["disparity"], inputs["depth"], kind)
-        tensors = dict(inputs)
-        tensors.update({k: np.ascontiguousarray(res[k], dtype=np.float32)
-                        for k in OUTPUT_KEYS + ("depth_alignment", "fill_alignment")})
-        save_file(tensors, str(out / f"filled_{name}.safetensors"),
-                  metadata={"depth_kind": kind})
-        stats[f"filled_{name}"] = case_stats(res)
+    stats |= write_cases(model, out, FILLED_CASES, FILLED_SEED, "filled_", "filled_",
+                         ("depth_alignment", "fill_alignment"))
     model.fill_alignment = "none"
     model.depth_alignment = "none"
     write_readme(out, stats)

@@ -136,15 +136,15 @@ def align_depth_to_stereo(s: np.ndarray, d: np.ndarray, passes: int = ALIGN_PASS
     return float(a), float(c)
 
 
-def fill_alignment_fit(s: np.ndarray, dhat: np.ndarray, weight: np.ndarray, valid_stereo: int,
+def fill_alignment_fit(s: np.ndarray, dhat: np.ndarray, weight: np.ndarray,
                        fill_alignment: str) -> tuple[float, float]:
     """`(a, c)` of MODEL.md §4.4 on the cropped `H×W` frame, float64: §2 step 3b's robust fit
     of `s ≈ a·d̂ + c` over the pixels with `W > FILL_TRUST`, when at least FILL_DENSE_FRACTION
-    of the frame's pixels had valid stereo (`valid_stereo` of them); (1, 0) otherwise."""
+    of the frame's pixels have valid stereo (s > 0); (1, 0) otherwise."""
     if fill_alignment not in FILL_ALIGNMENTS:
         raise ValueError(f"fill_alignment must be one of {FILL_ALIGNMENTS}, got {fill_alignment!r}")
     s = np.asarray(s, np.float64)
-    if fill_alignment == "none" or valid_stereo < FILL_DENSE_FRACTION * s.size:
+    if fill_alignment == "none" or np.count_nonzero(s > 0) < FILL_DENSE_FRACTION * s.size:
         return 1.0, 0.0
     trusted = (np.asarray(weight, np.float64) > FILL_TRUST).astype(np.float64)
     return align_depth_to_stereo(s, dhat, prior=trusted)
@@ -252,9 +252,8 @@ def refine(model: DGORNet, rgb, disparity, depth, depth_kind="depth",
     mu_s = res["mu_s"][0]
     # §4.4 (format version 3): the fill refitted to the stereo the network trusts
     s, weight = res["s"], res["stereo_weight"]
-    valid_stereo = int(np.count_nonzero(crop(s, h, w) > 0))
     a, c = fill_alignment_fit(crop(s, h, w), crop(res["refined_inverse_depth_normalized"], h, w),
-                              crop(weight, h, w), valid_stereo, model.fill_alignment)
+                              crop(weight, h, w), model.fill_alignment)
     res["fill_alignment"] = np.array([a, c])
     if (a, c) != (1.0, 0.0):
         fill = aligned_fill(res["refined_inverse_depth_normalized"], a, c)

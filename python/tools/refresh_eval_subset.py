@@ -28,20 +28,11 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT / "python") not in sys.path:
     sys.path.insert(0, str(ROOT / "python"))
 
-from dgornet.export import load  # noqa: E402
+from dgornet.evaluate import subset_epe  # noqa: E402
+from dgornet.export import load, sort_header_metadata  # noqa: E402
 from dgornet.preprocess import refine  # noqa: E402
 
 REGIONS = ("all", "occluded", "non_occluded")
-
-
-def frame_epe(refined: np.ndarray, gt: np.ndarray, occlusion: np.ndarray) -> tuple[dict, dict]:
-    """({region: EPE or None}, {region: (error sum, pixels)}) of one crop, as the manifest's."""
-    valid = gt > 0
-    masks = {"all": valid, "occluded": valid & (occlusion == 1),
-             "non_occluded": valid & (occlusion == 0)}
-    err = np.abs(refined.astype(np.float64) - gt)
-    epe = {r: float(err[m].mean()) if m.any() else None for r, m in masks.items()}
-    return epe, {r: (float(err[m].sum()), int(m.sum())) for r, m in masks.items()}
 
 
 def refresh(out_dir: Path, weights: Path) -> dict:
@@ -58,13 +49,14 @@ def refresh(out_dir: Path, weights: Path) -> dict:
         res = refine(model, tensors["rgb"], tensors["disparity"], tensors["depth"],
                      manifest["depth_kind"])
         tensors["refined_disparity"] = res["refined_disparity"].astype(np.float32)
-        epe, frame_sums = frame_epe(tensors["refined_disparity"], tensors["gt_disparity"],
-                                    tensors["occlusion"])
+        epe, frame_sums = subset_epe(tensors["refined_disparity"], tensors["gt_disparity"],
+                                     tensors["occlusion"])
         for r, (s, n) in frame_sums.items():
             sums[r][0] += s
             sums[r][1] += n
         entry["refined_epe"] = epe
         save_file(tensors, str(path), metadata=metadata)
+        sort_header_metadata(path)  # the same bytes on every run
     manifest["weights_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
     manifest["pooled"] = {"refined_epe": {r: s / max(n, 1) for r, (s, n) in sums.items()}}
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1))
